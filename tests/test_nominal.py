@@ -54,7 +54,10 @@ def test_pinocchio_equals_point_mass_formulas(nominal: PinocchioArm) -> None:
         closed = np.array([[m11, m12], [m12, m2 * l2**2]])
         rot = ROT_INERTIA * np.array([[2.0, 1.0], [1.0, 1.0]])
         gq = np.array(
-            [(m1 + m2) * g * l1 * np.cos(q[0]) + m2 * g * l2 * np.cos(q[0] + q[1]), m2 * g * l2 * np.cos(q[0] + q[1])]
+            [
+                (m1 + m2) * g * l1 * np.cos(q[0]) + m2 * g * l2 * np.cos(q[0] + q[1]),
+                m2 * g * l2 * np.cos(q[0] + q[1]),
+            ]
         )
         t = nominal.terms(q, dq)
         a = arm.terms(q, dq)

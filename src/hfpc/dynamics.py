@@ -9,6 +9,7 @@ same terms with Pinocchio from the MJCF.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -149,3 +150,53 @@ def two_link_ik(
     q2 = float(np.arccos(c2)) * (1.0 if elbow_down else -1.0)
     q1 = float(np.arctan2(x2, x1) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2)))
     return np.array([q1, q2])
+
+
+@dataclass(frozen=True)
+class TwoLinkTerms:
+    """Closed-form :class:`PointMassArm` for two links, in plain floats (fast).
+
+    The same terms as ``PointMassArm(masses, lengths, gravity).terms`` (a test
+    compares them), about ten times faster: used by the ideal plant, whose
+    dynamics are evaluated four times a step.
+    """
+
+    m1: float = 15.61
+    m2: float = 11.36
+    l1: float = 0.432
+    l2: float = 0.432
+    gravity: float = 9.8
+
+    def eval(
+        self, q1: float, q2: float, dq1: float, dq2: float
+    ) -> tuple[
+        tuple[float, float, float],
+        tuple[float, float],
+        tuple[float, float],
+        tuple[float, float, float, float],
+    ]:
+        """(M11, M12, M22), C dq, G, tip (x1, x2, dx1, dx2)."""
+        m1, m2, l1, l2, g = self.m1, self.m2, self.l1, self.l2, self.gravity
+        c1, s1 = math.cos(q1), math.sin(q1)
+        c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
+        c2, s2 = math.cos(q2), math.sin(q2)
+        a = m2 * l1 * l2
+        m11 = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * a * c2
+        m12 = m2 * l2 * l2 + a * c2
+        m22 = m2 * l2 * l2
+        cdq1 = -a * s2 * (2.0 * dq1 * dq2 + dq2 * dq2)
+        cdq2 = a * s2 * dq1 * dq1
+        g1 = (m1 + m2) * g * l1 * c1 + m2 * g * l2 * c12
+        g2 = m2 * g * l2 * c12
+        x1 = l1 * c1 + l2 * c12
+        x2 = l1 * s1 + l2 * s12
+        w = dq1 + dq2
+        dx1 = -l1 * s1 * dq1 - l2 * s12 * w
+        dx2 = l1 * c1 * dq1 + l2 * c12 * w
+        return (m11, m12, m22), (cdq1, cdq2), (g1, g2), (x1, x2, dx1, dx2)
+
+    def jacobian(self, q1: float, q2: float) -> tuple[float, float, float, float]:
+        """Tip Jacobian (H11, H12, H21, H22) [m/rad]."""
+        s1, c1 = math.sin(q1), math.cos(q1)
+        s12, c12 = math.sin(q1 + q2), math.cos(q1 + q2)
+        return (-self.l1 * s1 - self.l2 * s12, -self.l2 * s12, self.l1 * c1 + self.l2 * c12, self.l2 * c12)

@@ -57,9 +57,7 @@ def _as_float(name: str, value: object, unit: str = "") -> float:
         try:
             v = float(value)  # type: ignore[arg-type]
         except (TypeError, ValueError):
-            raise ConfigError(
-                f"{name} must be a finite number{_u(unit)}, got {value!r}"
-            ) from None
+            raise ConfigError(f"{name} must be a finite number{_u(unit)}, got {value!r}") from None
     else:
         v = float(value)
     if not math.isfinite(v):

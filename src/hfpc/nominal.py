@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from hfpc.dynamics import Array, Terms
 from hfpc.errors import ModelError, check_positive
-from hfpc.plant.model import DEFAULT_MODEL, TIP_SITE
+from hfpc.plant.model import DEFAULT_MODEL, TIP_SITE, no_control_callback
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 TASK_ROWS = (0, 2)
@@ -91,6 +91,7 @@ class PinocchioArm:
 
 def _mujoco_gravity(path: Path) -> Array:
     try:
-        return np.array(mujoco.MjModel.from_xml_path(str(path)).opt.gravity, dtype=float)
+        with no_control_callback():
+            return np.array(mujoco.MjModel.from_xml_path(str(path)).opt.gravity, dtype=float)
     except Exception as exc:
         raise ModelError(f"cannot compile model file {path}: {str(exc).strip()}") from None

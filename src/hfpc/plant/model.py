@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from hfpc.errors import ConfigError, ModelError, check_nonnegative, check_positive
+from hfpc.errors import ConfigError, ModelError, check_finite, check_nonnegative, check_positive
 from hfpc.plant.contact import ContactParams, solref_solimp
 
 DEFAULT_MODEL = Path(__file__).resolve().parents[3] / "models" / "two_link_arm.xml"
@@ -29,8 +31,10 @@ class PlantParams:
     model_path: the MJCF. contact: the wall's spring-damper. payload: a point
     mass [kg] at the tip, in the plant only. dt: physics step [s].
     integrator: MuJoCo integrator name ("Euler", "RK4", "implicitfast", "implicit").
-    friction_scale: multiplies the MJCF's joint damping (the paper's viscous
-    friction 5.3 and 2.4 N m s/rad); 0 removes friction.
+    friction: viscous joint friction per joint [N m s/rad], set as MuJoCo
+    joint damping; None keeps the MJCF's (the paper's 5.3 and 2.4).
+    wall_x: x1e, where the tip point touches the wall [m]; None keeps the MJCF's
+    (0.61 m). The wall geom is moved so that its face is at wall_x + tip radius.
     """
 
     model_path: Path = DEFAULT_MODEL
@@ -38,16 +42,18 @@ class PlantParams:
     payload: float = 0.0
     dt: float = 0.001
     integrator: str = "Euler"
-    friction_scale: float = 1.0
+    friction: tuple[float, ...] | None = None
+    wall_x: float | None = None
 
     def __post_init__(self) -> None:
         check_nonnegative("payload", self.payload, "kg")
         check_positive("dt", self.dt, "s")
-        check_nonnegative("friction_scale", self.friction_scale)
+        for i, c in enumerate(self.friction or ()):
+            check_nonnegative(f"friction{i + 1}", c, "N m s/rad")
+        if self.wall_x is not None:
+            check_finite("wall_x", self.wall_x, "m")
         if self.integrator not in INTEGRATORS:
-            raise ConfigError(
-                f"integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}"
-            )
+            raise ConfigError(f"integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}")
 
 
 INTEGRATORS = {
@@ -80,8 +86,24 @@ class Plant:
         key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
         if key >= 0:
             mujoco.mj_resetDataKeyframe(self.model, data, key)
-        mujoco.mj_forward(self.model, data)
+        with no_control_callback():
+            mujoco.mj_forward(self.model, data)
         return data
+
+
+@contextmanager
+def no_control_callback() -> Iterator[None]:
+    """Clear MuJoCo's process-global control callback for a block, then restore it.
+
+    Compiling a spec and ``mj_forward`` run whatever callback is installed;
+    building a plant must not call someone else's controller.
+    """
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(None)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_control(previous)
 
 
 def load_spec(path: Path) -> mujoco.MjSpec:
@@ -110,7 +132,11 @@ def _require(spec: mujoco.MjSpec, kind: str, name: str, path: Path) -> None:
 
 def build_plant(params: PlantParams | None = None) -> Plant:
     """Compile the plant of ``params``: contact set from N/m, payload and friction edited in the spec."""
-    params = params or PlantParams()
+    with no_control_callback():
+        return _build(params or PlantParams())
+
+
+def _build(params: PlantParams) -> Plant:
     spec = load_spec(params.model_path)
     for kind, name in (
         ("body", TIP_BODY),
@@ -123,8 +149,17 @@ def build_plant(params: PlantParams | None = None) -> Plant:
         _require(spec, kind, name, params.model_path)
     spec.option.timestep = params.dt
     spec.option.integrator = INTEGRATORS[params.integrator]
-    for joint in spec.joints:
-        joint.damping = joint.damping * params.friction_scale
+    if params.friction is not None:
+        joints = [j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
+        if len(joints) != len(params.friction):
+            raise ConfigError(
+                f"friction must give one value per joint ({len(joints)}), got {len(params.friction)}"
+            )
+        for joint, c in zip(joints, params.friction, strict=True):
+            joint.damping = [float(c), 0.0, 0.0]  # MuJoCo 4: (linear, 0, 0)
+    if params.wall_x is not None:
+        wall = spec.geom(WALL_GEOM)
+        wall.pos = [params.wall_x + spec.geom(TIP_GEOM).size[0] + wall.size[0], wall.pos[1], wall.pos[2]]
     if params.payload > 0.0:
         tip = spec.site(TIP_SITE)
         body = spec.body(TIP_BODY).add_body(name="payload", pos=list(tip.pos))

@@ -1,0 +1,144 @@
+"""Read an episode log back: states, events, metadata, attachments.
+
+Uses the ``mcap`` reader with CRC validation and ``mcap-protobuf-support`` to
+decode protobuf messages. ``recover=True`` reads a file that was never closed
+(a ``.part`` left by a killed run) record by record up to its last complete
+chunk, instead of through the summary section it lacks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.exceptions import EndOfFile, McapError
+from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory
+
+from hfpc.errors import HfpcError
+from hfpc.log.state_schema import STATE_FIELDS
+
+_LEVEL_NAMES = {0: "unknown", 1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
+
+
+@dataclass(frozen=True)
+class LoggedEvent:
+    """One /events message: simulation time t [s], level name, message text."""
+
+    t: float
+    level: str
+    message: str
+
+
+def iter_records(path: Path, *, recover: bool = False) -> Iterator[Any]:
+    """Every record of the file in order, chunks opened, CRCs validated.
+
+    With recover=True a truncated tail (an unfinished chunk or record) ends the
+    iteration instead of raising.
+    """
+    with open(path, "rb") as f:
+        reader = StreamReader(f, validate_crcs=True)
+        try:
+            yield from reader.records
+        except (EndOfFile, McapError, EOFError) as exc:
+            if not recover:
+                raise HfpcError(f"'{path}' is not a complete MCAP file: {exc!r}") from exc
+
+
+def iter_decoded(
+    path: Path, topics: list[str] | None = None, *, recover: bool = False
+) -> Iterator[tuple[Channel, Message, Any]]:
+    """(channel, message, decoded protobuf) for the messages on ``topics`` (all if None).
+
+    Closed files are read in log-time order through their index; recover=True
+    reads in file order up to the last complete chunk.
+    """
+    if not recover:
+        with open(path, "rb") as f:
+            reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
+            for _schema, channel, message, decoded in reader.iter_decoded_messages(
+                topics=topics, log_time_order=True
+            ):
+                yield channel, message, decoded
+        return
+    factory = DecoderFactory()
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    decoders: dict[int, Any] = {}
+    for record in iter_records(path, recover=True):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            channel = channels[record.channel_id]
+            if topics is not None and channel.topic not in topics:
+                continue
+            decode = decoders.get(channel.id)
+            if decode is None:
+                decode = factory.decoder_for(channel.message_encoding, schemas.get(channel.schema_id))
+                if decode is None:
+                    raise HfpcError(
+                        f"no decoder for topic {channel.topic} ({channel.message_encoding}) in '{path}'"
+                    )
+                decoders[channel.id] = decode
+            yield channel, record, decode(record.data)
+
+
+def read_states(path: Path, *, recover: bool = False) -> dict[str, np.ndarray]:
+    """The /hfpc/state series: t (N,) [s], q, qd, x, x_des, tau, r (N, 2), force... contact (N,).
+
+    Also ``log_time`` (N,) [ns], the messages' MCAP log times.
+    """
+    columns: dict[str, list[Any]] = {name: [] for name, _k, _u in STATE_FIELDS}
+    log_times: list[int] = []
+    for _ch, message, m in iter_decoded(path, ["/hfpc/state"], recover=recover):
+        log_times.append(message.log_time)
+        for name, kind, _u in STATE_FIELDS:
+            v = getattr(m, name)
+            columns[name].append(tuple(v) if kind == "2d" else v)
+    out: dict[str, np.ndarray] = {"log_time": np.asarray(log_times, dtype=np.int64)}
+    for name, kind, _u in STATE_FIELDS:
+        if kind == "?":
+            out[name] = np.asarray(columns[name], dtype=bool)
+        elif kind == "2d":
+            out[name] = np.asarray(columns[name], dtype=np.float64).reshape(-1, 2)
+        else:
+            out[name] = np.asarray(columns[name], dtype=np.float64)
+    return out
+
+
+def read_events(path: Path, *, recover: bool = False) -> list[LoggedEvent]:
+    """The /events messages in time order."""
+    events = []
+    for _ch, message, m in iter_decoded(path, ["/events"], recover=recover):
+        level = _LEVEL_NAMES.get(int(m.level), str(m.level))
+        events.append(LoggedEvent(t=message.log_time / 1e9, level=level, message=m.message))
+    return events
+
+
+def read_metadata(path: Path, *, recover: bool = False) -> dict[str, dict[str, str]]:
+    """Every MCAP metadata record: name -> string map."""
+    return {r.name: dict(r.metadata) for r in iter_records(path, recover=recover) if isinstance(r, Metadata)}
+
+
+def read_attachments(path: Path, *, recover: bool = False) -> dict[str, bytes]:
+    """Every MCAP attachment: name -> bytes."""
+    return {r.name: bytes(r.data) for r in iter_records(path, recover=recover) if isinstance(r, Attachment)}
+
+
+def topic_schemas(path: Path) -> dict[str, str]:
+    """Topic -> schema name, from the file's summary."""
+    with open(path, "rb") as f:
+        summary = make_reader(f, validate_crcs=True).get_summary()
+    if summary is None:
+        raise HfpcError(f"'{path}' has no summary section (was it closed?)")
+    return {
+        ch.topic: summary.schemas[ch.schema_id].name if ch.schema_id else ""
+        for ch in summary.channels.values()
+    }

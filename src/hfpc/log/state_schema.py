@@ -1,0 +1,101 @@
+"""The /hfpc/state protobuf schema and a fixed-layout encoder for it.
+
+Every field is present in every message, so a message has a fixed layout and
+is encoded by one ``struct.pack`` call: scalars as ``double`` (wire type 1),
+(2,) arrays as packed ``repeated double`` (wire type 2, 16 bytes) and
+``contact`` as a ``bool`` varint. That is valid protobuf: any protobuf decoder
+(Foxglove's, ``mcap-protobuf-support``'s) reads it, and float64 values
+round-trip exactly. Field numbers never change; new fields get new numbers.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Final
+
+from google.protobuf import descriptor_pb2
+
+from hfpc.log.types import StepSample
+
+SCHEMA_NAME: Final = "hfpc.State"
+"""Full protobuf name of the state message (package ``hfpc``)."""
+
+# (name, kind, unit): kind "d" is a double, "2d" a packed (2,) double array, "?" a bool.
+STATE_FIELDS: Final[tuple[tuple[str, str, str], ...]] = (
+    ("t", "d", "s"),
+    ("q", "2d", "rad"),
+    ("qd", "2d", "rad/s"),
+    ("x", "2d", "m"),
+    ("x_des", "2d", "m"),
+    ("force", "d", "N"),
+    ("force_des", "d", "N"),
+    ("force_error", "d", "N"),  # derived: force - force_des, for the Plot panel
+    ("tau", "2d", "N m"),
+    ("r", "2d", "rad/s"),
+    ("beta_hat", "d", "N m"),
+    ("w_norm", "d", "-"),
+    ("zeta_max", "d", "-"),
+    ("contact", "?", "-"),
+)
+"""The fields of hfpc.State in field-number order (number = index + 1)."""
+
+
+def state_file_descriptor_set() -> bytes:
+    """Serialized FileDescriptorSet of hfpc.State: the MCAP schema data."""
+    fdp = descriptor_pb2.FieldDescriptorProto
+    fds = descriptor_pb2.FileDescriptorSet()
+    f = fds.file.add()
+    f.name = "hfpc/state.proto"
+    f.package = "hfpc"
+    f.syntax = "proto3"
+    msg = f.message_type.add()
+    msg.name = SCHEMA_NAME.split(".")[-1]
+    for number, (name, kind, _unit) in enumerate(STATE_FIELDS, start=1):
+        field = msg.field.add()
+        field.name = name
+        field.number = number
+        field.json_name = name
+        if kind == "?":
+            field.type = fdp.TYPE_BOOL
+        else:
+            field.type = fdp.TYPE_DOUBLE
+        field.label = fdp.LABEL_REPEATED if kind == "2d" else fdp.LABEL_OPTIONAL
+    return fds.SerializeToString()
+
+
+_NUMBER: Final = {name: n for n, (name, _k, _u) in enumerate(STATE_FIELDS, start=1)}
+_SCALARS: Final = tuple(name for name, kind, _u in STATE_FIELDS if kind != "2d")
+_ARRAYS: Final = tuple(name for name, kind, _u in STATE_FIELDS if kind == "2d")
+assert max(_NUMBER.values()) <= 15, "one-byte tags only"  # noqa: S101
+
+# Tag byte = (field_number << 3) | wire_type; wire type 1 = 64-bit, 2 = length-delimited,
+# 0 = varint. Packed (2,) double arrays come first on the wire, then the scalars in one
+# struct: protobuf decoders accept fields in any order.
+_H_Q, _H_QD, _H_X, _H_XD, _H_TAU, _H_R = (bytes((_NUMBER[n] << 3 | 2, 16)) for n in _ARRAYS)
+_TAIL = struct.Struct("<" + "".join("B?" if k == "?" else "Bd" for n, k, _u in STATE_FIELDS if k != "2d"))
+_PACK_TAIL = _TAIL.pack
+_T_T, _T_F, _T_FD, _T_FE, _T_B, _T_W, _T_Z = (_NUMBER[n] << 3 | 1 for n in _SCALARS[:-1])
+_T_C = _NUMBER["contact"] << 3 | 0
+_JOIN = b"".join
+
+STATE_MESSAGE_SIZE: Final = _TAIL.size + len(_ARRAYS) * 18
+"""Bytes in one encoded hfpc.State message."""
+
+
+def encode_state(s: StepSample) -> bytes:
+    """Encode ``s`` as one hfpc.State protobuf message (fixed layout, float64 exact).
+
+    Array fields are copied with ``ndarray.tobytes``: they must be little-endian
+    float64 of shape (2,) (:func:`hfpc.log.types.check_sample_shapes` checks that;
+    the caller checks the result's length against STATE_MESSAGE_SIZE).
+    """
+    f = s.force
+    fd = s.force_des
+    return _JOIN((
+        _H_Q, s.q.tobytes(), _H_QD, s.qd.tobytes(), _H_X, s.x.tobytes(),
+        _H_XD, s.x_des.tobytes(), _H_TAU, s.tau.tobytes(), _H_R, s.r.tobytes(),
+        _PACK_TAIL(
+            _T_T, s.t, _T_F, f, _T_FD, fd, _T_FE, f - fd,
+            _T_B, s.beta_hat, _T_W, s.w_norm, _T_Z, s.zeta_max, _T_C, bool(s.contact),
+        ),
+    ))  # fmt: skip

@@ -1,0 +1,102 @@
+"""The paper's Figures 1-5, regenerated from an episode log alone.
+
+Uses matplotlib's object API with the Agg canvas (no pyplot, no display, no
+global figure registry: each figure is freed once saved).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from hfpc.errors import HfpcError
+from hfpc.log.reader import read_states
+
+States = dict[str, np.ndarray]
+DPI = 120
+"""Resolution of the saved PNGs [dots per inch]."""
+
+
+def _fig1(fig: Figure, s: States) -> None:
+    ax2, ax1 = fig.subplots(2, 1, sharex=True)
+    ax2.plot(s["t"], s["x"][:, 1], label="$x_2$")
+    ax2.plot(s["t"], s["x_des"][:, 1], "--", label="$x_{2s}$ (desired)")
+    ax2.set_ylabel("$x_2$ [m]")
+    ax2.legend(loc="best")
+    ax1.plot(s["t"], s["x"][:, 0], label="$x_1$")
+    ax1.plot(s["t"], s["x_des"][:, 0], "--", label="$x_1$ reference")
+    ax1.set_ylabel("$x_1$ [m]")
+    ax1.set_xlabel("time [s]")
+    ax1.legend(loc="best")
+
+
+def _fig2(fig: Figure, s: States) -> None:
+    ax: Axes = fig.subplots()
+    ax.plot(s["t"], s["force"] - s["force_des"])
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("$F - F_s$ [N]")
+
+
+def _fig3(fig: Figure, s: States) -> None:
+    ax: Axes = fig.subplots()
+    ax.plot(s["t"], s["force"], label="$F$ (actual)")
+    ax.plot(s["t"], s["force_des"], "--", label="$F_s$ (desired)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force [N]")
+    ax.legend(loc="best")
+
+
+def _pair(name: str, unit: str) -> Callable[[Figure, States], None]:
+    sym = {"q": "q", "qd": r"\dot q"}[name]
+
+    def draw(fig: Figure, s: States) -> None:
+        ax: Axes = fig.subplots()
+        ax.plot(s["t"], s[name][:, 0], label=f"${sym}_1$")
+        ax.plot(s["t"], s[name][:, 1], label=f"${sym}_2$")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"${sym}$ [{unit}]")
+        ax.legend(loc="best")
+
+    return draw
+
+
+FIGURES: tuple[tuple[str, str, Callable[[Figure, States], None]], ...] = (
+    ("fig1_trajectory.png", "Fig. 1. End-effector trajectory tracking", _fig1),
+    ("fig2_force_error.png", "Fig. 2. Force tracking error", _fig2),
+    ("fig3_force.png", "Fig. 3. Desired and actual force tracking", _fig3),
+    ("fig4_joint_trajectory.png", "Fig. 4. Joint trajectory with proposed controller",
+     _pair("q", "rad")),
+    ("fig5_joint_velocity.png", "Fig. 5. Joint velocity", _pair("qd", "rad/s")),
+)  # fmt: skip
+"""(file name, title after the paper's caption, drawing function) per figure."""
+
+
+def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False) -> list[Path]:
+    """Write Figures 1-5 as PNG into ``out_dir`` (created if missing); return their paths.
+
+    recover=True reads an unclosed ``.part`` log up to its last complete chunk.
+    """
+    states = read_states(Path(log_path), recover=recover)
+    if len(states["t"]) == 0:
+        raise HfpcError(f"log '{log_path}' has no /hfpc/state messages to plot")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, title, draw in FIGURES:
+        fig = Figure(figsize=(7.0, 4.5), layout="constrained")
+        FigureCanvasAgg(fig)
+        draw(fig, states)
+        fig.suptitle(title)
+        for ax in fig.axes:
+            ax.grid(True, alpha=0.3)
+        path = out / name
+        fig.savefig(path, dpi=DPI)
+        fig.clear()
+        paths.append(path)
+    return paths

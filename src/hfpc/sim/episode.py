@@ -1,0 +1,174 @@
+"""Run one episode: plant + controller for the scenario's duration, with metrics,
+optional time series and an optional MCAP log that is closed whatever happens."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hfpc.dynamics import Array
+from hfpc.scenario import Scenario
+from hfpc.sim.factory import make_sim
+from hfpc.sim.metrics import Metrics, MetricsAccumulator
+from hfpc.sim.series import SeriesRecorder
+from hfpc.sim.step import StepRecord
+
+DIVERGED_FORCE = 1.0e4
+"""|F| beyond this [N] ends the episode as diverged (500 x the paper's reference)."""
+DIVERGED_POSITION = 2.0
+"""|x - x_s| beyond this [m] ends the episode as diverged (longer than the arm)."""
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode produced: metrics, time series (if recorded), the log path."""
+
+    scenario: Scenario
+    metrics: Metrics
+    series: dict[str, Array] = field(default_factory=dict)
+    log_path: Path | None = None
+    model_xml: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.metrics.status == "completed"
+
+
+def divergence(rec: StepRecord, x_err: float) -> str | None:
+    """Why this step counts as diverged, or None."""
+    for name, v in (("q", rec.q), ("dq", rec.dq), ("tau", rec.tau)):
+        if not np.all(np.isfinite(v)):
+            return f"non-finite {name} at t = {rec.t:.4f} s"
+    if not math.isfinite(rec.force) or abs(rec.force) > DIVERGED_FORCE:
+        return f"contact force {rec.force:.4g} N beyond {DIVERGED_FORCE:g} N at t = {rec.t:.4f} s"
+    if abs(x_err) > DIVERGED_POSITION:
+        return f"x2 error {x_err:.4g} m beyond {DIVERGED_POSITION:g} m at t = {rec.t:.4f} s"
+    return None
+
+
+def run_episode(
+    scenario: Scenario,
+    *,
+    log_path: Path | None = None,
+    overwrite: bool = False,
+    record: bool = True,
+    on_step: Callable[[StepRecord], None] | None = None,
+) -> EpisodeResult:
+    """Run ``scenario`` to its end or until it fails.
+
+    log_path: write an MCAP log there (refused if it exists unless overwrite).
+    record: keep time series in memory (the CLI does not: the log holds them).
+    The episode never raises for a failing simulation: the status says why.
+    """
+    sim = make_sim(scenario)
+    ref = sim.controller.reference
+    n_steps = scenario.n_steps
+    acc = MetricsAccumulator()
+    rec_series = SeriesRecorder(n_steps) if record else None
+    log = _open_log(scenario, sim.model_xml, log_path, overwrite) if log_path is not None else None
+    status, reason = "completed", f"reached t = {scenario.duration:g} s"
+    warned: set[str] = set()
+    try:
+        with _running(sim):
+            for _ in range(n_steps):
+                rec = sim.step()
+                r = ref(rec.t)
+                x_des = r.x_s
+                force_des = float(r.F_s[0])
+                f_err = rec.force - force_des
+                x2_err = float(rec.x[1] - x_des[1])
+                diag = rec.cmd.diagnostics
+                acc.add(
+                    rec.t,
+                    f_err,
+                    x2_err,
+                    rec.contact,
+                    float(np.max(np.abs(rec.tau))),
+                    diag.beta_hat,
+                    diag.w_norm,
+                    diag.zeta_max,
+                )
+                if rec_series is not None:
+                    rec_series.add(rec, x_des, force_des)
+                if log is not None:
+                    log.log_step(_sample(rec, x_des, force_des))
+                if on_step is not None:
+                    on_step(rec)
+                why = divergence(rec, x2_err)
+                for w in sim.warnings():
+                    if w not in warned:
+                        warned.add(w)
+                        if log is not None:
+                            log.event(rec.t, "warning", w)
+                        why = why or w
+                if why is not None:
+                    status, reason = "diverged", why
+                    break
+    except KeyboardInterrupt:
+        status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+    except Exception as exc:  # the simulation failed: record why, keep the log
+        status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+    finally:
+        if log is not None:
+            final = log.close(status, reason)
+        else:
+            final = None
+        if status == "error" and sys.exc_info()[0] is not None:
+            pass
+    metrics = acc.result(status, reason)
+    return EpisodeResult(
+        scenario=scenario,
+        metrics=metrics,
+        series=rec_series.arrays() if rec_series is not None else {},
+        log_path=final,
+        model_xml=sim.model_xml,
+    )
+
+
+class _running:
+    """``sim.running()`` when the sim has one (MuJoCo's callback), else nothing."""
+
+    def __init__(self, sim: object) -> None:
+        self._cm = getattr(sim, "running", None)
+        self._ctx: object = None
+
+    def __enter__(self) -> None:
+        if self._cm is not None:
+            self._ctx = self._cm()
+            self._ctx.__enter__()  # type: ignore[attr-defined]
+
+    def __exit__(self, *exc: object) -> None:
+        if self._ctx is not None:
+            self._ctx.__exit__(*exc)  # type: ignore[attr-defined]
+
+
+def _sample(rec: StepRecord, x_des: Array, force_des: float) -> object:
+    from hfpc.log.types import StepSample
+
+    d = rec.cmd.diagnostics
+    return StepSample(
+        t=rec.t,
+        q=rec.q,
+        qd=rec.dq,
+        x=rec.x,
+        x_des=np.asarray(x_des),
+        force=rec.force,
+        force_des=force_des,
+        tau=rec.tau,
+        r=np.asarray(d.r),
+        beta_hat=d.beta_hat,
+        w_norm=d.w_norm,
+        zeta_max=d.zeta_max,
+        contact=rec.contact,
+    )
+
+
+def _open_log(scenario: Scenario, model_xml: str, path: Path, overwrite: bool) -> object:
+    from hfpc.log.episode_log import open_episode_log
+
+    return open_episode_log(scenario, model_xml, path, overwrite)

@@ -1,0 +1,131 @@
+"""Per-episode metrics, accumulated step by step (memory flat in episode length)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+LATE_START = 2.0
+"""Start of the 'late' window [s]: metrics after the initial transient."""
+
+STATUSES = ("completed", "diverged", "error", "interrupted")
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """What one episode achieved.
+
+    force_*: F - F_s [N]; x2_*: x2 - x2s [m]; *_late: over t >= 2 s.
+    contact_fraction: share of steps with the tip on the wall. tau_peak: max
+    |tau_i| [N m]. beta_hat [N m], w_norm, zeta_max: final adaptive state.
+    status: completed | diverged | error | interrupted; reason: why it ended.
+    """
+
+    status: str
+    reason: str
+    steps: int
+    t_end: float
+    force_rms: float
+    force_max: float
+    force_rms_late: float
+    force_max_late: float
+    x2_rms: float
+    x2_max: float
+    x2_rms_late: float
+    x2_max_late: float
+    contact_fraction: float
+    tau_peak: float
+    beta_hat: float
+    w_norm: float
+    zeta_max: float
+
+    def to_dict(self) -> dict[str, float | int | str]:
+        return asdict(self)
+
+    def table(self) -> str:
+        """Human-readable lines, one metric each."""
+        rows = [
+            ("status", f"{self.status} ({self.reason})"),
+            ("steps / end time", f"{self.steps} / {self.t_end:.3f} s"),
+            ("force error RMS / max", f"{self.force_rms:.4g} / {self.force_max:.4g} N"),
+            ("force error RMS / max, t>=2 s", f"{self.force_rms_late:.4g} / {self.force_max_late:.4g} N"),
+            ("x2 error RMS / max", f"{self.x2_rms:.4g} / {self.x2_max:.4g} m"),
+            ("x2 error RMS / max, t>=2 s", f"{self.x2_rms_late:.4g} / {self.x2_max_late:.4g} m"),
+            ("time in contact", f"{100 * self.contact_fraction:.1f} %"),
+            ("peak |tau|", f"{self.tau_peak:.4g} N m"),
+            (
+                "final beta_hat, |W|, max zeta",
+                f"{self.beta_hat:.4g} N m, {self.w_norm:.4g}, {self.zeta_max:.3g}",
+            ),
+        ]
+        width = max(len(k) for k, _ in rows)
+        return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+
+
+class MetricsAccumulator:
+    """Running sums for :class:`Metrics`; add one step at a time."""
+
+    def __init__(self, late_start: float = LATE_START) -> None:
+        self.late_start = late_start
+        self.n = 0
+        self.n_late = 0
+        self.n_contact = 0
+        self.sf = self.sx = self.sf_late = self.sx_late = 0.0
+        self.mf = self.mx = self.mf_late = self.mx_late = 0.0
+        self.tau_peak = 0.0
+        self.t_end = 0.0
+        self.final = (0.0, 0.0, 0.0)
+
+    def add(
+        self,
+        t: float,
+        force_err: float,
+        x2_err: float,
+        contact: bool,
+        tau_abs: float,
+        beta_hat: float,
+        w_norm: float,
+        zeta_max: float,
+    ) -> None:
+        """One step at time t [s]: errors [N], [m], max |tau_i| [N m], adaptive state."""
+        self.n += 1
+        self.t_end = t
+        af, ax = abs(force_err), abs(x2_err)
+        self.sf += force_err * force_err
+        self.sx += x2_err * x2_err
+        self.mf = max(self.mf, af)
+        self.mx = max(self.mx, ax)
+        if t >= self.late_start - 1e-12:
+            self.n_late += 1
+            self.sf_late += force_err * force_err
+            self.sx_late += x2_err * x2_err
+            self.mf_late = max(self.mf_late, af)
+            self.mx_late = max(self.mx_late, ax)
+        self.n_contact += bool(contact)
+        self.tau_peak = max(self.tau_peak, tau_abs)
+        self.final = (beta_hat, w_norm, zeta_max)
+
+    def result(self, status: str, reason: str) -> Metrics:
+        def rms(s: float, n: int) -> float:
+            return math.sqrt(s / n) if n else math.nan
+
+        late = self.n_late > 0
+        return Metrics(
+            status=status,
+            reason=reason,
+            steps=self.n,
+            t_end=self.t_end,
+            force_rms=rms(self.sf, self.n),
+            force_max=self.mf if self.n else math.nan,
+            force_rms_late=rms(self.sf_late, self.n_late),
+            force_max_late=self.mf_late if late else math.nan,
+            x2_rms=rms(self.sx, self.n),
+            x2_max=self.mx if self.n else math.nan,
+            x2_rms_late=rms(self.sx_late, self.n_late),
+            x2_max_late=self.mx_late if late else math.nan,
+            contact_fraction=self.n_contact / self.n if self.n else 0.0,
+            tau_peak=self.tau_peak,
+            beta_hat=self.final[0],
+            w_norm=self.final[1],
+            zeta_max=self.final[2],
+        )

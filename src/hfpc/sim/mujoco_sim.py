@@ -1,0 +1,133 @@
+"""The controller inside MuJoCo's control callback.
+
+``mujoco.set_mjcb_control`` is process-global and runs inside every
+``mj_forward`` and ``mj_step1`` as well as ``mj_step`` (four times a step
+with RK4). The callback here only computes the torque from the current
+(q, dq) and the adaptive state as it stands; the adaptive state is advanced
+by :meth:`MujocoSim.step`, once per physics step, with the command computed
+at the start of that step. Extra ``mj_forward`` calls (a viewer, a user)
+therefore change nothing.
+
+Measurement delay: the touch sensor is an acceleration-stage sensor, so
+during step k it still holds what step k-1 computed. The controller is given
+the force read right after step k-1, i.e. the contact force at the state of
+step k-1: one physics step (1 ms) old. Positions and velocities are current.
+The same cached value is used by every callback call of a step, so extra
+``mj_forward`` calls cannot make the reading fresher.
+
+T_d enters through ``qfrc_applied`` (as -T_d, the paper's (1) has it on the
+left), friction as joint damping: neither is known to the controller.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import mujoco
+import numpy as np
+
+from hfpc.control.law import Command, HybridForcePositionController, Observation
+from hfpc.plant.model import Plant, no_control_callback
+from hfpc.sim.step import StepRecord
+from hfpc.sim.unknowns import Disturbance, ForceSensor
+
+_WATCHED = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+)
+
+
+class MujocoSim:
+    """MuJoCo plant + controller. Use :meth:`running` around the steps."""
+
+    def __init__(
+        self,
+        plant: Plant,
+        controller: HybridForcePositionController,
+        q0: np.ndarray,
+        disturbance: Disturbance,
+        sensor: ForceSensor,
+    ) -> None:
+        self.plant = plant
+        self.model = plant.model
+        self.data = mujoco.MjData(self.model)
+        self.data.qpos[:] = q0
+        self.data.qvel[:] = 0.0
+        with no_control_callback():
+            mujoco.mj_forward(self.model, self.data)
+        self.controller = controller
+        self.disturbance = disturbance
+        self.sensor = sensor
+        self.model_xml = plant.xml
+        self.dt = float(self.model.opt.timestep)
+        self._adr = plant.touch_adr
+        self._site = plant.tip_site
+        self._force_prev = float(self.data.sensordata[self._adr])  # the state at t0
+        self._measured = self._force_prev
+        self._pending: Command | None = None
+        self._installed = False
+
+    def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        obs = Observation(t=d.time, q=d.qpos, dq=d.qvel, force=np.array([self._measured]))
+        cmd = self.controller.command(obs)
+        d.ctrl[:] = cmd.tau
+        td = self.disturbance(d.time)
+        d.qfrc_applied[0] = -td[0]
+        d.qfrc_applied[1] = -td[1]
+        if self._pending is None:
+            self._pending = cmd
+
+    @contextmanager
+    def running(self) -> Iterator[MujocoSim]:
+        """Install the control callback; restore the previous one afterwards, on error too."""
+        previous = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(self._callback)
+        self._installed = True
+        try:
+            yield self
+        finally:
+            mujoco.set_mjcb_control(previous)
+            self._installed = False
+
+    def step(self) -> StepRecord:
+        if not self._installed:
+            raise RuntimeError("MujocoSim.step() must run inside `with sim.running():`")
+        d = self.data
+        t = float(d.time)
+        q = d.qpos.copy()
+        dq = d.qvel.copy()
+        self._measured = self._force_prev + self.sensor.error()
+        measured = self._measured
+        self._pending = None
+        mujoco.mj_step(self.model, d)
+        cmd = self._pending
+        if cmd is None:  # pragma: no cover - mj_step always runs the callback
+            raise RuntimeError("the control callback did not run during mj_step")
+        self.controller.advance(cmd, self.dt)
+        # after mj_step, kinematics and sensors are those of the pre-step state
+        force = float(d.sensordata[self._adr])
+        self._force_prev = force
+        x = d.site_xpos[self._site][[0, 2]].copy()
+        return StepRecord(
+            t=t,
+            q=q,
+            dq=dq,
+            x=x,
+            force=force,
+            measured=measured,
+            contact=bool(d.ncon > 0 and force > 0.0),
+            cmd=cmd,
+            tau=np.array(d.ctrl),
+        )
+
+    def warnings(self) -> list[str]:
+        out = []
+        for w in _WATCHED:
+            info = self.data.warning[int(w)]
+            if info.number > 0:
+                out.append(f"MuJoCo warning {w.name} (x{info.number}, info {info.lastinfo})")
+        return out

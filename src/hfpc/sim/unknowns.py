@@ -1,0 +1,33 @@
+"""What acts on the plant but is unknown to the controller: T_d and sensor errors."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """T_d(t) = amplitude [cos(w t), sin(w t)] [N m], w = freq [rad/s] (the paper: 80, 2)."""
+
+    amplitude: float = 80.0
+    freq: float = 2.0
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        return (self.amplitude * math.cos(self.freq * t), self.amplitude * math.sin(self.freq * t))
+
+
+class ForceSensor:
+    """Additive Gaussian noise (std [N], drawn once per physics step from a seeded
+    stream separate from the RBF centres' one) and a constant bias [N]."""
+
+    def __init__(self, noise: float, bias: float, seed: int) -> None:
+        self.noise = noise
+        self.bias = bias
+        self._rng = np.random.default_rng([seed, 0x5E45])
+
+    def error(self) -> float:
+        """This step's sensor error [N]."""
+        return self.bias + (float(self._rng.normal(0.0, self.noise)) if self.noise > 0 else 0.0)

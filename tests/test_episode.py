@@ -1,0 +1,157 @@
+"""Episodes end to end on both plants: convergence, agreement, and the callback's guard."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from hfpc.scenario import Scenario
+from hfpc.sim.episode import EpisodeResult, run_episode
+from hfpc.sim.factory import make_sim
+from hfpc.sim.mujoco_sim import MujocoSim
+
+EXACT = dict(disturbance=0.0, friction1=0.0, friction2=0.0)  # exact model, nothing unknown
+
+
+@pytest.fixture(scope="module")
+def paper_runs() -> dict[str, EpisodeResult]:
+    """The paper scenario, 15 s, literally, on both plants."""
+    return {p: run_episode(Scenario(plant=p)) for p in ("ideal", "mujoco")}
+
+
+@pytest.mark.parametrize("plant", ["ideal", "mujoco"])
+def test_exact_model_drives_errors_to_zero(plant: str) -> None:
+    """Measured here: late force RMS 1.1e-4 N (ideal), 7.3e-3 N (MuJoCo, one-step sensor
+    delay); late x2 RMS 8.5e-9 m and 2.1e-7 m. Asserted with ~10x margin."""
+    m = run_episode(Scenario(plant=plant, duration=4.0, **EXACT)).metrics
+    assert m.status == "completed" and m.contact_fraction > 0.999  # all but t = 0 (zero force)
+    assert m.force_rms_late < (1e-3 if plant == "ideal" else 0.08)
+    assert m.x2_rms_late < (1e-7 if plant == "ideal" else 3e-6)
+
+
+def test_lyapunov_candidate_does_not_increase() -> None:
+    """(33) with W* = 0, phi* = 0 is the true candidate when nothing is unknown (ideal plant).
+
+    Measured: largest one-step increase 2.3e-7 J against L(0) = 3.55 J, from the
+    discontinuous robust term in discrete time; L falls to 0.3 % of L(0) in 5 s.
+    """
+    s = run_episode(Scenario(plant="ideal", duration=5.0, **EXACT)).series
+    lyap = s["lyapunov"]
+    assert np.max(np.diff(lyap)) < 1e-5 * lyap[0]
+    assert lyap[-1] < 0.01 * lyap[0]
+
+
+def test_paper_scenario_plants_agree(paper_runs: dict[str, EpisodeResult]) -> None:
+    """MuJoCo (semi-implicit Euler, 1 ms sensor delay) and the ideal plant (RK4, no delay)
+    differ at O(dt): measured 0.1 % on the force RMS and 0.2 % on the x2 RMS; allowed 2 % and 5 %."""
+    a, b = paper_runs["ideal"].metrics, paper_runs["mujoco"].metrics
+    assert a.status == b.status == "completed"
+    assert b.force_rms == pytest.approx(a.force_rms, rel=0.02)
+    assert b.force_rms_late == pytest.approx(a.force_rms_late, rel=0.02)
+    assert b.x2_rms == pytest.approx(a.x2_rms, rel=0.05)
+    assert b.contact_fraction == pytest.approx(a.contact_fraction, abs=0.02)
+    fa, fb = paper_runs["ideal"].series["force"], paper_runs["mujoco"].series["force"]
+    assert np.sqrt(np.mean((fa - fb) ** 2)) < 0.05 * np.sqrt(np.mean(fa**2))
+
+
+def test_paper_scenario_literal_result(paper_runs: dict[str, EpisodeResult]) -> None:
+    """The literal settings do not make the force error converge to zero (a result, not a bug):
+    the 80 N m disturbance is left to K_d and a bound that grows about 3.6 N m/s; the tip leaves
+    the wall for part of every disturbance period, and the RBF network is inert (zeta ~ 1e-130)."""
+    m = paper_runs["mujoco"].metrics
+    assert m.force_rms_late > 5.0
+    assert m.contact_fraction < 0.95
+    assert m.zeta_max < 1e-100 and m.w_norm < 1e-9
+    assert m.beta_hat > 10.0
+
+
+def _mujoco_sim(**kw: object) -> MujocoSim:
+    sim = make_sim(Scenario(duration=0.3, **kw))  # type: ignore[arg-type]
+    assert isinstance(sim, MujocoSim)
+    return sim
+
+
+def _trace(sim: MujocoSim, steps: int, extra_forward: bool) -> tuple[np.ndarray, int]:
+    calls = 0
+    advance = sim.controller.advance
+
+    def counted(cmd, dt):  # type: ignore[no-untyped-def]
+        nonlocal calls
+        calls += 1
+        advance(cmd, dt)
+
+    sim.controller.advance = counted  # type: ignore[method-assign]
+    rows = []
+    with sim.running():
+        for _ in range(steps):
+            if extra_forward:
+                mujoco.mj_forward(sim.model, sim.data)
+            rec = sim.step()
+            rows.append(np.r_[rec.q, rec.dq, rec.tau, sim.controller.phi, sim.controller.W.ravel()])
+    return np.array(rows), calls
+
+
+def test_adaptation_advances_once_per_step_despite_extra_forward() -> None:
+    base, n_base = _trace(_mujoco_sim(), 300, extra_forward=False)
+    extra, n_extra = _trace(_mujoco_sim(), 300, extra_forward=True)
+    assert n_base == n_extra == 300
+    np.testing.assert_allclose(extra, base, rtol=0, atol=1e-9)
+
+
+def test_adaptation_advances_once_per_step_with_rk4() -> None:
+    sim = _mujoco_sim(integrator="RK4")
+    commands = 0
+    command = sim.controller.command
+
+    def counted(obs):  # type: ignore[no-untyped-def]
+        nonlocal commands
+        commands += 1
+        return command(obs)
+
+    sim.controller.command = counted  # type: ignore[method-assign]
+    phi_rates = []
+    advance = sim.controller.advance
+
+    def recorded(cmd, dt):  # type: ignore[no-untyped-def]
+        phi_rates.append(np.array(cmd.dphi) * dt)
+        advance(cmd, dt)
+
+    sim.controller.advance = recorded  # type: ignore[method-assign]
+    with sim.running():
+        for _ in range(100):
+            sim.step()
+    assert commands == 400  # the callback ran four times a step
+    assert len(phi_rates) == 100  # the adaptive state moved once a step
+    np.testing.assert_allclose(sim.controller.phi, np.sum(phi_rates, axis=0), rtol=1e-12)
+
+
+def test_previous_callback_restored_on_error() -> None:
+    def other(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        pass
+
+    mujoco.set_mjcb_control(other)
+    try:
+        sim = _mujoco_sim()
+
+        def boom(obs):  # type: ignore[no-untyped-def]
+            raise RuntimeError("controller failed")
+
+        sim.controller.command = boom  # type: ignore[method-assign]
+        with pytest.raises(RuntimeError, match="controller failed"):
+            with sim.running():
+                sim.step()
+        assert mujoco.get_mjcb_control() is other
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+def test_force_reading_is_one_step_old() -> None:
+    """The controller at step k sees the touch sensor value of step k-1."""
+    sim = _mujoco_sim(x2_start=0.0)
+    with sim.running():
+        recs = [sim.step() for _ in range(50)]
+    forces = [r.force for r in recs]
+    measured = [r.measured for r in recs]
+    assert max(forces) > 1.0
+    np.testing.assert_array_equal(measured[1:], forces[:-1])

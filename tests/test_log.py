@@ -1,0 +1,374 @@
+"""Episode log: round trip, validity, frames, metadata, refusals, crashes, kills."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.records import Footer
+
+from hfpc.errors import ConfigError, HfpcError
+from hfpc.log import (
+    TOPICS,
+    ArmGeometry,
+    EpisodeLog,
+    StepSample,
+    iter_decoded,
+    iter_records,
+    part_path,
+    read_attachments,
+    read_events,
+    read_metadata,
+    read_states,
+    topic_schemas,
+)
+from hfpc.log.frames import joint_quaternion
+from hfpc.log.scene import FORCE_ARROW_SCALE
+from hfpc.log.state_schema import STATE_FIELDS
+
+GEOM = ArmGeometry()
+L1, L2 = GEOM.lengths
+N_STEPS = 400
+DT = 1e-3
+LAYOUT = Path(__file__).resolve().parents[1] / "layouts" / "hfpc.json"
+META = {
+    "scenario": {"kappa_N_per_m": "10000.0", "x1e_m": "0.61"},
+    "run": {"seed": "7", "command": "pytest"},
+}
+ATTACH = {"model.xml": b"<mujoco model='arm'>\n  <worldbody/>\n</mujoco>\n"}
+
+
+def fk(q: np.ndarray) -> np.ndarray:
+    """Tip (x1, x2) [m] of the paper's arm at joint angles q [rad]."""
+    return np.array(
+        [L1 * np.cos(q[0]) + L2 * np.cos(q[0] + q[1]), L1 * np.sin(q[0]) + L2 * np.sin(q[0] + q[1])]
+    )
+
+
+def synthetic_samples(n: int = N_STEPS, seed: int = 0) -> list[StepSample]:
+    """n steps of a made-up episode: smooth q, tip x from q, random other fields."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        t = k * DT
+        q = np.array([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)])
+        contact = not (100 <= k < 150 or 300 <= k < 320)
+        out.append(
+            StepSample(
+                t=t, q=q, qd=rng.standard_normal(2), x=fk(q), x_des=rng.standard_normal(2),
+                force=float(20.0 + rng.standard_normal()) if contact else 0.0,
+                force_des=20.0 * (1.0 - 0.5 * np.sin(t)), tau=rng.standard_normal(2) * 50,
+                r=rng.standard_normal(2), beta_hat=float(rng.random()),
+                w_norm=float(rng.random()), zeta_max=float(rng.random() * 1e-300),
+                contact=contact,
+            )
+        )  # fmt: skip
+    return out
+
+
+def write_episode(path: Path, samples: list[StepSample], **kw: object) -> Path:
+    with EpisodeLog(path, GEOM, metadata=META, attachments=ATTACH, **kw) as log:  # type: ignore[arg-type]
+        for s in samples:
+            log.log_step(s)
+        log.event(samples[-1].t, "warning", "a warning from the runner")
+        return log.close("ok", "reached t_end")
+
+
+@pytest.fixture(scope="module")
+def samples() -> list[StepSample]:
+    return synthetic_samples()
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory: pytest.TempPathFactory, samples: list[StepSample]) -> Path:
+    return write_episode(tmp_path_factory.mktemp("log") / "ep.mcap", samples)
+
+
+def test_round_trip_is_exact(episode: Path, samples: list[StepSample]) -> None:
+    st = read_states(episode)
+    assert len(st["t"]) == len(samples)
+    for name, kind, _unit in STATE_FIELDS:
+        if name == "force_error":
+            continue
+        expected = np.array([getattr(s, name) for s in samples])
+        assert np.array_equal(st[name], expected), name  # float64 exact
+        assert st[name].shape == ((len(samples), 2) if kind == "2d" else (len(samples),))
+    assert np.array_equal(st["force_error"], st["force"] - st["force_des"])
+    assert np.array_equal(st["log_time"], [round(s.t * 1e9) for s in samples])
+
+
+def test_file_validates_with_crcs(episode: Path) -> None:
+    records = list(iter_records(episode))  # StreamReader, chunk + data-section CRCs
+    assert isinstance(records[-1], Footer)
+    with open(episode, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        assert sum(1 for _ in reader.iter_messages()) > N_STEPS
+
+
+def test_pymcap_cli_doctor(episode: Path) -> None:
+    exe = shutil.which("pymcap-cli") or str(Path(sys.executable).parent / "pymcap-cli")
+    if not Path(exe).exists():
+        pytest.skip("pymcap-cli is not installed beside this Python")
+    res = subprocess.run([exe, "doctor", str(episode)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "passed" in res.stdout
+
+
+def test_topics_and_schemas(episode: Path) -> None:
+    assert topic_schemas(episode) == {
+        "/hfpc/state": "hfpc.State",
+        "/tf": "foxglove.FrameTransforms",
+        "/scene": "foxglove.SceneUpdate",
+        "/events": "foxglove.Log",
+    }
+    assert set(TOPICS) == set(topic_schemas(episode))
+
+
+def _layout_topics(layout: dict[str, Any]) -> set[str]:
+    topics = set()
+    for panel_id, cfg in layout["configById"].items():
+        for p in cfg.get("paths", []):
+            topic, _, field = p["value"].partition(".")
+            topics.add(topic)
+            assert field.split("[")[0] in {n for n, _k, _u in STATE_FIELDS}, (panel_id, p)
+        topics.update(cfg.get("topics", {}))
+        if "topicToRender" in cfg:
+            topics.add(cfg["topicToRender"])
+    return topics
+
+
+def _layout_ids(node: object) -> set[str]:
+    if isinstance(node, str):
+        return {node}
+    assert isinstance(node, dict) and node["direction"] in ("row", "column")
+    return _layout_ids(node["first"]) | _layout_ids(node["second"])
+
+
+def test_layout_shape_and_topics_exist(episode: Path) -> None:
+    layout = json.loads(LAYOUT.read_text())
+    assert {"configById", "globalVariables", "userNodes", "layout"} <= set(layout)
+    assert _layout_ids(layout["layout"]) == set(layout["configById"])
+    kinds = {pid.split("!")[0] for pid in layout["configById"]}
+    assert kinds == {"Plot", "3D", "RosOut"}
+    assert layout["configById"]["3D!hfpcarm"]["followTf"] == "world"
+    topics = _layout_topics(layout)
+    assert {"/hfpc/state", "/scene", "/events"} <= topics
+    assert topics <= set(topic_schemas(episode))
+
+
+def _rotate(q: tuple[float, float, float, float], v: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def test_joint_quaternion_lifts_the_arm() -> None:
+    for angle in (0.0, 0.3, 1.2, -2.0):
+        v = _rotate(joint_quaternion(angle), np.array([1.0, 0.0, 0.0]))
+        assert np.allclose(v, [np.cos(angle), 0.0, np.sin(angle)], atol=1e-15)
+
+
+def test_tf_reproduces_tip_position(episode: Path, samples: list[StepSample]) -> None:
+    by_time = {round(s.t * 1e9): s for s in samples}
+    n = 0
+    for _ch, message, m in iter_decoded(episode, ["/tf"]):
+        chain = [(tf.parent_frame_id, tf.child_frame_id) for tf in m.transforms]
+        assert chain == [("world", "link1"), ("link1", "link2"), ("link2", "tip")]
+        pos, rot = np.zeros(3), (0.0, 0.0, 0.0, 1.0)
+        for tf in m.transforms:
+            assert tf.timestamp.seconds * 10**9 + tf.timestamp.nanos == message.log_time
+            tr = np.array([tf.translation.x, tf.translation.y, tf.translation.z])
+            pos = pos + _rotate(rot, tr)
+            r = tf.rotation
+            rot = _qmul(rot, (r.x, r.y, r.z, r.w))
+        s = by_time[message.log_time]
+        assert abs(pos[0] - s.x[0]) < 1e-9 and abs(pos[2] - s.x[1]) < 1e-9 and abs(pos[1]) < 1e-12
+        n += 1
+    assert n == N_STEPS // 20  # 50 Hz over 0.4 s
+
+
+def _qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def test_scene_entities_and_force_arrow(episode: Path, samples: list[StepSample]) -> None:
+    by_time = {round(s.t * 1e9): s for s in samples}
+    updates = list(iter_decoded(episode, ["/scene"]))
+    assert len(updates) == N_STEPS // 20
+    for _ch, message, m in updates:
+        ents = {e.id: e for e in m.entities}
+        assert set(ents) == {"link1", "link2", "tip", "wall", "reference", "contact_force"}
+        assert ents["link1"].frame_id == "link1" and ents["wall"].frame_id == "world"
+        s = by_time[message.log_time]
+        arrows = ents["contact_force"].arrows
+        if s.force > 0:
+            (a,) = arrows
+            assert a.shaft_length + a.head_length == pytest.approx(FORCE_ARROW_SCALE * s.force)
+            assert (a.pose.position.x, a.pose.position.z) == (s.x[0], s.x[1])
+        else:
+            assert len(arrows) == 0
+
+
+def test_events_contact_warning_and_end(episode: Path) -> None:
+    ev = read_events(episode)
+    contact = [(e.t, e.message.split(" at")[0]) for e in ev if e.message.startswith("contact")]
+    assert contact == [
+        (0.0, "contact made"), (0.1, "contact lost"), (0.15, "contact made"),
+        (0.3, "contact lost"), (0.32, "contact made"),
+    ]  # fmt: skip
+    assert any(e.level == "warning" and "from the runner" in e.message for e in ev)
+    assert (ev[-1].level, ev[-1].message) == ("info", "episode end: status=ok: reached t_end")
+
+
+def test_metadata_and_attachments_round_trip(episode: Path) -> None:
+    meta = read_metadata(episode)
+    for name, record in META.items():
+        assert meta[name] == record
+    assert meta["result"]["status"] == "ok" and meta["result"]["steps"] == str(N_STEPS)
+    assert read_attachments(episode) == ATTACH
+
+
+def test_existing_path_is_refused_and_left_alone(tmp_path: Path) -> None:
+    path = tmp_path / "ep.mcap"
+    path.write_bytes(b"precious")
+    with pytest.raises(ConfigError, match="overwrite=True.*ep.mcap"):
+        EpisodeLog(path, GEOM, metadata={}, attachments={})
+    assert path.read_bytes() == b"precious"
+    assert sorted(tmp_path.iterdir()) == [path]
+    write_episode(path, synthetic_samples(30), overwrite=True)
+    assert len(read_states(path)["t"]) == 30
+
+
+def test_exception_in_with_block_leaves_closed_log(tmp_path: Path) -> None:
+    path = tmp_path / "crash.mcap"
+    with pytest.raises(RuntimeError, match="boom"):
+        with EpisodeLog(path, GEOM, metadata=META, attachments={}):
+            raise RuntimeError("boom: simulation diverged\nsecond line")
+    assert path.exists() and not part_path(path).exists()
+    assert isinstance(list(iter_records(path))[-1], Footer)
+    last = read_events(path)[-1]
+    assert last.level == "error"
+    assert last.message == "episode end: status=error: RuntimeError: boom: simulation diverged"
+    assert read_metadata(path)["result"]["status"] == "error"
+
+
+def test_bad_arguments_name_the_parameter(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="tf_rate_hz must be a finite number > 0"):
+        EpisodeLog(tmp_path / "a.mcap", GEOM, metadata={}, attachments={}, tf_rate_hz=0.0)
+    with pytest.raises(ConfigError, match="metadata names"):
+        EpisodeLog(tmp_path / "a.mcap", GEOM, metadata={"result": {}}, attachments={})
+    assert list(tmp_path.iterdir()) == []
+    s = synthetic_samples(2)
+    with EpisodeLog(tmp_path / "b.mcap", GEOM, metadata={}, attachments={}) as log:
+        with pytest.raises(ConfigError, match="level must be one of 'info', 'warning', 'error'"):
+            log.event(0.0, "debug", "x")
+        bad = StepSample(**{**s[0].__dict__, "tau": np.zeros(3)})
+        with pytest.raises(ConfigError, match=r"StepSample.tau must have shape \(2,\)"):
+            log.log_step(bad)
+        log.close("ok", "done")
+    with pytest.raises(HfpcError, match="after close"):
+        log.log_step(s[1])
+
+
+def test_parallel_episodes_do_not_mix(tmp_path: Path) -> None:
+    a, b = synthetic_samples(200, seed=1), synthetic_samples(300, seed=2)
+
+    def run(path: Path, ss: list[StepSample]) -> None:
+        write_episode(path, ss)
+
+    threads = [
+        threading.Thread(target=run, args=(tmp_path / "a.mcap", a)),
+        threading.Thread(target=run, args=(tmp_path / "b.mcap", b)),
+    ]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert np.array_equal(read_states(tmp_path / "a.mcap")["qd"], [s.qd for s in a])
+    assert np.array_equal(read_states(tmp_path / "b.mcap")["qd"], [s.qd for s in b])
+
+
+_FOREVER = """
+import sys, numpy as np
+from pathlib import Path
+from hfpc.log import ArmGeometry, EpisodeLog, StepSample
+log = EpisodeLog(Path(sys.argv[1]), ArmGeometry(), metadata={"run": {"seed": "1"}},
+                 attachments={"model.xml": b"<mujoco/>"})
+z = np.zeros(2)
+k = 0
+print("ready", flush=True)
+while True:
+    t = k * 1e-3
+    log.log_step(StepSample(t, np.array([t, -t]), z, z, z, 20.0, 20.0, z, z, 0.0, 0.0, 0.0, True))
+    k += 1
+    if k % 500 == 0:
+        print(k, flush=True)
+"""
+
+
+def test_sigkill_leaves_readable_prefix(tmp_path: Path) -> None:
+    path = tmp_path / "killed.mcap"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _FOREVER, str(path)], stdout=subprocess.PIPE, text=True, env=env
+    )
+    progress: list[tuple[float, int]] = []
+    assert proc.stdout is not None
+    assert proc.stdout.readline().strip() == "ready"
+
+    def reader() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            progress.append((time.monotonic(), int(line)))
+
+    th = threading.Thread(target=reader, daemon=True)
+    th.start()
+    time.sleep(1.0)
+    killed_at = time.monotonic()
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    th.join(timeout=5)
+    proc.stdout.close()
+    part = part_path(path)
+    assert proc.returncode == -signal.SIGKILL and part.exists() and not path.exists()
+    written_early = max((k for when, k in progress if when < killed_at - 0.3), default=0)
+    assert written_early > 1000, progress[-3:]
+    st = read_states(part, recover=True)
+    n = len(st["t"])
+    assert n >= 0.9 * written_early, (n, written_early)
+    assert np.array_equal(st["t"], np.arange(n) * 1e-3)  # a clean prefix
+    assert np.array_equal(st["q"][:, 0], st["t"])
+    assert read_metadata(part, recover=True)["run"] == {"seed": "1"}
+    assert read_attachments(part, recover=True) == {"model.xml": b"<mujoco/>"}
+    with pytest.raises(HfpcError, match="not a complete MCAP file"):
+        list(iter_records(part))
+
+
+def test_log_step_cost(tmp_path: Path) -> None:
+    ss = synthetic_samples(3000, seed=3)
+    with EpisodeLog(tmp_path / "perf.mcap", GEOM, metadata={}, attachments={}) as log:
+        t0 = time.perf_counter()
+        for s in ss:
+            log.log_step(s)
+        per_step = (time.perf_counter() - t0) / len(ss)
+        log.close("ok", "done")
+    print(f"log_step: {per_step * 1e6:.2f} us/step (state every step, /tf + /scene at 50 Hz)")
+    assert per_step < 50e-6  # loose: shared machine; measured ~4 us

@@ -1,0 +1,49 @@
+"""The paper's Figures 1-5 regenerate from a log file alone."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hfpc.log import ArmGeometry, EpisodeLog, StepSample
+from hfpc.plots import FIGURES, plot_paper_figures
+
+
+def _write_log(path: Path, n: int = 300) -> Path:
+    z = np.zeros(2)
+    with EpisodeLog(path, ArmGeometry(), metadata={}, attachments={}) as log:
+        for k in range(n):
+            t = k * 1e-3
+            q = np.array([0.2 + 0.1 * t, -1.0 + 0.2 * t])
+            log.log_step(
+                StepSample(
+                    t=t, q=q, qd=np.array([0.1, 0.2]), x=np.array([0.61, 0.5 * (1 - np.exp(-t))]),
+                    x_des=np.array([0.61, 0.5 * (1 - np.exp(-t))]), force=20.0 + np.sin(50 * t),
+                    force_des=20.0 * (1 - 0.5 * np.sin(t)), tau=z, r=z, beta_hat=0.0, w_norm=0.0,
+                    zeta_max=0.0, contact=True,
+                )
+            )  # fmt: skip
+        return log.close("ok", "done")
+
+
+def test_five_nonempty_pngs(tmp_path: Path) -> None:
+    log = _write_log(tmp_path / "ep.mcap")
+    paths = plot_paper_figures(log, tmp_path / "figs")
+    assert [p.name for p in paths] == [name for name, _t, _d in FIGURES]
+    assert [p.name for p in paths][0] == "fig1_trajectory.png"
+    assert paths[-1].name == "fig5_joint_velocity.png"
+    for p in paths:
+        data = p.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, p
+
+
+def test_titles_follow_the_paper_captions() -> None:
+    titles = [t for _n, t, _d in FIGURES]
+    assert titles == [
+        "Fig. 1. End-effector trajectory tracking",
+        "Fig. 2. Force tracking error",
+        "Fig. 3. Desired and actual force tracking",
+        "Fig. 4. Joint trajectory with proposed controller",
+        "Fig. 5. Joint velocity",
+    ]

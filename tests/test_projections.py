@@ -1,0 +1,147 @@
+"""Projections (7)-(12) and their time derivatives, for general s <= m <= n."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from hfpc.control.projections import (
+    check_full_row_rank,
+    force_projections,
+    jacobian_projections,
+    pinv_rows,
+    sigma_min,
+    sigma_min_from_gram,
+)
+from hfpc.dynamics import PointMassArm
+from hfpc.errors import ConfigError
+
+ARM2 = PointMassArm()
+ARM3 = PointMassArm(masses=(4.0, 3.0, 2.0), lengths=(0.4, 0.35, 0.3))
+
+# (arm, P, q0, dq) cases: the paper's square arm and a redundant 3-link arm.
+CASES = [
+    pytest.param(ARM2, np.array([[1e4, 0.0]]), np.array([0.3, 1.2]), np.array([0.4, -0.7]), id="paper-2link"),
+    pytest.param(ARM3, np.array([[1e4, 0.0]]), np.array([0.2, 0.9, -0.6]), np.array([0.5, -0.3, 0.8]),
+                 id="redundant-3link-s1"),
+    pytest.param(ARM3, np.array([[2.0, 1.0], [0.5, -1.0]]), np.array([-0.4, 1.1, 0.7]),
+                 np.array([-0.2, 0.6, 0.1]), id="redundant-3link-s2"),
+]
+
+
+@pytest.mark.parametrize(("arm", "P", "q0", "dq"), CASES)
+def test_identities(arm: PointMassArm, P: np.ndarray, q0: np.ndarray, dq: np.ndarray) -> None:
+    s, m = P.shape
+    n = arm.n
+    Pp, Pm = force_projections(P)
+    assert Pp.shape == (m, s) and Pm.shape == (m, m)
+    np.testing.assert_allclose(P @ Pp, np.eye(s), atol=1e-12)
+    np.testing.assert_allclose(Pp @ P + Pm, np.eye(m), atol=1e-12)
+    np.testing.assert_allclose(P @ Pm, 0.0, atol=1e-9)
+    T = arm.terms(q0, dq)
+    Hp, Hm, dHp, dHm = jacobian_projections(T.H, T.dH)
+    assert Hp.shape == (n, m) and Hm.shape == (n, n) and dHp.shape == (n, m) and dHm.shape == (n, n)
+    np.testing.assert_allclose(T.H @ Hp, np.eye(m), atol=1e-12)
+    np.testing.assert_allclose(Hp @ T.H + Hm, np.eye(n), atol=1e-12)
+    np.testing.assert_allclose(T.H @ Hm, 0.0, atol=1e-12)
+    np.testing.assert_allclose(Hm @ Hm, Hm, atol=1e-12)  # a projector
+    np.testing.assert_allclose(Hp, np.linalg.pinv(T.H), atol=1e-12)
+    if n == m:
+        np.testing.assert_allclose(Hm, 0.0, atol=1e-12)
+
+
+def test_paper_force_projections() -> None:
+    Pp, Pm = force_projections(np.array([[1e4, 0.0]]))
+    np.testing.assert_allclose(Pp, [[1e-4], [0.0]], atol=1e-18)
+    np.testing.assert_allclose(Pm, np.diag([0.0, 1.0]), atol=1e-15)
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.05])
+@pytest.mark.parametrize(("arm", "P", "q0", "dq"), CASES)
+def test_derivatives_match_central_differences(
+    arm: PointMassArm, P: np.ndarray, q0: np.ndarray, dq: np.ndarray, mu: float
+) -> None:
+    """Along q(t) = q0 + t dq, d(H+)/dt and d(H-)/dt equal central differences.
+
+    eps = 1e-6 s: the truncation error eps^2 |d^3 H+| / 6 is ~1e-12 and the
+    round-off |H+| 1e-16 / eps ~1e-10, both far below the 1e-7 tolerance.
+    """
+    eps = 1e-6
+    T = arm.terms(q0, dq)
+    _, _, dHp, dHm = jacobian_projections(T.H, T.dH, mu)
+
+    def proj(t: float) -> tuple[np.ndarray, np.ndarray]:
+        Tt = arm.terms(q0 + t * dq, dq)
+        Hp, Hm, _, _ = jacobian_projections(Tt.H, Tt.dH, mu)
+        return Hp, Hm
+
+    (Hp_p, Hm_p), (Hp_m, Hm_m) = proj(eps), proj(-eps)
+    scale = 1.0 + np.abs(dHp).max()
+    np.testing.assert_allclose(dHp, (Hp_p - Hp_m) / (2 * eps), atol=1e-7 * scale)
+    np.testing.assert_allclose(dHm, (Hm_p - Hm_m) / (2 * eps), atol=1e-7 * scale)
+
+
+def test_damped_variant() -> None:
+    T = ARM2.terms(np.array([0.3, 1e-4]), np.zeros(2))  # nearly stretched: near-singular
+    exact = jacobian_projections(T.H, T.dH, 0.0)
+    np.testing.assert_allclose(pinv_rows(T.H), exact.H_pinv, rtol=1e-9)
+    damped = jacobian_projections(T.H, T.dH, 0.05)
+    np.testing.assert_allclose(pinv_rows(T.H, 0.05), damped.H_pinv, rtol=1e-12)
+    assert np.linalg.norm(damped.H_pinv) < 0.01 * np.linalg.norm(exact.H_pinv)
+    # With mu the damped inverse is T.H^T (T.H T.H^T + mu^2 I)^-1 by construction.
+    A = T.H @ T.H.T + 0.05**2 * np.eye(2)
+    np.testing.assert_allclose(damped.H_pinv, T.H.T @ np.linalg.inv(A), rtol=1e-12)
+
+
+def test_sigma_min() -> None:
+    T = ARM3.terms(np.array([0.2, 0.9, -0.6]), np.zeros(3))
+    s = np.linalg.svd(T.H, compute_uv=False)[-1]
+    assert sigma_min(T.H) == pytest.approx(s, rel=1e-12)
+    assert sigma_min_from_gram(T.H @ T.H.T) == pytest.approx(s, rel=1e-9)
+    stretched = ARM2.terms(np.array([0.4, 0.0]), np.zeros(2)).H  # q2 = 0: singular
+    assert sigma_min(stretched) < 1e-12
+    assert sigma_min_from_gram(stretched @ stretched.T) < 1e-7
+
+
+@pytest.mark.parametrize(
+    "P", [np.zeros((1, 2)), np.array([[1.0, 2.0], [2.0, 4.0]]), np.ones((3, 2)), np.ones(2),
+          np.array([[np.nan, 1.0]])]
+)
+def test_bad_force_matrix(P: np.ndarray) -> None:
+    with pytest.raises(ConfigError, match="^P "):
+        check_full_row_rank("P", P, cols=2)
+
+
+def test_wrong_column_count() -> None:
+    with pytest.raises(ConfigError, match=r"P must have shape \(r, 3\)"):
+        check_full_row_rank("P", np.eye(2), cols=3)
+
+
+@st.composite
+def full_row_rank(draw: st.DrawFn, max_cols: int = 6) -> np.ndarray:
+    cols = draw(st.integers(1, max_cols))
+    rows = draw(st.integers(1, cols))
+    a = draw(arrays(np.float64, (rows, cols), elements=st.floats(-10, 10, width=64)))
+    return a
+
+
+def _well_conditioned(a: np.ndarray) -> bool:
+    s = np.linalg.svd(a, compute_uv=False)
+    return bool(s[-1] > 1e-3 * max(1.0, s[0]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(H=full_row_rank(), P=full_row_rank())
+def test_identities_property(H: np.ndarray, P: np.ndarray) -> None:
+    assume(_well_conditioned(H) and _well_conditioned(P))
+    s, m = P.shape
+    m_h, n = H.shape
+    Pp, Pm = force_projections(P)
+    np.testing.assert_allclose(P @ Pp, np.eye(s), atol=1e-8)
+    np.testing.assert_allclose(Pp @ P + Pm, np.eye(m), atol=1e-8)
+    Hp, Hm, _, _ = jacobian_projections(H, np.zeros_like(H))
+    np.testing.assert_allclose(H @ Hp, np.eye(m_h), atol=1e-8)
+    np.testing.assert_allclose(Hp @ H + Hm, np.eye(n), atol=1e-8)
