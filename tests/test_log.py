@@ -281,7 +281,9 @@ def test_bad_arguments_name_the_parameter(tmp_path: Path) -> None:
         with pytest.raises(ConfigError, match="level must be one of 'info', 'warning', 'error'"):
             log.event(0.0, "debug", "x")
         bad = StepSample(**{**s[0].__dict__, "tau": np.zeros(3)})
-        with pytest.raises(ConfigError, match=r"StepSample.tau must have shape \(2,\)"):
+        with pytest.raises(
+            ConfigError, match=r"StepSample.tau must be a float64 ndarray of shape \(2,\), got float64 \(3,\)"
+        ):
             log.log_step(bad)
         log.close("ok", "done")
     with pytest.raises(HfpcError, match="after close"):
@@ -372,3 +374,18 @@ def test_log_step_cost(tmp_path: Path) -> None:
         log.close("ok", "done")
     print(f"log_step: {per_step * 1e6:.2f} us/step (state every step, /tf + /scene at 50 Hz)")
     assert per_step < 50e-6  # loose: shared machine; measured ~4 us
+
+
+def test_bad_sample_found_at_close_still_ends_the_log(tmp_path: Path) -> None:
+    path = tmp_path / "bad.mcap"
+    ss = synthetic_samples(10)
+    bad = StepSample(**{**ss[5].__dict__, "tau": ss[5].tau.astype(np.float32)})
+    log = EpisodeLog(path, GEOM, metadata={}, attachments={})
+    for s in [*ss[:5], bad]:
+        log.log_step(s)
+    with pytest.raises(ConfigError, match="StepSample.tau must be a float64 ndarray"):
+        log.close("completed", "reached t_end")
+    assert path.exists() and not part_path(path).exists()
+    assert len(read_states(path)["t"]) == 5
+    last = read_events(path)[-1]
+    assert last.level == "error" and "StepSample.tau must be a float64 ndarray" in last.message

@@ -21,6 +21,7 @@ from typing import Any, NoReturn
 
 from hfpc.errors import ConfigError, HfpcError
 from hfpc.scenario import CONTROLLERS, PLANTS, PRESETS, Scenario, load_toml, preset
+from hfpc.sweep_cli import add_sweep_parser
 
 FIELD_HELP: dict[str, str] = {
     "plant": f"plant: {' | '.join(PLANTS)} (default mujoco)",
@@ -55,6 +56,16 @@ FIELD_HELP: dict[str, str] = {
     "x2_final": "x2s = final (1 - exp(-t / tau)) [m] (paper 0.5)",
     "x2_tau": "x2s time constant [s] (paper 1)",
     "x2_start": "initial tip height on the wall, at rest [m] (0)",
+    "input_norm": "deviation: scale RBF input y by [1 rad/s, 1 rad/s, F_mean N, 1 rad, 1 rad, "
+    "1 rad/s, 1 rad/s]: true | false (paper false)",
+    "boundary_layer": "deviation: robust term -beta r/(|r| + eps), eps [rad/s] (paper 0)",
+    "phi_leakage": "deviation: dphi = Gamma_phi (Q|r| - leak phi), leak [1/s] (paper 0)",
+    "rc_kp_force": "raibert-craig: proportional force gain [N/N]",
+    "rc_ki_force": "raibert-craig: integral force gain [1/s]",
+    "rc_kv_force": "raibert-craig: damping along the wall normal [N s/m]",
+    "rc_integral_limit": "raibert-craig: anti-windup bound on ki * integral [N]",
+    "rc_kp_pos": "raibert-craig: x2 position gain [N/m]",
+    "rc_kd_pos": "raibert-craig: x2 velocity gain [N s/m]",
 }
 
 
@@ -109,13 +120,23 @@ def _default_name(s: Scenario) -> str:
 
 
 def _check_out_dir(out: Path) -> None:
-    import os
+    """Refuse an output folder that cannot be created or written, before anything runs.
 
-    probe = out
+    Probes with a real temporary file in the nearest existing ancestor (root ignores
+    permission bits, so os.access would say yes to a read-only file system).
+    """
+    import tempfile
+
+    probe = out.absolute()
     while not probe.exists():
         probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise ConfigError(f"--out must be a writable folder, got {str(out)!r}")
+    if not probe.is_dir():
+        raise ConfigError(f"--out must be a writable folder, got {str(out)!r} ({probe} is a file)")
+    try:
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"--out must be a writable folder, got {str(out)!r} ({exc.strerror})") from None
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -130,6 +151,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     _check_out_dir(out)
     if log_path.exists() and not args.force:
         raise ConfigError(f"log {log_path} already exists; pass --force to overwrite it")
+    from hfpc.sim.factory import make_sim
+
+    make_sim(scenario)  # the model compiles and the controller builds, before any output
     out.mkdir(parents=True, exist_ok=True)
     print(
         f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
@@ -201,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.set_defaults(func=cmd_plot)
     info = sub.add_parser("info", help="print the compiled model's summary")
     info.set_defaults(func=cmd_info)
+    add_sweep_parser(sub)
     return parser
 
 

@@ -14,11 +14,13 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
+from hfpc.control.raibert_craig import RaibertCraigParams
 from hfpc.errors import ConfigError, check_finite, check_nonnegative, check_positive
 from hfpc.plant.model import DEFAULT_MODEL, INTEGRATORS
 
 PLANTS = ("mujoco", "ideal")
-CONTROLLERS = ("paper", "model", "model+nn", "model+bound")
+_RC = RaibertCraigParams()
+CONTROLLERS = ("paper", "model", "model+nn", "model+bound", "raibert-craig")
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,14 @@ class Scenario:
     Controller: controller (one of CONTROLLERS); lam [1/s]; kd [N m s/rad];
       gamma_w, gamma_phi; n_centres, centre_range, sigma; seed (RBF centres and
       sensor noise).
+    Deviations from the paper (0 / False = literal paper): input_norm: divide the
+      RBF input y = [r, F, q, dq] by [1 rad/s, 1 rad/s, |force_mean| N, 1 rad,
+      1 rad, 1 rad/s, 1 rad/s] so every entry is O(1); boundary_layer: eps of the
+      robust term -beta r / (|r| + eps) [rad/s]; phi_leakage: sigma_phi of
+      dphi = Gamma_phi (Q |r| - sigma_phi phi) [1/s-like].
+    Raibert-Craig baseline (controller "raibert-craig", see
+      hfpc.control.raibert_craig): rc_kp_force [-], rc_ki_force [1/s],
+      rc_kv_force [N s/m], rc_integral_limit [N], rc_kp_pos [N/m], rc_kd_pos [N s/m].
     Reference: force_mean [N], force_amp (relative), force_freq [rad/s];
       x2_final [m], x2_tau [s].
     Run: plant (one of PLANTS), duration [s], dt [s], integrator (MuJoCo),
@@ -73,6 +83,17 @@ class Scenario:
     n_centres: int = 10
     centre_range: float = 2.0
     sigma: float = 0.2
+    # deviations from the paper (defaults: literal paper)
+    input_norm: bool = False
+    boundary_layer: float = 0.0
+    phi_leakage: float = 0.0
+    # Raibert-Craig baseline gains
+    rc_kp_force: float = _RC.kp_force
+    rc_ki_force: float = _RC.ki_force
+    rc_kv_force: float = _RC.kv_force
+    rc_integral_limit: float = _RC.integral_limit
+    rc_kp_pos: float = _RC.kp_pos
+    rc_kd_pos: float = _RC.kd_pos
     # reference
     force_mean: float = 20.0
     force_amp: float = 0.5
@@ -92,6 +113,8 @@ class Scenario:
                 object.__setattr__(self, f.name, check_finite(f.name, v))
             elif f.type == "int" and (isinstance(v, bool) or not isinstance(v, int)):
                 raise ConfigError(f"{f.name} must be an integer, got {v!r}")
+            elif f.type == "bool" and not isinstance(v, bool):
+                raise ConfigError(f"{f.name} must be true or false, got {v!r}")
         for name in (
             "duration",
             "dt",
@@ -117,6 +140,14 @@ class Scenario:
             "force_amp",
             "force_freq",
             "disturbance_freq",
+            "boundary_layer",
+            "phi_leakage",
+            "rc_kp_force",
+            "rc_ki_force",
+            "rc_kv_force",
+            "rc_integral_limit",
+            "rc_kp_pos",
+            "rc_kd_pos",
         ):
             check_nonnegative(name, getattr(self, name))
         if self.n_centres < 1:
@@ -137,6 +168,22 @@ class Scenario:
             )
         if not Path(self.model).is_file():
             raise ConfigError(f"model must be an existing MJCF file, got {self.model!r}")
+        self._check_reachable()
+
+    def _check_reachable(self) -> None:
+        """x2s runs monotonically from 0 to x2_final along the wall: both ends and the
+        start must be inside the two-link workspace (the paper arm: |x| <= 0.864 m)."""
+        from hfpc.dynamics import two_link_ik
+
+        for label, x2 in (("x2_start", self.x2_start), ("x2_final", self.x2_final), ("x2s(0)", 0.0)):
+            try:
+                two_link_ik((self.wall_x, x2), ARM_LENGTHS)
+            except ConfigError:
+                reach = ARM_LENGTHS[0] + ARM_LENGTHS[1]
+                raise ConfigError(
+                    f"{label} must keep the tip (wall_x = {self.wall_x:g} m, x2) within the reachable "
+                    f"workspace |x| <= {reach:g} m, got x2 = {x2:g} m"
+                ) from None
 
     @property
     def n_steps(self) -> int:
@@ -156,6 +203,9 @@ class Scenario:
         coerced = {k: coerce(known[k].type, k, v) for k, v in overrides.items()}
         return replace(self, **coerced)
 
+
+ARM_LENGTHS = (0.432, 0.432)
+"""Link lengths of the project's arm [m], for the workspace check."""
 
 MAX_DT = 0.01
 """Largest physics step accepted [s]."""
@@ -184,13 +234,36 @@ def coerce(kind: object, name: str, value: Any) -> Any:
             return int(str(value), 10)
         except ValueError:
             raise ConfigError(f"{name} must be an integer, got {value!r}") from None
+    if kind == "bool":
+        if isinstance(value, bool):
+            return value
+        text = str(value).strip().lower() if isinstance(value, (str, int)) else None
+        if text in _TRUE:
+            return True
+        if text in _FALSE:
+            return False
+        raise ConfigError(f"{name} must be true or false (also 1/0, yes/no, on/off), got {value!r}")
     if not isinstance(value, str):
         raise ConfigError(f"{name} must be a string, got {value!r}")
     return value
 
 
+_TRUE = ("true", "1", "yes", "on")
+_FALSE = ("false", "0", "no", "off")
+
+
+IMPROVED: dict[str, Any] = {
+    "input_norm": True,
+    "sigma": 20.0,
+    "boundary_layer": 0.05,
+    "gamma_phi": 200.0,
+    "kd": 1000.0,
+}
+"""The ``improved`` preset's deviations from ``paper`` (each measured on its own, see README)."""
+
 PRESETS: dict[str, Scenario] = {
     "paper": Scenario(),
+    "improved": Scenario(name="improved", **IMPROVED),
 }
 """Named scenarios. ``paper``: Section 5 literally (15 s, kappa = 1e4 N/m,
 lambda = 100, K_d = 200 I, Gamma_W = 10 I, Gamma_phi = 5 I, N = 10, sigma = 0.2,

@@ -73,8 +73,33 @@ ARRAY_FIELDS: tuple[str, ...] = ("q", "qd", "x", "x_des", "tau", "r")
 
 
 def check_sample_shapes(s: StepSample) -> None:
-    """Raise ConfigError unless every array field of ``s`` has shape (2,)."""
+    """Raise ConfigError unless every array field of ``s`` is a float64 ndarray of shape (2,)."""
     for name in ARRAY_FIELDS:
-        shape = np.shape(getattr(s, name))
-        if shape != (2,):
-            raise ConfigError(f"StepSample.{name} must have shape (2,), got {shape}")
+        a = getattr(s, name)
+        if not isinstance(a, np.ndarray) or a.shape != (2,) or a.dtype != _F8:
+            got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+            raise ConfigError(f"StepSample.{name} must be a float64 ndarray of shape (2,), got {got}")
+
+
+_F8 = np.dtype("<f8")
+
+
+def check_metadata(metadata: dict[str, dict[str, str]], reserved: tuple[str, ...]) -> None:
+    """Raise ConfigError unless metadata maps names (not in ``reserved``) to str -> str maps."""
+    for name, record in metadata.items():
+        if not isinstance(name, str) or name in reserved:
+            raise ConfigError(f"metadata names must be str other than {reserved}, got {name!r}")
+        if not isinstance(record, dict):
+            raise ConfigError(f"metadata[{name!r}] must be a dict of str to str, got {type(record).__name__}")
+        for k, v in record.items():
+            if not isinstance(k, str) or not isinstance(v, str):
+                raise ConfigError(f"metadata[{name!r}] must map str to str, got {k!r}: {type(v).__name__}")
+
+
+def check_attachments(attachments: dict[str, bytes]) -> None:
+    """Raise ConfigError unless attachments maps non-empty names to bytes."""
+    for name, data in attachments.items():
+        if not isinstance(name, str) or not name:
+            raise ConfigError(f"attachment names must be non-empty str, got {name!r}")
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise ConfigError(f"attachments[{name!r}] must be bytes, got {type(data).__name__}")

@@ -4,19 +4,23 @@ optional time series and an optional MCAP log that is closed whatever happens.""
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hfpc.dynamics import Array
+from hfpc.log.types import StepSample
 from hfpc.scenario import Scenario
 from hfpc.sim.factory import make_sim
 from hfpc.sim.metrics import Metrics, MetricsAccumulator
 from hfpc.sim.series import SeriesRecorder
 from hfpc.sim.step import StepRecord
+
+if TYPE_CHECKING:
+    from hfpc.log.writer import EpisodeLog
 
 DIVERGED_FORCE = 1.0e4
 """|F| beyond this [N] ends the episode as diverged (500 x the paper's reference)."""
@@ -114,12 +118,7 @@ def run_episode(
     except Exception as exc:  # the simulation failed: record why, keep the log
         status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     finally:
-        if log is not None:
-            final = log.close(status, reason)
-        else:
-            final = None
-        if status == "error" and sys.exc_info()[0] is not None:
-            pass
+        final: Path | None = log.close(status, reason) if log is not None else None
     metrics = acc.result(status, reason)
     return EpisodeResult(
         scenario=scenario,
@@ -147,9 +146,7 @@ class _running:
             self._ctx.__exit__(*exc)  # type: ignore[attr-defined]
 
 
-def _sample(rec: StepRecord, x_des: Array, force_des: float) -> object:
-    from hfpc.log.types import StepSample
-
+def _sample(rec: StepRecord, x_des: Array, force_des: float) -> StepSample:
     d = rec.cmd.diagnostics
     return StepSample(
         t=rec.t,
@@ -168,7 +165,7 @@ def _sample(rec: StepRecord, x_des: Array, force_des: float) -> object:
     )
 
 
-def _open_log(scenario: Scenario, model_xml: str, path: Path, overwrite: bool) -> object:
+def _open_log(scenario: Scenario, model_xml: str, path: Path, overwrite: bool) -> EpisodeLog:
     from hfpc.log.episode_log import open_episode_log
 
     return open_episode_log(scenario, model_xml, path, overwrite)

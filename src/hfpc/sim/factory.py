@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
 
 from hfpc.control.law import HybridForcePositionController
 from hfpc.control.params import HfpcParams
+from hfpc.control.raibert_craig import RaibertCraigController, RaibertCraigParams
 from hfpc.control.references import PaperReference
 from hfpc.dynamics import TwoLinkTerms, two_link_ik
 from hfpc.nominal import NominalParams, PinocchioArm
@@ -26,7 +28,18 @@ SWITCHES = {
     "model+nn": (True, True, False),
     "model+bound": (True, False, True),
 }
-"""Ablations: (use_model, use_network, use_bound). tau_e = H^T [F, 0] stays in all."""
+"""Ablations: (use_model, use_network, use_bound). tau_e = H^T [F, 0] stays in all.
+``raibert-craig`` is not an ablation: it is the classical baseline (make_controller)."""
+
+Controller = HybridForcePositionController | RaibertCraigController
+"""Anything make_controller builds: both have command / advance / reset / reference."""
+
+
+def rbf_input_scale(s: Scenario) -> np.ndarray | None:
+    """Divisors of y = [r, F, q, dq] when ``input_norm``: 1 rad/s, |F_mean| N, 1 rad, 1 rad/s."""
+    if not s.input_norm:
+        return None
+    return np.array([1.0, 1.0, max(abs(s.force_mean), 1.0), 1.0, 1.0, 1.0, 1.0])
 
 
 def plant_params(s: Scenario) -> PlantParams:
@@ -62,12 +75,29 @@ def controller_params(s: Scenario) -> HfpcParams:
         use_model=use_model,
         use_network=use_network,
         use_bound=use_bound,
+        boundary_layer=s.boundary_layer,
+        phi_leakage=s.phi_leakage,
+        input_scale=rbf_input_scale(s),
     )
 
 
-def make_controller(s: Scenario) -> HybridForcePositionController:
+def raibert_craig_params(s: Scenario) -> RaibertCraigParams:
+    return RaibertCraigParams(
+        kp_force=s.rc_kp_force,
+        ki_force=s.rc_ki_force,
+        kv_force=s.rc_kv_force,
+        integral_limit=s.rc_integral_limit,
+        kp_pos=s.rc_kp_pos,
+        kd_pos=s.rc_kd_pos,
+        stiffness=s.nominal_stiffness,
+    )
+
+
+def make_controller(s: Scenario) -> Controller:
     """The scenario's controller with its nominal Pinocchio model (mass_scale applied)."""
     nominal = PinocchioArm(NominalParams(model_path=Path(s.model), mass_scale=s.mass_scale))
+    if s.controller == "raibert-craig":
+        return RaibertCraigController(raibert_craig_params(s), nominal, reference(s))
     return HybridForcePositionController(controller_params(s), nominal, reference(s))
 
 
@@ -83,10 +113,14 @@ def link_lengths(plant: Plant) -> tuple[float, float]:
     return float(np.linalg.norm(m.body_pos[link2])), float(np.linalg.norm(m.site_pos[plant.tip_site]))
 
 
-def make_sim(s: Scenario, controller: HybridForcePositionController | None = None) -> PlantSim:
-    """The plant of ``s.plant`` with the scenario's controller (or the one given) attached."""
+def make_sim(s: Scenario, controller: Controller | None = None) -> PlantSim:
+    """The plant of ``s.plant`` with the scenario's controller (or the one given) attached.
+
+    The sims are typed for the paper's controller; the baseline has the same
+    duck-typed interface they use (command, advance, reference), hence the cast.
+    """
     plant = build_plant(plant_params(s))
-    ctrl = controller or make_controller(s)
+    ctrl = cast(HybridForcePositionController, controller or make_controller(s))
     q0 = initial_q(s, plant)
     dist = Disturbance(s.disturbance, s.disturbance_freq)
     sensor = ForceSensor(s.sensor_noise, s.sensor_bias, s.seed)

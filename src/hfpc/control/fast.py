@@ -1,0 +1,425 @@
+"""The control law (19)-(32) for the paper's case, in plain floats (a few us per step).
+
+:class:`hfpc.control.law.HybridForcePositionController` is the readable,
+general reference ("oracle"): any n >= m >= s, any P, any Dynamics. This
+module specialises it to the case the paper and the project run:
+
+- n = m = 2 joints and task coordinates, s = 1 force direction,
+  ``P = [kappa, 0]`` (kappa > 0), so ``P+ = [1/kappa, 0]^T``, ``P- = diag(0, 1)``;
+- H square and (away from singularities) invertible, undamped
+  (``damping_mu = 0``): ``H+ = H^-1``, ``H- = 0``, ``d(H+)/dt = -H^-1 dH H^-1``;
+- the nominal model is the closed-form :class:`hfpc.fastnominal.TwoLinkNominal`
+  (parameters read from the same Pinocchio model).
+
+It has the same observable behaviour (a test compares tau, diagnostics and the
+adaptive state step by step), the same :class:`HfpcParams` (switches,
+boundary layer, leakage, input scale) and the same RBF centres (built by
+:meth:`RbfNetwork.random` with the same seed, so the same Generator draws).
+
+Two entry points:
+
+- ``command(obs) -> Command`` and ``advance(cmd, dt)``: drop-in for the oracle;
+- ``compute(t, q1, q2, dq1, dq2, F) -> (tau1, tau2)``: no arrays, no
+  validation; it stores a :class:`FastStep` in ``self.last``, which
+  ``advance_last(dt)`` integrates and ``diagnostics()`` turns into a
+  :class:`Diagnostics`. A caller that evaluates the law several times per
+  physics step (MuJoCo's callback with RK4) keeps the step it wants and passes
+  it explicitly: ``advance_last(dt, step)``.
+
+No simulator is imported here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from hfpc.control.bound import K_BOUND
+from hfpc.control.law import Command, Diagnostics, Observation
+from hfpc.control.params import HfpcParams
+from hfpc.control.projections import check_full_row_rank, force_projections
+from hfpc.control.rbf import RbfNetwork
+from hfpc.control.references import PaperReference, Reference
+from hfpc.dynamics import Array
+from hfpc.errors import ConfigError, ModelError, check_positive
+from hfpc.fastnominal import TwoLinkNominal
+
+__all__ = ["FastPaperController", "FastStep", "fast_nominal", "make_fast"]
+
+UNDERFLOW_EXPONENT = 760.0
+"""If every squared distance / sigma exceeds this, every zeta_i = exp(-that) is
+exactly 0.0 in IEEE double (exp underflows below about -745.13); the margin
+covers rounding in the distance."""
+
+
+class FastStep(NamedTuple):
+    """Everything one evaluation of the law produced, in plain floats.
+
+    tau [N m]; r, dq_r [rad/s]; ddq_r [rad/s^2]; h_hat, nn_out, robust, tau_e
+    [N m] (zero when switched off); beta_hat [N m]; zeta_max; w_norm;
+    lyapunov [J]; force_error [N]; x_error, x [m]; dforce [N/s]; sigma_min
+    [m/rad]; dphi: rates of (32) (4,); zeta: activations (N,) or None when
+    they are all exactly zero (then dW = 0 too).
+    """
+
+    t: float
+    tau1: float
+    tau2: float
+    r1: float
+    r2: float
+    dq_r1: float
+    dq_r2: float
+    ddq_r1: float
+    ddq_r2: float
+    h_hat1: float
+    h_hat2: float
+    nn_out1: float
+    nn_out2: float
+    robust1: float
+    robust2: float
+    tau_e1: float
+    tau_e2: float
+    beta_hat: float
+    zeta_max: float
+    w_norm: float
+    lyapunov: float
+    force_error: float
+    x_error1: float
+    x_error2: float
+    x1: float
+    x2: float
+    dforce: float
+    sigma_min: float
+    dphi: tuple[float, float, float, float]
+    zeta: Array | None
+
+
+def fast_nominal(dynamics: object) -> TwoLinkNominal:
+    """The closed-form model of a Dynamics: itself if it is a TwoLinkNominal, else
+    read from a Pinocchio-based one (``.model``, ``.params.tip_frame``, e.g.
+    :class:`hfpc.nominal.PinocchioArm`). Raises ModelError otherwise."""
+    if isinstance(dynamics, TwoLinkNominal):
+        return dynamics
+    model = getattr(dynamics, "model", None)
+    tip = getattr(getattr(dynamics, "params", None), "tip_frame", None)
+    if model is None or not isinstance(tip, str):
+        raise ModelError(
+            f"no closed-form model for {type(dynamics).__name__}: want a TwoLinkNominal "
+            "or a Pinocchio-based Dynamics with .model and .params.tip_frame"
+        )
+    return TwoLinkNominal.from_pinocchio(model, tip)
+
+
+def make_fast(controller: object) -> FastPaperController | None:
+    """A FastPaperController equivalent to ``controller`` (a
+    HybridForcePositionController, state included), or None if its case is
+    not covered (then the caller keeps the general one)."""
+    try:
+        return FastPaperController.from_controller(controller)
+    except (ConfigError, ModelError):
+        return None
+
+
+class FastPaperController:
+    """Control law (29) with updates (31)-(32), n = m = 2, s = 1, square H.
+
+    params: as for the oracle (``damping_mu`` must be 0). nominal: the
+    closed-form model. reference: any ``t -> Reference`` (a PaperReference is
+    evaluated inline, without arrays). P: None (``[[stiffness, 0]]``) or
+    ``[[p, 0]]`` with p > 0 [N/m]. Raises ConfigError for anything else.
+    """
+
+    def __init__(
+        self,
+        params: HfpcParams,
+        nominal: TwoLinkNominal,
+        reference: Callable[[float], Reference],
+        P: ArrayLike | None = None,
+    ) -> None:
+        if params.damping_mu != 0.0:
+            raise ConfigError(f"the fast path needs damping_mu = 0 (H+ = H^-1), got {params.damping_mu!r}")
+        if params.dforce != "model":
+            raise ConfigError(f"the fast path supports dforce 'model' only, got {params.dforce!r}")
+        Pm = check_full_row_rank("P", [[params.stiffness, 0.0]] if P is None else P, cols=2)
+        if Pm.shape != (1, 2) or Pm[0, 1] != 0.0 or not Pm[0, 0] > 0.0:
+            raise ConfigError(f"the fast path needs P = [[p, 0]] with p > 0, got {Pm.tolist()}")
+        r0 = reference(0.0)
+        if (r0.m, r0.s, r0.n) != (2, 1, 2):
+            raise ConfigError(
+                f"reference must give x_s, F_s, q_s of sizes (2, 1, 2), got {(r0.m, r0.s, r0.n)}"
+            )
+        self.params = params
+        self.dynamics = nominal
+        self.reference = reference
+        self.P = Pm
+        self.n, self.m, self.s = 2, 2, 1
+        # P+ as the oracle computes it (P^T (P P^T)^-1), so both use the same float
+        self._kappa = float(Pm[0, 0])
+        self._pp = float(force_projections(Pm).P_pinv[0, 0])
+        kd = params.kd
+        if isinstance(kd, np.ndarray):
+            if kd.shape != (2, 2):
+                raise ConfigError(f"kd must be a number or a (2, 2) matrix, got shape {kd.shape}")
+            self._kd: tuple[float, float, float, float] | None = (
+                float(kd[0, 0]), float(kd[0, 1]), float(kd[1, 0]), float(kd[1, 1]))
+            self._kd_scalar = 0.0
+        else:
+            self._kd, self._kd_scalar = None, float(kd)
+        scale = params.input_scale
+        if scale is not None and scale.shape != (7,):
+            raise ConfigError(f"input_scale must be None or 7 numbers (3n+s), got {scale.size}")
+        # same centres as the oracle: same seed, same draw order
+        self.network = RbfNetwork.random(
+            params.n_centres, 7, params.centre_range, params.sigma,
+            np.random.default_rng(params.seed), scale,
+        )
+        self._centres = self.network.centres
+        self._c_max = float(np.sqrt(np.max(np.einsum("ij,ij->i", self._centres, self._centres))))
+        self._inv_scale = None if scale is None else tuple(1.0 / float(v) for v in scale)
+        self._paper = reference if isinstance(reference, PaperReference) else None
+        self._W = np.zeros((params.n_centres, 2))
+        self._w_sq = 0.0
+        self._phi = tuple(float(v) for v in params.phi0)
+        self.last: FastStep | None = None
+
+    @classmethod
+    def from_controller(cls, controller: object) -> FastPaperController:
+        """The fast equivalent of a HybridForcePositionController (its params,
+        reference, P, nominal model and current adaptive state)."""
+        for name in ("params", "dynamics", "reference", "P", "state_dict"):
+            if not hasattr(controller, name):
+                raise ConfigError(f"not a controller: {type(controller).__name__} has no {name}")
+        c: object = controller
+        fast = cls(c.params, fast_nominal(c.dynamics), c.reference, c.P)  # type: ignore[attr-defined]
+        fast.load_state(c.state_dict())  # type: ignore[attr-defined]
+        return fast
+
+    # -- adaptive state ------------------------------------------------------
+
+    @property
+    def W(self) -> Array:
+        """Copy of the RBF weights W^ (N, 2)."""
+        return self._W.copy()
+
+    @property
+    def phi(self) -> Array:
+        """Copy of the bound parameters phi^ (4,)."""
+        return np.array(self._phi)
+
+    def reset(self) -> None:
+        """W^ = 0, phi^ = phi0."""
+        self._W = np.zeros_like(self._W)
+        self._w_sq = 0.0
+        self._phi = tuple(float(v) for v in self.params.phi0)
+        self.last = None
+
+    def state_dict(self) -> dict[str, Array]:
+        """The adaptive state, as copies: {"W": (N, 2), "phi": (4,)}."""
+        return {"W": self.W, "phi": self.phi}
+
+    def load_state(self, state: Mapping[str, ArrayLike]) -> None:
+        """Restore a :meth:`state_dict`."""
+        W = np.array(state["W"], dtype=float)
+        phi = np.array(state["phi"], dtype=float)
+        for name, a, shape in (("W", W, self._W.shape), ("phi", phi, (K_BOUND,))):
+            if a.shape != shape or not np.all(np.isfinite(a)):
+                raise ConfigError(f"{name} must be a finite array of shape {shape}, got {a.shape}")
+        self._W = W
+        self._w_sq = float(np.sum(W * W))
+        self._phi = tuple(float(v) for v in phi)
+
+    def advance(self, cmd: Command, dt: float) -> None:
+        """One explicit Euler step of (31)-(32) with a :meth:`command`'s rates."""
+        dt = check_positive("dt", dt, "s")
+        self._W = self._W + dt * cmd.dW
+        self._w_sq = float(np.sum(self._W * self._W))
+        self._phi = tuple(float(v) for v in np.asarray(self._phi) + dt * cmd.dphi)
+
+    def advance_last(self, dt: float, step: FastStep | None = None) -> None:
+        """One explicit Euler step of (31)-(32) with the rates of ``step``
+        (default: the last :meth:`compute`). dt [s] > 0, not validated."""
+        st = self.last if step is None else step
+        if st is None:
+            raise RuntimeError("advance_last() before any compute()")
+        p = self.params
+        if p.use_network and st.zeta is not None:
+            # (31) dW = -Gamma_W zeta r^T, as the oracle's np.multiply.outer
+            dW = np.multiply.outer(-p.gamma_w * st.zeta, (st.r1, st.r2))
+            self._W = self._W + dt * dW
+            self._w_sq = float(np.sum(self._W * self._W))
+        if p.use_bound:
+            d0, d1, d2, d3 = st.dphi
+            f0, f1, f2, f3 = self._phi
+            self._phi = (f0 + dt * d0, f1 + dt * d1, f2 + dt * d2, f3 + dt * d3)
+
+    # -- the law ------------------------------------------------------------
+
+    def command(self, obs: Observation) -> Command:
+        """Torque (29) for one observation, as the oracle's; no state change."""
+        if obs.q.shape != (2,) or obs.force.shape != (1,):
+            raise ConfigError(
+                f"obs must have q, dq of shape (2,) and force of shape (1,), "
+                f"got {obs.q.shape} and {obs.force.shape}"
+            )
+        st = self.compute(obs.t, float(obs.q[0]), float(obs.q[1]), float(obs.dq[0]),
+                          float(obs.dq[1]), float(obs.force[0]))
+        p = self.params
+        if p.use_network:
+            zeta = np.zeros(p.n_centres) if st.zeta is None else st.zeta
+            dW = np.multiply.outer(-p.gamma_w * zeta, np.array([st.r1, st.r2]))
+        else:
+            dW = np.zeros_like(self._W)
+        return Command(tau=np.array([st.tau1, st.tau2]), diagnostics=self.diagnostics(st),
+                       dW=dW, dphi=np.array(st.dphi))
+
+    def compute(self, t: float, q1: float, q2: float, dq1: float, dq2: float, F: float) -> FastStep:
+        """The law at time t [s], q [rad], dq [rad/s], measured force F [N].
+
+        Returns the :class:`FastStep` (also kept in ``self.last``); its
+        ``tau1, tau2`` [N m] are the torque. Pure apart from ``self.last``.
+        """
+        p = self.params
+        lam = p.lam
+        kappa, pp = self._kappa, self._pp
+        # references: F_s, x_s and derivatives (x1s matters only in diagnostics)
+        if self._paper is not None:
+            ref = self._paper
+            sw, cw = math.sin(ref.w * t), math.cos(ref.w * t)
+            e = math.exp(-t / ref.tau)
+            fa = ref.f0 * ref.a
+            x1s, x2s = ref.x1e, ref.x2_final * (1.0 - e)
+            dx2s = ref.x2_final * e / ref.tau
+            ddx2s = -ref.x2_final * e / (ref.tau * ref.tau)
+            Fs, dFs, ddFs = ref.f0 - fa * sw, -fa * ref.w * cw, fa * ref.w * ref.w * sw
+        else:
+            rr = self.reference(t)
+            x1s, x2s = float(rr.x_s[0]), float(rr.x_s[1])
+            dx2s, ddx2s = float(rr.dx_s[1]), float(rr.ddx_s[1])
+            Fs, dFs, ddFs = float(rr.F_s[0]), float(rr.dF_s[0]), float(rr.ddF_s[0])
+        # nominal M^, C^ = hc [[dq2, dq1 + dq2], [-dq1, 0]], G^, x, H, dH
+        (m11, m12, m22, hc, g1, g2, x1, x2,
+         h11, h12, h21, h22, dh11, dh12, dh21, dh22) = self.dynamics.eval(q1, q2, dq1, dq2)
+        dx1 = h11 * dq1 + h12 * dq2
+        dx2 = h21 * dq1 + h22 * dq2
+        det = h11 * h22 - h12 * h21
+        i11, i12, i21, i22 = h22 / det, -h12 / det, -h21 / det, h11 / det  # H+ = H^-1
+        # (21) errors; (20) v_f = dF_s - lam F~, v_x = dx_s - lam x~ (P- keeps only x2)
+        f_err = F - Fs
+        xe1, xe2 = x1 - x1s, x2 - x2s
+        v_f = dFs - lam * f_err
+        v_x2 = dx2s - lam * xe2
+        # u = P+ v_f + P- v_x and dq_r = H+ u (H- = 0)
+        u1, u2 = pp * v_f, v_x2
+        dqr1 = i11 * u1 + i12 * u2
+        dqr2 = i21 * u1 + i22 * u2
+        # (19) r = H+ [P+ (dF - v_f) + P- (dx - v_x)], dF = P dx (dforce "model")
+        dF = kappa * dx1
+        e1, e2 = pp * (dF - v_f), dx2 - v_x2
+        r1 = i11 * e1 + i12 * e2
+        r2 = i21 * e1 + i22 * e2
+        # ddq_r = d(H+) u + H+ du = H^-1 (du - dH dq_r), du = P+ dv_f + P- dv_x
+        du1 = pp * (ddFs - lam * (dF - dFs))
+        du2 = ddx2s - lam * (dx2 - dx2s)
+        w1 = du1 - (dh11 * dqr1 + dh12 * dqr2)
+        w2 = du2 - (dh21 * dqr1 + dh22 * dqr2)
+        ddqr1 = i11 * w1 + i12 * w2
+        ddqr2 = i21 * w1 + i22 * w2
+        # (23) h^ = M^ ddq_r + C^ dq_r + G^
+        if p.use_model:
+            hh1 = m11 * ddqr1 + m12 * ddqr2 + (hc * dq2 * dqr1 + hc * (dq1 + dq2) * dqr2) + g1
+            hh2 = m12 * ddqr1 + m22 * ddqr2 + (-hc * dq1 * dqr1) + g2
+        else:
+            hh1 = hh2 = 0.0
+        # (24)-(25) RBF on y = [r, F, q, dq]: zeta_i = exp(-|y - c_i|^2 / sigma)
+        y = (r1, r2, F, q1, q2, dq1, dq2)
+        if self._inv_scale is not None:
+            y = tuple(a * b for a, b in zip(y, self._inv_scale, strict=True))
+        zeta = self._activations(y)
+        if zeta is None:  # all exactly 0: W^T zeta = 0, dW = 0
+            zeta_max = 0.0
+            nn1 = nn2 = 0.0
+        else:
+            zeta_max = float(zeta.max())
+            if p.use_network:
+                nn = self._W.T @ zeta
+                nn1, nn2 = float(nn[0]), float(nn[1])
+            else:
+                nn1 = nn2 = 0.0
+        # (28) beta^ = Q^T phi^ with Q = [1, |dq|, 1, 1]
+        ndq = math.sqrt(dq1 * dq1 + dq2 * dq2)
+        f0, f1, f2, f3 = self._phi
+        beta = f0 + ndq * f1 + f2 + f3
+        nr = math.sqrt(r1 * r1 + r2 * r2)
+        # robust term of (29): -beta r / (|r| + eps), 0 at r = 0
+        rob1 = rob2 = 0.0
+        if p.use_bound:
+            den = nr + p.boundary_layer
+            if den != 0.0:
+                k = -beta / den
+                rob1, rob2 = k * r1, k * r2
+            # (32) dphi = Gamma_phi (Q |r| - sigma_phi phi)
+            g, lk = p.gamma_phi, p.phi_leakage
+            dphi = (g * (nr - lk * f0), g * (ndq * nr - lk * f1),
+                    g * (nr - lk * f2), g * (nr - lk * f3))
+        else:
+            dphi = (0.0, 0.0, 0.0, 0.0)
+        # tau_e = H^T [F, 0]^T (P's unit row is [1, 0])
+        te1, te2 = (h11 * F, h12 * F) if p.use_force_feedforward else (0.0, 0.0)
+        # K_d r
+        if self._kd is None:
+            kr1, kr2 = self._kd_scalar * r1, self._kd_scalar * r2
+        else:
+            k11, k12, k21, k22 = self._kd
+            kr1, kr2 = k11 * r1 + k12 * r2, k21 * r1 + k22 * r2
+        # (29) tau = tau_e + h^ - K_d r + W^T zeta - beta r / |r|
+        tau1 = te1 + hh1 - kr1 + nn1 + rob1
+        tau2 = te2 + hh2 - kr2 + nn2 + rob2
+        # (33) with W* = 0, phi* = 0: r^T M^ r / 2 + |W^|^2 / (2 g_W) + |phi^|^2 / (2 g_phi)
+        lyap = 0.5 * (r1 * (m11 * r1 + m12 * r2) + r2 * (m12 * r1 + m22 * r2))
+        lyap += 0.5 * self._w_sq / p.gamma_w
+        lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / p.gamma_phi
+        # sigma_min(H) = |det H| / sigma_max(H), sigma_max^2 the larger eigenvalue of H H^T
+        a_, b_, c_ = h11 * h11 + h12 * h12, h11 * h21 + h12 * h22, h21 * h21 + h22 * h22
+        big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
+        smin = abs(det) / math.sqrt(big) if big > 0.0 else 0.0
+        st = FastStep(
+            t, tau1, tau2, r1, r2, dqr1, dqr2, ddqr1, ddqr2, hh1, hh2, nn1, nn2, rob1, rob2,
+            te1, te2, beta, zeta_max, math.sqrt(self._w_sq), lyap, f_err, xe1, xe2, x1, x2, dF,
+            smin, dphi, zeta,
+        )
+        self.last = st
+        return st
+
+    def _activations(self, y: tuple[float, ...]) -> Array | None:
+        """zeta(y) (N,), or None when every zeta_i is exactly 0.0.
+
+        |y - c_i| >= |y| - |c_i| >= |y| - max|c|: if (|y| - max|c|)^2 / sigma is
+        past the underflow threshold, no centre is near (the literal paper:
+        F ~ 20 N in y against centres in [-2, 2]^7), and the distances need not
+        be computed. Otherwise the oracle's formula, on arrays.
+        """
+        ny = math.sqrt(math.fsum(v * v for v in y))
+        gap = ny - self._c_max
+        if gap > 0.0 and gap * gap > UNDERFLOW_EXPONENT * self.params.sigma:
+            return None
+        d = self._centres - np.array(y)
+        return np.exp(-np.einsum("ij,ij->i", d, d) / self.params.sigma)
+
+    def diagnostics(self, step: FastStep | None = None) -> Diagnostics:
+        """``step``'s (default: the last compute's) internals as the oracle's Diagnostics."""
+        st = self.last if step is None else step
+        if st is None:
+            raise RuntimeError("diagnostics() before any compute()")
+        return Diagnostics(
+            r=np.array([st.r1, st.r2]), dq_r=np.array([st.dq_r1, st.dq_r2]),
+            ddq_r=np.array([st.ddq_r1, st.ddq_r2]), h_hat=np.array([st.h_hat1, st.h_hat2]),
+            nn_out=np.array([st.nn_out1, st.nn_out2]), robust=np.array([st.robust1, st.robust2]),
+            tau_e=np.array([st.tau_e1, st.tau_e2]), beta_hat=st.beta_hat, zeta_max=st.zeta_max,
+            w_norm=st.w_norm, lyapunov=st.lyapunov, force_error=np.array([st.force_error]),
+            x_error=np.array([st.x_error1, st.x_error2]), x=np.array([st.x1, st.x2]),
+            dforce=np.array([st.dforce]), sigma_min=st.sigma_min,
+        )

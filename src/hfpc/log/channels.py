@@ -1,0 +1,90 @@
+"""The episode's four channels in one foxglove Context, and what a step becomes on them.
+
+/hfpc/state: hfpc.State protobuf, every step. /tf: FrameTransforms at tf_rate_hz.
+/scene: SceneUpdate at scene_rate_hz. /events: foxglove Log (contact made or
+lost, runner warnings, the episode's end). log_time is simulation time [ns];
+/tf and /scene are emitted on a fixed grid of simulation time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Final
+
+import foxglove
+from foxglove.channels import FrameTransformsChannel, LogChannel, SceneUpdateChannel
+from foxglove.messages import Log, LogLevel
+
+from hfpc.errors import ConfigError
+from hfpc.log.frames import arm_transforms, timestamp
+from hfpc.log.scene import SceneBuilder
+from hfpc.log.state_schema import SCHEMA_NAME, STATE_MESSAGE_SIZE, encode_state, state_file_descriptor_set
+from hfpc.log.types import ArmGeometry, StepSample, check_sample_shapes
+
+STATE_TOPIC: Final = "/hfpc/state"
+TF_TOPIC: Final = "/tf"
+SCENE_TOPIC: Final = "/scene"
+EVENTS_TOPIC: Final = "/events"
+TOPICS: Final = (STATE_TOPIC, TF_TOPIC, SCENE_TOPIC, EVENTS_TOPIC)
+
+LEVELS: Final = {"info": LogLevel.Info, "warning": LogLevel.Warning, "error": LogLevel.Error}
+"""Event level names and their foxglove LogLevel."""
+
+
+class EpisodeChannels:
+    """The channels of one episode, bound to ``context``; rates in simulation time [Hz]."""
+
+    def __init__(
+        self, context: foxglove.Context, geometry: ArmGeometry, tf_rate_hz: float, scene_rate_hz: float
+    ) -> None:
+        schema = foxglove.Schema(name=SCHEMA_NAME, encoding="protobuf", data=state_file_descriptor_set())
+        self._state = foxglove.Channel(
+            STATE_TOPIC, schema=schema, message_encoding="protobuf", context=context
+        )
+        self._tf = FrameTransformsChannel(TF_TOPIC, context=context)
+        self._scene = SceneUpdateChannel(SCENE_TOPIC, context=context)
+        self._events = LogChannel(EVENTS_TOPIC, context=context)
+        self._builder = SceneBuilder(geometry)
+        self._lengths = geometry.lengths
+        self._tf_period = max(1, round(1e9 / tf_rate_hz))
+        self._scene_period = max(1, round(1e9 / scene_rate_hz))
+        self._next_tf = 0
+        self._next_scene = 0
+        self._contact = False
+        self.t_ns = 0
+        """log_time of the last step written [ns]."""
+
+    def write_steps(self, samples: Iterable[StepSample]) -> None:
+        """Write each sample's state, the /tf and /scene due, and contact transitions."""
+        log_state = self._state.log
+        tf_period, scene_period = self._tf_period, self._scene_period
+        for s in samples:
+            t_ns = round(s.t * 1e9)
+            data = encode_state(s)
+            if len(data) != STATE_MESSAGE_SIZE:
+                check_sample_shapes(s)
+                raise ConfigError(
+                    f"StepSample arrays must be float64, got a {len(data)}-byte state "
+                    f"(expected {STATE_MESSAGE_SIZE})"
+                )
+            log_state(data, log_time=t_ns)
+            self.t_ns = t_ns
+            contact = bool(s.contact)
+            if contact is not self._contact:
+                self._contact = contact
+                word = "made" if contact else "lost"
+                self.event(t_ns, "info", f"contact {word} at t={s.t:.4f} s, F={s.force:.4g} N")
+            if t_ns >= self._next_tf:
+                self._next_tf = (t_ns // tf_period + 1) * tf_period
+                tf = arm_transforms(t_ns, float(s.q[0]), float(s.q[1]), self._lengths)
+                self._tf.log(tf, log_time=t_ns)
+            if t_ns >= self._next_scene:
+                self._next_scene = (t_ns // scene_period + 1) * scene_period
+                x, xd = s.x, s.x_des
+                tip, ref = (float(x[0]), float(x[1])), (float(xd[0]), float(xd[1]))
+                self._scene.log(self._builder.update(t_ns, tip, ref, float(s.force)), log_time=t_ns)
+
+    def event(self, t_ns: int, level: str, message: str) -> None:
+        """One /events message at t_ns [ns]; level is a key of LEVELS."""
+        msg = Log(timestamp=timestamp(t_ns), level=LEVELS[level], message=message, name="hfpc")
+        self._events.log(msg, log_time=t_ns)

@@ -1,0 +1,123 @@
+"""Bad input: one line naming the parameter, exit code 2, no traceback, nothing written."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hfpc.cli import main
+
+CASES = [
+    (["--wall-stiffness", "abc"], "wall_stiffness must be a finite number"),
+    (["--wall-stiffness", "nan"], "wall_stiffness must be a finite number"),
+    (["--wall-stiffness", "inf"], "wall_stiffness must be a finite number"),
+    (["--wall-stiffness", "-5"], "wall_stiffness must be a finite number > 0"),
+    (["--wall-stiffness", "0"], "wall_stiffness must be a finite number > 0"),
+    (["--duration", "0"], "duration must be a finite number > 0"),
+    (["--duration", "1e-5"], "duration must be >= dt"),
+    (["--dt", "0.02"], "dt must be in (0, 0.01]"),
+    (["--dt", "0.005", "--wall-stiffness", "1e6"], "dt must be <="),
+    (["--dt", "-0.001"], "dt must be a finite number > 0"),
+    (["--controller", "pid"], "controller must be one of"),
+    (["--plant", "gazebo"], "plant must be one of"),
+    (["--integrator", "euler"], "integrator must be one of"),
+    (["--seed", "1.5"], "seed must be an integer"),
+    (["--seed", "-1"], "seed must be an integer >= 0"),
+    (["--mass-scale", "0"], "mass_scale must be a finite number > 0"),
+    (["--payload", "-1"], "payload must be a finite number >= 0"),
+    (["--friction1", "-0.1"], "friction1 must be a finite number >= 0"),
+    (["--n-centres", "0"], "n_centres must be an integer >= 1"),
+    (["--x2-final", "0.9"], "reachable workspace"),
+    (["--x2-start", "-0.7"], "reachable workspace"),
+    (["--model", "no/such/model.xml"], "model must be an existing MJCF file"),
+    (["--sensor-noise", "-1"], "sensor_noise must be a finite number >= 0"),
+    (["--lam", "0"], "lam must be a finite number > 0"),
+]
+
+
+def _run(tmp_path: Path, argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    code = main(["run", "paper", "--out", str(tmp_path / "out"), "--no-plot", *argv])
+    err = capsys.readouterr().err
+    return code, err
+
+
+@pytest.mark.parametrize(("argv", "message"), CASES, ids=[" ".join(c[0]) for c in CASES])
+def test_bad_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str) -> None:
+    code, err = _run(tmp_path, argv, capsys)
+    assert code == 2
+    assert message in err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_unknown_preset(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["run", "papper", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "preset must be one of" in err and "'papper'" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_unknown_flag_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "paper", "--wall-stifness", "1e4"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--wall-stifness" in err
+
+
+def test_malformed_model(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body name='x'></worldbody></mujoco>")
+    code, err = _run(tmp_path, ["--model", str(bad)], capsys)
+    assert code == 2 and "bad.xml" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_toml_unknown_key_and_malformed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "s.toml"
+    f.write_text("wall_stiffnes = 2e4\n")
+    code, err = _run(tmp_path, ["--scenario", str(f)], capsys)
+    assert code == 2 and "unknown scenario parameter 'wall_stiffnes'" in err
+    f.write_text("wall_stiffness = = 2\n")
+    code, err = _run(tmp_path, ["--scenario", str(f)], capsys)
+    assert code == 2 and "not valid TOML" in err and len(err.strip().splitlines()) == 1
+    f.write_text('wall_stiffness = "stiff"\n')
+    code, err = _run(tmp_path, ["--scenario", str(f)], capsys)
+    assert code == 2 and "wall_stiffness must be a finite number" in err
+    code, err = _run(tmp_path, ["--scenario", str(tmp_path / "missing.toml")], capsys)
+    assert code == 2 and "scenario file not found" in err
+
+
+def test_unwritable_out_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    code = main(["run", "paper", "--out", str(afile / "sub"), "--no-plot"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--out must be a writable folder" in err
+    code = main(["run", "paper", "--out", "/proc/hfpc-test", "--no-plot"])  # read-only even for root
+    err = capsys.readouterr().err
+    assert code == 2 and "--out must be a writable folder" in err
+
+
+def test_existing_log_refused_without_force(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    log = out / "run.mcap"
+    log.write_bytes(b"keep me")
+    code = main(["run", "paper", "--out", str(out), "--name", "run", "--no-plot"])
+    err = capsys.readouterr().err
+    assert code == 2 and "already exists" in err and "--force" in err
+    assert log.read_bytes() == b"keep me"
+
+
+def test_no_traceback_from_subprocess(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "hfpc.cli", "run", "paper", "--dt", "nan", "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "hfpc: error: dt must be a finite number, got nan"
