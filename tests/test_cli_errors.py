@@ -35,6 +35,16 @@ CASES = [
     (["--model", "no/such/model.xml"], "model must be an existing MJCF file"),
     (["--sensor-noise", "-1"], "sensor_noise must be a finite number >= 0"),
     (["--lam", "0"], "lam must be a finite number > 0"),
+    (["--wall-stiffness", "1e400"], "wall_stiffness must be a finite number, got inf"),
+    (["--nominal-stiffness=-1e4"], "nominal_stiffness must be a finite number > 0"),
+    (["--kd=-inf"], "kd must be a finite number"),
+    (["--singular-sigma", "-0.01"], "singular_sigma must be a finite number >= 0"),
+    (["--dropout-start", "2", "--dropout-end", "1"], "dropout_end must be >= dropout_start = 2 s"),
+    (["--spike-amplitude", "50"], "spike_period must be > 0 [s] when spike_amplitude is set, got 0.0"),
+    (["--spike-amplitude", "nan", "--spike-period", "1"], "spike_amplitude must be a finite number"),
+    (["--retract-distance", "-0.01"], "retract_distance must be a finite number >= 0"),
+    (["--tau-limit", "abc"], "tau_limit must be a finite number, got 'abc'"),
+    (["--stiffness-step", "1e8"], "stiffness_step must be <="),
 ]
 
 
@@ -121,3 +131,59 @@ def test_no_traceback_from_subprocess(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "hfpc: error: dt must be a finite number, got nan"
+
+
+def _nothing_left(out: Path) -> None:
+    assert not out.exists() or sorted(p.name for p in out.iterdir()) == [], list(out.iterdir())
+
+
+def test_bad_input_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Model, TOML and workspace errors: exit 2, one line, no output folder created."""
+    out = tmp_path / "out"
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body name='x'></worldbody></mujoco>")
+    nopair = tmp_path / "nopair.xml"
+    nopair.write_text("<mujoco><worldbody><geom name='g' size='1 1 1' type='box'/></worldbody></mujoco>")
+    toml = tmp_path / "s.toml"
+    toml.write_text("x2_final = 0.95\n")
+    nan_toml = tmp_path / "n.toml"
+    nan_toml.write_text("wall_stiffness = nan\n")
+    for argv, message in (
+        (["--model", str(bad)], "cannot parse model file"),
+        (["--model", str(nopair)], "does not exist in model file"),
+        (["--scenario", str(toml)], "x2_final must keep the tip"),
+        (["--scenario", str(nan_toml)], "wall_stiffness must be a finite number, got nan"),
+        (["--wall-x", "0.9", "--x2-final", "0.5"], "reachable workspace"),
+    ):
+        code = main(["run", "paper", "--out", str(out), "--name", "r", "--no-plot", *argv])
+        err = capsys.readouterr().err
+        assert code == 2 and message in err, (argv, err)
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+        assert not out.exists()
+
+
+def test_existing_log_and_stale_part(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Refused without --force (nothing touched, no .part); --force really overwrites."""
+    from hfpc.log.reader import read_metadata, read_states
+    from hfpc.log.writer import part_path
+
+    out = tmp_path / "out"
+    out.mkdir()
+    log = out / "run.mcap"
+    log.write_bytes(b"keep me")
+    argv = ["run", "paper", "--out", str(out), "--name", "run", "--no-plot", "--duration", "0.05"]
+    assert main(argv) == 2
+    assert log.read_bytes() == b"keep me" and sorted(p.name for p in out.iterdir()) == ["run.mcap"]
+    capsys.readouterr()
+    assert main([*argv, "--force"]) == 0
+    assert not part_path(log).exists()
+    assert read_metadata(log)["result"]["status"] == "completed"
+    assert len(read_states(log)["t"]) == 50
+    # a stale .part of a killed run, without the log: refused, left alone
+    log.unlink()
+    part_path(log).write_bytes(b"stale")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "must not exist" in err and ".part" in err and len(err.strip().splitlines()) == 1
+    assert part_path(log).read_bytes() == b"stale" and not log.exists()
+    assert main([*argv, "--force"]) == 0 and log.exists() and not part_path(log).exists()

@@ -145,3 +145,78 @@ def test_identities_property(H: np.ndarray, P: np.ndarray) -> None:
     Hp, Hm, _, _ = jacobian_projections(H, np.zeros_like(H))
     np.testing.assert_allclose(H @ Hp, np.eye(m_h), atol=1e-8)
     np.testing.assert_allclose(Hp @ H + Hm, np.eye(n), atol=1e-8)
+
+
+@st.composite
+def task_case(draw: st.DrawFn) -> tuple[np.ndarray, ...]:
+    """Random s <= m <= n, H (m x n) and P (s x m) full row rank, and vectors."""
+    n = draw(st.integers(1, 5))
+    m = draw(st.integers(1, n))
+    s = draw(st.integers(1, m))
+    el = st.floats(-10, 10, width=64)
+    H = draw(arrays(np.float64, (m, n), elements=el))
+    P = draw(arrays(np.float64, (s, m), elements=el))
+    dq, dq_s = (draw(arrays(np.float64, (n,), elements=el)) for _ in range(2))
+    v_f = draw(arrays(np.float64, (s,), elements=el))
+    v_x = draw(arrays(np.float64, (m,), elements=el))
+    return H, P, dq, dq_s, v_f, v_x
+
+
+@settings(max_examples=200, deadline=None)
+@given(case=task_case())
+def test_filtered_error_decomposition_property(case: tuple[np.ndarray, ...]) -> None:
+    """(19) with dF = P dx, dx = H dq: r = H+[P+(dF - v_f) + P-(dx - v_x)] + H- (dq - dq_s)
+    equals dq - dq_r, dq_r = H+(P+ v_f + P- v_x) + H- dq_s; also P P+ = I, P+ P + P- = I,
+    H H+ = I, H+ H + H- = I on the same random full-rank H, P."""
+    H, P, dq, dq_s, v_f, v_x = case
+    assume(_well_conditioned(H) and _well_conditioned(P))
+    s, m = P.shape
+    n = H.shape[1]
+    Pp, Pm = force_projections(P)
+    Hp, Hm, _, _ = jacobian_projections(H, np.zeros_like(H))
+    np.testing.assert_allclose(P @ Pp, np.eye(s), atol=1e-8)
+    np.testing.assert_allclose(Pp @ P + Pm, np.eye(m), atol=1e-8)
+    np.testing.assert_allclose(H @ Hp, np.eye(m), atol=1e-8)
+    np.testing.assert_allclose(Hp @ H + Hm, np.eye(n), atol=1e-8)
+    dx = H @ dq
+    dF = P @ dx
+    r = Hp @ (Pp @ (dF - v_f) + Pm @ (dx - v_x)) + Hm @ (dq - dq_s)
+    dq_r = Hp @ (Pp @ v_f + Pm @ v_x) + Hm @ dq_s
+    scale = 1.0 + np.abs(Hp).max() * (np.abs(Pp).max() + 1.0) * (1.0 + np.abs(P).max()) * 100.0
+    np.testing.assert_allclose(r, dq - dq_r, atol=1e-9 * scale)
+
+
+@settings(max_examples=100, deadline=None)
+@given(q1=st.floats(-3.2, 3.2), q2=st.floats(-1e-3, 1e-3), dq1=st.floats(-3, 3), dq2=st.floats(-3, 3))
+def test_singular_damping_bounded_property(q1: float, q2: float, dq1: float, dq2: float) -> None:
+    """Near and at q2 = 0 the damped H+ stays bounded by ~1.07 / threshold and finite."""
+    from hfpc.control.projections import singular_damping
+
+    T = ARM2.terms(np.array([q1, q2]), np.array([dq1, dq2]))
+    smin = sigma_min_from_gram(T.H @ T.H.T)
+    mu, dmu2 = singular_damping(T.H, T.dH, smin, 0.02)
+    Hp, Hm, dHp, dHm = jacobian_projections(T.H, T.dH, mu, dmu2)
+    assert 0.0 < mu <= 0.02 and np.isfinite(dmu2)
+    assert np.linalg.norm(Hp, 2) <= 1.1 / 0.02 + 1e-9
+    assert all(np.all(np.isfinite(a)) for a in (Hp, Hm, dHp, dHm))
+
+
+def test_varying_damping_derivatives_match_central_differences() -> None:
+    """Below the threshold mu changes along the motion; d(mu^2)/dt keeps d(H+)/dt exact."""
+    from hfpc.control.projections import singular_damping
+
+    q0, dq = np.array([0.3, 0.05]), np.array([0.4, 0.7])
+
+    def proj(t: float) -> tuple[np.ndarray, ...]:
+        T = ARM2.terms(q0 + t * dq, dq)
+        smin = sigma_min_from_gram(T.H @ T.H.T)
+        mu, dmu2 = singular_damping(T.H, T.dH, smin, 0.02)
+        assert mu > 0.0
+        return jacobian_projections(T.H, T.dH, mu, dmu2)
+
+    eps = 1e-6
+    Hp, Hm, dHp, dHm = proj(0.0)
+    (Hp_p, Hm_p, _, _), (Hp_m, Hm_m, _, _) = proj(eps), proj(-eps)
+    scale = 1.0 + np.abs(dHp).max()
+    np.testing.assert_allclose(dHp, (Hp_p - Hp_m) / (2 * eps), atol=1e-6 * scale)
+    np.testing.assert_allclose(dHm, (Hm_p - Hm_m) / (2 * eps), atol=1e-6 * scale)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from hfpc.errors import ConfigError, HfpcError
+from hfpc.live import add_output_flags
 from hfpc.scenario import CONTROLLERS, PLANTS, PRESETS, Scenario, load_toml, preset
 from hfpc.sweep_cli import add_sweep_parser
 
@@ -66,6 +67,18 @@ FIELD_HELP: dict[str, str] = {
     "rc_integral_limit": "raibert-craig: anti-windup bound on ki * integral [N]",
     "rc_kp_pos": "raibert-craig: x2 position gain [N/m]",
     "rc_kd_pos": "raibert-craig: x2 velocity gain [N s/m]",
+    "singular_sigma": "below this sigma_min(H) [m/rad] use the damped least-squares inverse "
+    "(0 = off; default 0.02)",
+    "dropout_start": "fault: force sensor reads 0 N from this time [s]",
+    "dropout_end": "fault: ... until this time [s] (window [start, end); end = start: off)",
+    "spike_amplitude": "fault: force spike added to the reading for one step [N] (0 = off)",
+    "spike_period": "fault: a spike every this many seconds, first at t = period [s]",
+    "retract_distance": "fault: the wall moves away from the arm by this much [m] (0 = off)",
+    "retract_start": "fault: wall retraction starts [s]",
+    "retract_end": "fault: wall retraction ends, the wall returns [s]",
+    "tau_limit": "fault: clip each applied joint torque to +-limit [N m] (0 = unlimited)",
+    "stiffness_step": "fault: true wall stiffness after the step [N/m] (0 = no step)",
+    "stiffness_step_time": "fault: time of the wall stiffness step [s]",
 }
 
 
@@ -154,12 +167,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     from hfpc.sim.factory import make_sim
 
     make_sim(scenario)  # the model compiles and the controller builds, before any output
-    out.mkdir(parents=True, exist_ok=True)
-    print(
-        f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
-        f"{scenario.duration:g} s at dt = {scenario.dt:g} s -> {log_path}"
-    )
-    result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=False)
+    from hfpc.live import open_outputs
+
+    outputs = open_outputs(args, scenario)  # --live / --viewer / --video: refused here, before any output
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        print(
+            f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
+            f"{scenario.duration:g} s at dt = {scenario.dt:g} s -> {log_path}"
+        )
+        kw = outputs.episode_kwargs()
+        result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=False, **kw)
+    finally:
+        outputs.close()  # the live server stops when the episode ends, on error too
     print(result.metrics.table())
     if result.log_path is not None:
         print(f"log: {result.log_path}")
@@ -216,6 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--force", action="store_true", help="overwrite an existing log of that name")
     run.add_argument("--no-plot", action="store_true", help="skip the figures")
     add_scenario_flags(run)
+    add_output_flags(run)
     run.set_defaults(func=cmd_run)
     plot = sub.add_parser("plot", help="regenerate the paper's Figures 1-5 from a log")
     plot.add_argument("log", metavar="LOG.mcap")

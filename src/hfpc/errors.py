@@ -23,6 +23,10 @@ class EpisodeError(HfpcError):
     """An episode could not run to its end (the status says why)."""
 
 
+class DivergedError(EpisodeError):
+    """A plant's state became non-finite: the episode ends with status "diverged"."""
+
+
 def check_positive(name: str, value: float, unit: str = "") -> float:
     """Return ``value`` as float if it is finite and > 0, else raise ConfigError."""
     v = _as_float(name, value)

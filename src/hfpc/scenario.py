@@ -48,6 +48,14 @@ class Scenario:
       rc_kv_force [N s/m], rc_integral_limit [N], rc_kp_pos [N/m], rc_kd_pos [N s/m].
     Reference: force_mean [N], force_amp (relative), force_freq [rad/s];
       x2_final [m], x2_tau [s].
+    Singularity: singular_sigma [m/rad] (0 = off): below this sigma_min(H) the
+      controller uses a damped least-squares inverse (HfpcParams.singular_sigma).
+    Faults (hfpc.sim.faults; all off by default): dropout_start, dropout_end [s]
+      (the force reading is 0 N in [start, end)); spike_amplitude [N] added to the
+      reading for one step every spike_period [s]; retract_distance [m]: the wall
+      moves away for retract_start <= t < retract_end [s]; tau_limit [N m]: applied
+      torque clipped to +-limit (0 = none); stiffness_step [N/m]: the true wall
+      stiffness from stiffness_step_time [s] on (0 = none).
     Run: plant (one of PLANTS), duration [s], dt [s], integrator (MuJoCo),
       x2_start: initial tip height on the wall [m] (at rest, touching with zero
       force), model: the MJCF path.
@@ -102,6 +110,19 @@ class Scenario:
     x2_tau: float = 1.0
     # initial state
     x2_start: float = 0.0
+    # near-singular H: damped least-squares inverse below this sigma_min [m/rad] (0 = off)
+    singular_sigma: float = 0.02
+    # injected faults (hfpc.sim.faults; all off by default)
+    dropout_start: float = 0.0
+    dropout_end: float = 0.0
+    spike_amplitude: float = 0.0
+    spike_period: float = 0.0
+    retract_distance: float = 0.0
+    retract_start: float = 0.0
+    retract_end: float = 0.0
+    tau_limit: float = 0.0
+    stiffness_step: float = 0.0
+    stiffness_step_time: float = 0.0
 
     def __post_init__(self) -> None:
         _choice("plant", self.plant, PLANTS)
@@ -127,6 +148,7 @@ class Scenario:
             "centre_range",
             "sigma",
             "x2_tau",
+            "rc_kp_pos",
         ):
             check_positive(name, getattr(self, name))
         for name in (
@@ -146,7 +168,6 @@ class Scenario:
             "rc_ki_force",
             "rc_kv_force",
             "rc_integral_limit",
-            "rc_kp_pos",
             "rc_kd_pos",
         ):
             check_nonnegative(name, getattr(self, name))
@@ -169,6 +190,21 @@ class Scenario:
         if not Path(self.model).is_file():
             raise ConfigError(f"model must be an existing MJCF file, got {self.model!r}")
         self._check_reachable()
+        self._check_faults()
+
+    def _check_faults(self) -> None:
+        """The fault fields (hfpc.sim.faults.FaultParams) and the singularity threshold."""
+        from hfpc.sim.faults import FAULT_FIELDS, FaultParams
+
+        check_nonnegative("singular_sigma", self.singular_sigma)
+        FaultParams(**{k: getattr(self, k) for k in FAULT_FIELDS})
+        if self.stiffness_step > 0.0:
+            omega = math.sqrt(self.stiffness_step / 11.36)
+            if omega * self.dt > 0.5:
+                raise ConfigError(
+                    f"stiffness_step must be <= {0.25 * 11.36 / self.dt**2:.4g} N/m at dt = {self.dt:g} s "
+                    f"(omega dt <= 0.5), got {self.stiffness_step!r}"
+                )
 
     def _check_reachable(self) -> None:
         """x2s runs monotonically from 0 to x2_final along the wall: both ends and the
@@ -253,11 +289,10 @@ _FALSE = ("false", "0", "no", "off")
 
 
 IMPROVED: dict[str, Any] = {
-    "input_norm": True,
-    "sigma": 20.0,
-    "boundary_layer": 0.05,
-    "gamma_phi": 200.0,
-    "kd": 1000.0,
+    "gamma_phi": 50.0,
+    "lam": 200.0,
+    "boundary_layer": 0.1,
+    "phi_leakage": 0.001,
 }
 """The ``improved`` preset's deviations from ``paper`` (each measured on its own, see README)."""
 

@@ -6,8 +6,11 @@ module specialises it to the case the paper and the project run:
 
 - n = m = 2 joints and task coordinates, s = 1 force direction,
   ``P = [kappa, 0]`` (kappa > 0), so ``P+ = [1/kappa, 0]^T``, ``P- = diag(0, 1)``;
-- H square and (away from singularities) invertible, undamped
-  (``damping_mu = 0``): ``H+ = H^-1``, ``H- = 0``, ``d(H+)/dt = -H^-1 dH H^-1``;
+- H square and invertible, undamped (``damping_mu = 0``): ``H+ = H^-1``,
+  ``H- = 0``, ``d(H+)/dt = -H^-1 dH H^-1``. Near a singularity, where the
+  oracle switches to its damped least-squares inverse (``sigma_min(H) <
+  singular_sigma``), the step is delegated to an internal oracle with the same
+  parameters and state (rare, slow, identical by construction);
 - the nominal model is the closed-form :class:`hfpc.fastnominal.TwoLinkNominal`
   (parameters read from the same Pinocchio model).
 
@@ -39,12 +42,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from hfpc.control.bound import K_BOUND
-from hfpc.control.law import Command, Diagnostics, Observation
+from hfpc.control.law import Command, Diagnostics, HybridForcePositionController, Observation
 from hfpc.control.params import HfpcParams
 from hfpc.control.projections import check_full_row_rank, force_projections
 from hfpc.control.rbf import RbfNetwork
 from hfpc.control.references import PaperReference, Reference
-from hfpc.dynamics import Array
+from hfpc.dynamics import Array, Dynamics
 from hfpc.errors import ConfigError, ModelError, check_positive
 from hfpc.fastnominal import TwoLinkNominal
 
@@ -63,7 +66,11 @@ class FastStep(NamedTuple):
     [N m] (zero when switched off); beta_hat [N m]; zeta_max; w_norm;
     lyapunov [J]; force_error [N]; x_error, x [m]; dforce [N/s]; sigma_min
     [m/rad]; dphi: rates of (32) (4,); zeta: activations (N,) or None when
-    they are all exactly zero (then dW = 0 too).
+    they are all exactly zero (then dW = 0 too); x_s1, x_s2 [m], F_s [N]: the
+    reference at t (so a caller needs not evaluate it again); singular,
+    damping [m/rad]: the oracle's near-singular flag and damping mu; dW: the
+    weight rates (N, 2) when the step was delegated to the oracle, else None
+    (then they are ``-gamma_w zeta r^T``).
     """
 
     t: float
@@ -96,6 +103,12 @@ class FastStep(NamedTuple):
     sigma_min: float
     dphi: tuple[float, float, float, float]
     zeta: Array | None
+    x_s1: float
+    x_s2: float
+    F_s: float
+    singular: bool = False
+    damping: float = 0.0
+    dW: Array | None = None
 
 
 def fast_nominal(dynamics: object) -> TwoLinkNominal:
@@ -130,7 +143,10 @@ class FastPaperController:
     params: as for the oracle (``damping_mu`` must be 0). nominal: the
     closed-form model. reference: any ``t -> Reference`` (a PaperReference is
     evaluated inline, without arrays). P: None (``[[stiffness, 0]]``) or
-    ``[[p, 0]]`` with p > 0 [N/m]. Raises ConfigError for anything else.
+    ``[[p, 0]]`` with p > 0 [N/m]. singular_dynamics: the model the delegated
+    near-singular steps use (default ``nominal``; :meth:`from_controller` passes
+    the oracle's own, so those steps are bit-identical to it). Raises
+    ConfigError for anything else.
     """
 
     def __init__(
@@ -139,6 +155,7 @@ class FastPaperController:
         nominal: TwoLinkNominal,
         reference: Callable[[float], Reference],
         P: ArrayLike | None = None,
+        singular_dynamics: Dynamics | None = None,
     ) -> None:
         if params.damping_mu != 0.0:
             raise ConfigError(f"the fast path needs damping_mu = 0 (H+ = H^-1), got {params.damping_mu!r}")
@@ -179,8 +196,21 @@ class FastPaperController:
         )
         self._centres = self.network.centres
         self._c_max = float(np.sqrt(np.max(np.einsum("ij,ij->i", self._centres, self._centres))))
-        self._inv_scale = None if scale is None else tuple(1.0 / float(v) for v in scale)
-        self._paper = reference if isinstance(reference, PaperReference) else None
+        self._scale = None if scale is None else tuple(float(v) for v in scale)
+        self._paper: tuple[float, float, float, float, float, float, float] | None = None
+        self._x1e = 0.0
+        if isinstance(reference, PaperReference):
+            ref = reference
+            fa = ref.f0 * ref.a
+            # (w, f0, x2_final, tau, f0 a, f0 a w, f0 a w w): the products PaperReference
+            # evaluates left to right, so the floats are identical
+            self._paper = (ref.w, ref.f0, ref.x2_final, ref.tau, fa, fa * ref.w, fa * ref.w * ref.w)
+            self._x1e = ref.x1e
+        # the general law, for the steps near a singularity (damped H+)
+        self._oracle = HybridForcePositionController(
+            params, nominal if singular_dynamics is None else singular_dynamics, reference, Pm
+        )
+        self._singular_sigma = params.singular_sigma * (1.0 + 1e-9)  # the oracle decides ties
         self._W = np.zeros((params.n_centres, 2))
         self._w_sq = 0.0
         self._phi = tuple(float(v) for v in params.phi0)
@@ -194,7 +224,8 @@ class FastPaperController:
             if not hasattr(controller, name):
                 raise ConfigError(f"not a controller: {type(controller).__name__} has no {name}")
         c: object = controller
-        fast = cls(c.params, fast_nominal(c.dynamics), c.reference, c.P)  # type: ignore[attr-defined]
+        fast = cls(c.params, fast_nominal(c.dynamics), c.reference, c.P,  # type: ignore[attr-defined]
+                   c.dynamics)  # type: ignore[attr-defined]
         fast.load_state(c.state_dict())  # type: ignore[attr-defined]
         return fast
 
@@ -246,11 +277,16 @@ class FastPaperController:
         if st is None:
             raise RuntimeError("advance_last() before any compute()")
         p = self.params
-        if p.use_network and st.zeta is not None:
+        if st.dW is not None:  # a step delegated to the oracle
+            W = self._W + dt * st.dW
+            self._W = W
+            self._w_sq = float(np.vdot(W, W))
+        elif p.use_network and st.zeta is not None:
             # (31) dW = -Gamma_W zeta r^T, as the oracle's np.multiply.outer
             dW = np.multiply.outer(-p.gamma_w * st.zeta, (st.r1, st.r2))
-            self._W = self._W + dt * dW
-            self._w_sq = float(np.sum(self._W * self._W))
+            W = self._W + dt * dW
+            self._W = W
+            self._w_sq = float(np.vdot(W, W))
         if p.use_bound:
             d0, d1, d2, d3 = st.dphi
             f0, f1, f2, f3 = self._phi
@@ -267,8 +303,14 @@ class FastPaperController:
             )
         st = self.compute(obs.t, float(obs.q[0]), float(obs.q[1]), float(obs.dq[0]),
                           float(obs.dq[1]), float(obs.force[0]))
+        return self.command_from(st)
+
+    def command_from(self, st: FastStep) -> Command:
+        """The oracle's Command (torque, diagnostics, rates) of a :meth:`compute` result."""
         p = self.params
-        if p.use_network:
+        if st.dW is not None:
+            dW = st.dW
+        elif p.use_network:
             zeta = np.zeros(p.n_centres) if st.zeta is None else st.zeta
             dW = np.multiply.outer(-p.gamma_w * zeta, np.array([st.r1, st.r2]))
         else:
@@ -286,15 +328,14 @@ class FastPaperController:
         lam = p.lam
         kappa, pp = self._kappa, self._pp
         # references: F_s, x_s and derivatives (x1s matters only in diagnostics)
-        if self._paper is not None:
-            ref = self._paper
-            sw, cw = math.sin(ref.w * t), math.cos(ref.w * t)
-            e = math.exp(-t / ref.tau)
-            fa = ref.f0 * ref.a
-            x1s, x2s = ref.x1e, ref.x2_final * (1.0 - e)
-            dx2s = ref.x2_final * e / ref.tau
-            ddx2s = -ref.x2_final * e / (ref.tau * ref.tau)
-            Fs, dFs, ddFs = ref.f0 - fa * sw, -fa * ref.w * cw, fa * ref.w * ref.w * sw
+        if self._paper is not None:  # PaperReference.__call__ in floats, same operations
+            w, f0, x2f, tau, fa, faw, faww = self._paper
+            sw, cw = math.sin(w * t), math.cos(w * t)
+            e = math.exp(-t / tau)
+            x1s, x2s = self._x1e, x2f * (1.0 - e)
+            dx2s = x2f * e / tau
+            ddx2s = -x2f * e / (tau * tau)
+            Fs, dFs, ddFs = f0 - fa * sw, -faw * cw, faww * sw
         else:
             rr = self.reference(t)
             x1s, x2s = float(rr.x_s[0]), float(rr.x_s[1])
@@ -306,6 +347,14 @@ class FastPaperController:
         dx1 = h11 * dq1 + h12 * dq2
         dx2 = h21 * dq1 + h22 * dq2
         det = h11 * h22 - h12 * h21
+        # sigma_min(H) = |det H| / sigma_max(H), sigma_max^2 the larger eigenvalue of H H^T
+        a_, b_, c_ = h11 * h11 + h12 * h12, h11 * h21 + h12 * h22, h21 * h21 + h22 * h22
+        big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
+        smin = abs(det) / math.sqrt(big) if big > 0.0 else 0.0
+        if smin < self._singular_sigma:  # damped H+ near the singularity: the oracle's step
+            return self._delegate(t, q1, q2, dq1, dq2, F, x1s, x2s, Fs)
+        if det == 0.0:  # as the oracle's np.linalg.inv(H H^T) would
+            raise np.linalg.LinAlgError(f"Singular matrix: H is singular at q = ({q1!r}, {q2!r})")
         i11, i12, i21, i22 = h22 / det, -h12 / det, -h21 / det, h11 / det  # H+ = H^-1
         # (21) errors; (20) v_f = dF_s - lam F~, v_x = dx_s - lam x~ (P- keeps only x2)
         f_err = F - Fs
@@ -335,9 +384,9 @@ class FastPaperController:
         else:
             hh1 = hh2 = 0.0
         # (24)-(25) RBF on y = [r, F, q, dq]: zeta_i = exp(-|y - c_i|^2 / sigma)
-        y = (r1, r2, F, q1, q2, dq1, dq2)
-        if self._inv_scale is not None:
-            y = tuple(a * b for a, b in zip(y, self._inv_scale, strict=True))
+        y: tuple[float, ...] = (r1, r2, F, q1, q2, dq1, dq2)
+        if self._scale is not None:
+            y = tuple(a / b for a, b in zip(y, self._scale, strict=True))
         zeta = self._activations(y)
         if zeta is None:  # all exactly 0: W^T zeta = 0, dW = 0
             zeta_max = 0.0
@@ -382,14 +431,33 @@ class FastPaperController:
         lyap = 0.5 * (r1 * (m11 * r1 + m12 * r2) + r2 * (m12 * r1 + m22 * r2))
         lyap += 0.5 * self._w_sq / p.gamma_w
         lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / p.gamma_phi
-        # sigma_min(H) = |det H| / sigma_max(H), sigma_max^2 the larger eigenvalue of H H^T
-        a_, b_, c_ = h11 * h11 + h12 * h12, h11 * h21 + h12 * h22, h21 * h21 + h22 * h22
-        big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
-        smin = abs(det) / math.sqrt(big) if big > 0.0 else 0.0
-        st = FastStep(
+        st = FastStep._make((
             t, tau1, tau2, r1, r2, dqr1, dqr2, ddqr1, ddqr2, hh1, hh2, nn1, nn2, rob1, rob2,
             te1, te2, beta, zeta_max, math.sqrt(self._w_sq), lyap, f_err, xe1, xe2, x1, x2, dF,
-            smin, dphi, zeta,
+            smin, dphi, zeta, x1s, x2s, Fs, False, 0.0, None,
+        ))
+        self.last = st
+        return st
+
+    def _delegate(self, t: float, q1: float, q2: float, dq1: float, dq2: float, F: float,
+                  x1s: float, x2s: float, Fs: float) -> FastStep:
+        """The oracle's command at this state and adaptive state, as a FastStep."""
+        oracle = self._oracle
+        oracle.load_state({"W": self._W, "phi": np.array(self._phi)})
+        cmd = oracle.command(Observation(t=t, q=np.array([q1, q2]), dq=np.array([dq1, dq2]),
+                                         force=np.array([F])))
+        d = cmd.diagnostics
+        r, dqr, ddqr, hh, nn, rob, te = d.r, d.dq_r, d.ddq_r, d.h_hat, d.nn_out, d.robust, d.tau_e
+        st = FastStep(
+            t, float(cmd.tau[0]), float(cmd.tau[1]), float(r[0]), float(r[1]),
+            float(dqr[0]), float(dqr[1]), float(ddqr[0]), float(ddqr[1]),
+            float(hh[0]), float(hh[1]), float(nn[0]), float(nn[1]),
+            float(rob[0]), float(rob[1]), float(te[0]), float(te[1]),
+            d.beta_hat, d.zeta_max, d.w_norm, d.lyapunov, float(d.force_error[0]),
+            float(d.x_error[0]), float(d.x_error[1]), float(d.x[0]), float(d.x[1]),
+            float(d.dforce[0]), d.sigma_min,
+            (float(cmd.dphi[0]), float(cmd.dphi[1]), float(cmd.dphi[2]), float(cmd.dphi[3])),
+            None, x1s, x2s, Fs, d.singular, d.damping, np.array(cmd.dW),
         )
         self.last = st
         return st
@@ -402,12 +470,13 @@ class FastPaperController:
         F ~ 20 N in y against centres in [-2, 2]^7), and the distances need not
         be computed. Otherwise the oracle's formula, on arrays.
         """
-        ny = math.sqrt(math.fsum(v * v for v in y))
-        gap = ny - self._c_max
+        a, b, c, d, e, f, g = y
+        gap = math.sqrt(a * a + b * b + c * c + d * d + e * e + f * f + g * g) - self._c_max
         if gap > 0.0 and gap * gap > UNDERFLOW_EXPONENT * self.params.sigma:
             return None
-        d = self._centres - np.array(y)
-        return np.exp(-np.einsum("ij,ij->i", d, d) / self.params.sigma)
+        diff = self._centres - np.array(y)
+        zeta = np.exp(-np.einsum("ij,ij->i", diff, diff) / self.params.sigma)
+        return zeta if zeta.any() else None  # all underflowed after all
 
     def diagnostics(self, step: FastStep | None = None) -> Diagnostics:
         """``step``'s (default: the last compute's) internals as the oracle's Diagnostics."""
@@ -422,4 +491,5 @@ class FastPaperController:
             w_norm=st.w_norm, lyapunov=st.lyapunov, force_error=np.array([st.force_error]),
             x_error=np.array([st.x_error1, st.x_error2]), x=np.array([st.x1, st.x2]),
             dforce=np.array([st.dforce]), sigma_min=st.sigma_min,
+            singular=st.singular, damping=st.damping,
         )

@@ -29,6 +29,7 @@ from hfpc.control.projections import (
     force_projections,
     jacobian_projections,
     sigma_min_from_gram,
+    singular_damping,
 )
 from hfpc.control.rbf import RbfNetwork
 from hfpc.control.references import Reference
@@ -85,7 +86,9 @@ class Diagnostics:
     are the true values only for the exact-model, disturbance-free plant, so
     this is that case's Lyapunov function [J]. force_error F~ (s,) [N],
     x_error x~ (m,) [m], x (m,) [m], dforce (s,) estimated dF [N/s],
-    sigma_min: smallest singular value of H [m/rad].
+    sigma_min: smallest singular value of H [m/rad]; singular: sigma_min <
+    singular_sigma, so H+ was the damped least-squares inverse with damping
+    ``damping`` [m/rad] (see :func:`hfpc.control.projections.singular_damping`).
     """
 
     r: Array
@@ -104,6 +107,8 @@ class Diagnostics:
     x: Array
     dforce: Array
     sigma_min: float
+    singular: bool = False
+    damping: float = 0.0
 
     def __post_init__(self) -> None:
         for name in _DIAG_ARRAYS:
@@ -228,7 +233,9 @@ class HybridForcePositionController:
         ref = self.reference(obs.t)
         T = self.dynamics.terms(q, dq)
         H = T.H
-        Hp, Hm, dHp, dHm = jacobian_projections(H, T.dH, p.damping_mu)
+        smin = sigma_min_from_gram(H @ H.T)
+        mu, dmu2 = singular_damping(H, T.dH, smin, p.singular_sigma, p.damping_mu)
+        Hp, Hm, dHp, dHm = jacobian_projections(H, T.dH, mu, dmu2)
         Pp, Pm = self.P_pinv, self.P_null
         dx = H @ dq
         F_err = F - ref.F_s
@@ -265,6 +272,7 @@ class HybridForcePositionController:
             r=r, dq_r=dq_r, ddq_r=ddq_r, h_hat=h_hat, nn_out=nn_out, robust=robust,
             tau_e=tau_e, beta_hat=beta, zeta_max=float(zeta.max()),
             w_norm=math.sqrt(w_sq), lyapunov=lyap, force_error=F_err, x_error=x_err,
-            x=T.x.copy(), dforce=dF, sigma_min=sigma_min_from_gram(H @ H.T),
+            x=T.x.copy(), dforce=dF, sigma_min=smin,
+            singular=smin < p.singular_sigma, damping=mu,
         )
         return Command(tau=tau, diagnostics=diag, dW=dW, dphi=dphi)

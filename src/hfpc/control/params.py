@@ -46,6 +46,15 @@ class HfpcParams:
     phi_leakage (>= 0; 0 = literal paper); input_scale: None or (3n+s,)
     positive divisors of y; damping_mu [m/rad] (>= 0) for H+; dforce: how dF
     is estimated (only "model", see the module docstring).
+    singular_sigma [m/rad] (>= 0; 0 = off): below this smallest singular value
+    of H, H+ is the damped least-squares inverse H^T (H H^T + mu^2 I)^-1 with mu
+    growing as sigma_min falls (:func:`hfpc.control.projections.singular_damping`);
+    above it the exact inverse. Default 0.02 m/rad: for the paper's arm
+    (l1 = l2 = 0.432 m) sigma_min = l1 l2 |sin q2| / sigma_max with sigma_max ~ 0.96
+    m/rad stretched and 0.43 folded, so 0.02 is q2 ~ 6 deg from stretched (tip within
+    1.2 mm of full reach) or ~ 2.7 deg from folded; there 1/sigma_min = 50 rad/m already
+    turns a 1 cm/s task-velocity error into 0.5 rad/s of dq_r, and the paper's task
+    (|x| <= 0.79 m, sigma_min >= 0.16 m/rad) never comes near it.
     """
 
     lam: float = 100.0
@@ -67,6 +76,7 @@ class HfpcParams:
     input_scale: Array | None = None
     damping_mu: float = 0.0
     dforce: Literal["model"] = "model"
+    singular_sigma: float = 0.02
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -74,7 +84,7 @@ class HfpcParams:
         set_(self, "kd", _check_kd(self.kd))
         for name in ("gamma_w", "gamma_phi", "centre_range", "sigma", "stiffness"):
             set_(self, name, check_positive(name, getattr(self, name)))
-        for name in ("boundary_layer", "phi_leakage", "damping_mu"):
+        for name in ("boundary_layer", "phi_leakage", "damping_mu", "singular_sigma"):
             set_(self, name, check_nonnegative(name, getattr(self, name)))
         for name, low in (("n_centres", 1), ("seed", 0)):
             v = getattr(self, name)

@@ -91,11 +91,15 @@ def force_projections(P: Array) -> ForceProjections:
     return ForceProjections(Pp, Pm)
 
 
-def jacobian_projections(H: Array, dH: Array, mu: float = 0.0) -> JacobianProjections:
+def jacobian_projections(
+    H: Array, dH: Array, mu: float = 0.0, dmu2: float = 0.0
+) -> JacobianProjections:
     """``H+``, ``H-``, ``d(H+)/dt`` and ``d(H-)/dt`` for H (m x n) and dH = dH/dt.
 
     H [m/rad], dH [m/(rad s)]; H+ [rad/m], d(H+) [rad/(m s)], H- [-],
-    d(H-) [1/s]. ``mu`` >= 0 [m/rad] is the damping (0 = exact). Raises
+    d(H-) [1/s]. ``mu`` >= 0 [m/rad] is the damping (0 = exact); ``dmu2`` =
+    d(mu^2)/dt [m^2/(rad^2 s)] when the damping varies along the motion (0 for a
+    constant mu), so the derivatives stay exact. Raises
     numpy.linalg.LinAlgError if ``H H^T + mu^2 I`` is exactly singular.
     """
     m, n = H.shape
@@ -106,10 +110,38 @@ def jacobian_projections(H: Array, dH: Array, mu: float = 0.0) -> JacobianProjec
     Hp = H.T @ Ainv
     dA = dH @ H.T
     dA = dA + dA.T  # dH H^T + H dH^T
+    if dmu2 != 0.0:
+        dA = dA + dmu2 * np.eye(m)
     dHp = dH.T @ Ainv - Hp @ (dA @ Ainv)
     Hm = np.eye(n) - Hp @ H
     dHm = -(dHp @ H + Hp @ dH)
     return JacobianProjections(Hp, Hm, dHp, dHm)
+
+
+def singular_damping(
+    H: Array, dH: Array, sigma: float, threshold: float, mu0: float = 0.0
+) -> tuple[float, float]:
+    """Damping (mu [m/rad], d(mu^2)/dt) of the damped least-squares inverse near a singularity.
+
+    Nakamura-Hanafusa style: exact (mu = mu0, the constant damping) while
+    sigma = sigma_min(H) >= threshold [m/rad]; below it
+    ``mu^2 = mu0^2 + threshold^2 (1 - (sigma / threshold)^2)^2``, growing from 0 at
+    the threshold (continuous with zero slope there) to ``threshold`` at sigma = 0.
+    The gain of H+ along the weakest direction, sigma / (sigma^2 + mu^2), is then at
+    most about 1.07 / threshold [rad/m] instead of 1 / sigma. d(mu^2)/dt uses
+    d(sigma)/dt = u^T dH v of the smallest singular triplet (u, v). threshold = 0: off.
+    """
+    if not sigma < threshold:
+        return mu0, 0.0
+    x = sigma / threshold
+    w = 1.0 - x * x
+    mu = float(np.sqrt(mu0 * mu0 + (threshold * w) ** 2))
+    U, _s, Vt = np.linalg.svd(H)
+    k = H.shape[0] - 1
+    dsigma = float(U[:, k] @ dH @ Vt[k])
+    # d/dt [threshold^2 w^2] = 2 threshold^2 w dw, dw = -2 x dx, dx = dsigma / threshold
+    dmu2 = -4.0 * w * sigma * dsigma
+    return mu, dmu2
 
 
 def sigma_min(H: Array) -> float:

@@ -56,12 +56,12 @@ class RaibertCraigParams:
     kappa, used only for the diagnostics (r and dforce).
     """
 
-    kp_force: float = 1.0
-    ki_force: float = 100.0
-    kv_force: float = 600.0
+    kp_force: float = 3.0
+    ki_force: float = 300.0
+    kv_force: float = 3000.0
     integral_limit: float = 400.0
-    kp_pos: float = 4.0e4
-    kd_pos: float = 1.2e3
+    kp_pos: float = 1.0e5
+    kd_pos: float = 2500.0
     stiffness: float = 1.0e4
 
     def __post_init__(self) -> None:
@@ -93,7 +93,9 @@ class RaibertCraigController:
             raise ConfigError(f"raibert-craig needs n = m = 2 (square H), got n={n}, m={m}")
         r0 = reference(0.0)
         if (r0.m, r0.s, r0.n) != (2, 1, 2):
-            raise ConfigError(f"reference must give x_s, F_s, q_s of sizes (2, 1, 2), got {(r0.m, r0.s, r0.n)}")
+            raise ConfigError(
+                f"reference must give x_s, F_s, q_s of sizes (2, 1, 2), got {(r0.m, r0.s, r0.n)}"
+            )
         self.params = params
         self.dynamics = dynamics
         self.reference = reference

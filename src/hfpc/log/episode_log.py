@@ -12,6 +12,8 @@ from hfpc.log.types import ArmGeometry
 from hfpc.log.writer import EpisodeLog
 
 if TYPE_CHECKING:
+    import foxglove
+
     from hfpc.scenario import Scenario
 
 PACKAGES = ("mujoco", "pin", "numpy", "foxglove-sdk", "mcap", "mcap-protobuf-support", "protobuf")
@@ -50,10 +52,12 @@ def open_episode_log(
     overwrite: bool = False,
     *,
     geometry: ArmGeometry | None = None,
+    context: foxglove.Context | None = None,
 ) -> EpisodeLog:
     """An EpisodeLog at ``path`` for ``scenario``, with the MJCF text attached as "model.xml".
 
     geometry: what the 3-D scene draws; default the paper's links with the scenario's wall_x.
+    context: the foxglove Context to log into (see :class:`EpisodeLog`).
     """
     geom = geometry if geometry is not None else ArmGeometry(wall_x=scenario.wall_x)
     return EpisodeLog(
@@ -62,4 +66,5 @@ def open_episode_log(
         metadata=scenario_metadata(scenario),
         attachments={"model.xml": model_xml.encode("utf-8")},
         overwrite=overwrite,
+        context=context,
     )

@@ -65,6 +65,9 @@ class EpisodeLog:
     overwrite: replace an existing ``path`` (and a stale ``.part``); otherwise ConfigError.
     tf_rate_hz, scene_rate_hz: rates of /tf and /scene in simulation time [Hz].
     If an exception leaves the ``with`` block, close("error", its one-line reason) runs.
+    context: the foxglove Context to log into (default a new one). Pass one of the
+    episode's own to give the same channels more sinks (a WebSocket server) or more
+    channels (/camera/side); the MCAP file records every channel of that context.
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class EpisodeLog:
         overwrite: bool = False,
         tf_rate_hz: float = 50.0,
         scene_rate_hz: float = 50.0,
+        context: foxglove.Context | None = None,
     ) -> None:
         path = Path(path)
         tf_rate = check_positive("tf_rate_hz", tf_rate_hz, "Hz")
@@ -96,7 +100,7 @@ class EpisodeLog:
         self._closed = False
         self._pending: list[StepSample] = []
         self._append = self._pending.append
-        ctx = foxglove.Context()
+        ctx = context if context is not None else foxglove.Context()
         self._ctx = ctx  # keep it alive: dropping the Context closes its channels
         options = MCAPWriteOptions(
             compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, compression_threads=0

@@ -4,6 +4,8 @@ optional time series and an optional MCAP log that is closed whatever happens.""
 from __future__ import annotations
 
 import math
+import signal
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hfpc.dynamics import Array
+from hfpc.errors import DivergedError
 from hfpc.log.types import StepSample
 from hfpc.scenario import Scenario
 from hfpc.sim.factory import make_sim
@@ -20,12 +23,18 @@ from hfpc.sim.series import SeriesRecorder
 from hfpc.sim.step import StepRecord
 
 if TYPE_CHECKING:
+    import foxglove
+
+    from hfpc.control.law import Diagnostics
     from hfpc.log.writer import EpisodeLog
 
 DIVERGED_FORCE = 1.0e4
 """|F| beyond this [N] ends the episode as diverged (500 x the paper's reference)."""
 DIVERGED_POSITION = 2.0
 """|x - x_s| beyond this [m] ends the episode as diverged (longer than the arm)."""
+DIVERGED_TORQUE = 1.0e5
+"""|tau_i| beyond this [N m] ends the episode as diverged (about 100 x the paper run's peak,
+922 N m; MuJoCo itself zeroes a control beyond 1e10 with mjWARN_BADCTRL)."""
 
 
 @dataclass
@@ -48,6 +57,9 @@ def divergence(rec: StepRecord, x_err: float) -> str | None:
     for name, v in (("q", rec.q), ("dq", rec.dq), ("tau", rec.tau)):
         if not np.all(np.isfinite(v)):
             return f"non-finite {name} at t = {rec.t:.4f} s"
+    tau_peak = float(np.max(np.abs(rec.tau)))
+    if tau_peak > DIVERGED_TORQUE:
+        return f"torque {tau_peak:.4g} N m beyond {DIVERGED_TORQUE:g} N m at t = {rec.t:.4f} s"
     if not math.isfinite(rec.force) or abs(rec.force) > DIVERGED_FORCE:
         return f"contact force {rec.force:.4g} N beyond {DIVERGED_FORCE:g} N at t = {rec.t:.4f} s"
     if abs(x_err) > DIVERGED_POSITION:
@@ -62,10 +74,13 @@ def run_episode(
     overwrite: bool = False,
     record: bool = True,
     on_step: Callable[[StepRecord], None] | None = None,
+    context: foxglove.Context | None = None,
 ) -> EpisodeResult:
     """Run ``scenario`` to its end or until it fails.
 
     log_path: write an MCAP log there (refused if it exists unless overwrite).
+    context: the foxglove Context the log writes into (default a new one); see
+    :mod:`hfpc.live` for one that also feeds a WebSocket server and /camera/side.
     record: keep time series in memory (the CLI does not: the log holds them).
     The episode never raises for a failing simulation: the status says why.
     """
@@ -74,12 +89,17 @@ def run_episode(
     n_steps = scenario.n_steps
     acc = MetricsAccumulator()
     rec_series = SeriesRecorder(n_steps) if record else None
-    log = _open_log(scenario, sim.model_xml, log_path, overwrite) if log_path is not None else None
+    log = _open_log(scenario, sim.model_xml, log_path, overwrite, context) if log_path is not None else None
     status, reason = "completed", f"reached t = {scenario.duration:g} s"
     warned: set[str] = set()
+    faults = getattr(sim, "faults", None)
+    singular = False
+    stop = _StopFlag()
     try:
-        with _running(sim):
+        with _running(sim), stop:
             for _ in range(n_steps):
+                if stop.requested:
+                    raise KeyboardInterrupt
                 rec = sim.step()
                 r = ref(rec.t)
                 x_des = r.x_s
@@ -104,6 +124,13 @@ def run_episode(
                 if on_step is not None:
                     on_step(rec)
                 why = divergence(rec, x2_err)
+                if diag.singular != singular:
+                    singular = diag.singular
+                    if log is not None:
+                        log.event(rec.t, *singular_event(diag))
+                if faults is not None and faults.notes and log is not None:
+                    for t_note, note in faults.pop_notes():
+                        log.event(t_note, "warning", note)
                 for w in sim.warnings():
                     if w not in warned:
                         warned.add(w)
@@ -115,6 +142,8 @@ def run_episode(
                     break
     except KeyboardInterrupt:
         status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+    except DivergedError as exc:
+        status, reason = "diverged", str(exc)
     except Exception as exc:  # the simulation failed: record why, keep the log
         status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     finally:
@@ -127,6 +156,44 @@ def run_episode(
         log_path=final,
         model_xml=sim.model_xml,
     )
+
+
+def singular_event(diag: Diagnostics) -> tuple[str, str]:
+    """(level, message) of the /events entry when H enters or leaves the damped region."""
+    if diag.singular:
+        return "warning", (
+            f"near-singular H: sigma_min = {diag.sigma_min:.3g} m/rad below singular_sigma; "
+            f"damped least-squares inverse, mu = {diag.damping:.3g} m/rad"
+        )
+    return "info", f"H regular again: sigma_min = {diag.sigma_min:.3g} m/rad; exact inverse"
+
+
+class _StopFlag:
+    """Within the block, Ctrl-C (SIGINT) sets ``requested`` instead of raising at a random
+    point (inside the MuJoCo callback or the log writer): the episode loop checks it
+    once per step and ends cleanly with status "interrupted". A second Ctrl-C raises
+    KeyboardInterrupt as usual. Only in the main thread and only if Python's default
+    handler is installed; otherwise a no-op."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: object = None
+
+    def _handler(self, signum: int, frame: object) -> None:
+        self.requested = True
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    def __enter__(self) -> _StopFlag:
+        if threading.current_thread() is threading.main_thread() and (
+            signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        ):
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)  # type: ignore[arg-type]
+            self._previous = None
 
 
 class _running:
@@ -165,7 +232,9 @@ def _sample(rec: StepRecord, x_des: Array, force_des: float) -> StepSample:
     )
 
 
-def _open_log(scenario: Scenario, model_xml: str, path: Path, overwrite: bool) -> EpisodeLog:
+def _open_log(
+    scenario: Scenario, model_xml: str, path: Path, overwrite: bool, context: foxglove.Context | None = None
+) -> EpisodeLog:
     from hfpc.log.episode_log import open_episode_log
 
-    return open_episode_log(scenario, model_xml, path, overwrite)
+    return open_episode_log(scenario, model_xml, path, overwrite, context=context)

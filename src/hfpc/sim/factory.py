@@ -17,6 +17,7 @@ from hfpc.nominal import NominalParams, PinocchioArm
 from hfpc.plant.contact import ContactParams
 from hfpc.plant.model import Plant, PlantParams, build_plant
 from hfpc.scenario import Scenario
+from hfpc.sim.faults import FAULT_FIELDS, FaultParams, Faults
 from hfpc.sim.ideal_sim import IdealSim
 from hfpc.sim.mujoco_sim import MujocoSim
 from hfpc.sim.step import PlantSim
@@ -78,6 +79,7 @@ def controller_params(s: Scenario) -> HfpcParams:
         boundary_layer=s.boundary_layer,
         phi_leakage=s.phi_leakage,
         input_scale=rbf_input_scale(s),
+        singular_sigma=s.singular_sigma,
     )
 
 
@@ -91,6 +93,11 @@ def raibert_craig_params(s: Scenario) -> RaibertCraigParams:
         kd_pos=s.rc_kd_pos,
         stiffness=s.nominal_stiffness,
     )
+
+
+def fault_params(s: Scenario) -> FaultParams:
+    """The scenario's injected faults (all off by default), see :mod:`hfpc.sim.faults`."""
+    return FaultParams(**{k: getattr(s, k) for k in FAULT_FIELDS})
 
 
 def make_controller(s: Scenario) -> Controller:
@@ -124,8 +131,9 @@ def make_sim(s: Scenario, controller: Controller | None = None) -> PlantSim:
     q0 = initial_q(s, plant)
     dist = Disturbance(s.disturbance, s.disturbance_freq)
     sensor = ForceSensor(s.sensor_noise, s.sensor_bias, s.seed)
+    faults = Faults(fault_params(s))
     if s.plant == "mujoco":
-        return MujocoSim(plant, ctrl, q0, dist, sensor)
+        return MujocoSim(plant, ctrl, q0, dist, sensor, faults)
     m = plant.model
     l1, l2 = link_lengths(plant)
     masses = m.body_mass[1:].tolist()
@@ -144,4 +152,5 @@ def make_sim(s: Scenario, controller: Controller | None = None) -> PlantSim:
         disturbance=dist,
         sensor=sensor,
         model_xml=plant.xml,
+        faults=faults,
     )

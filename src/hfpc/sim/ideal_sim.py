@@ -16,6 +16,8 @@ import numpy as np
 
 from hfpc.control.law import HybridForcePositionController, Observation
 from hfpc.dynamics import TwoLinkTerms
+from hfpc.errors import DivergedError
+from hfpc.sim.faults import Faults
 from hfpc.sim.step import StepRecord
 from hfpc.sim.unknowns import Disturbance, ForceSensor
 
@@ -37,6 +39,7 @@ class IdealSim:
         disturbance: Disturbance,
         sensor: ForceSensor,
         model_xml: str = "",
+        faults: Faults | None = None,
     ) -> None:
         self.arm = arm
         self.controller = controller
@@ -50,6 +53,9 @@ class IdealSim:
         self.model_xml = model_xml
         self.t = 0.0
         self.state = np.array([q0[0], q0[1], 0.0, 0.0])
+        self.faults = faults or Faults()
+        self._x1e0 = wall_x
+        self._kappa0 = stiffness
 
     def contact_force(self, x1: float, dx1: float) -> float:
         """F [N] at tip position x1 [m] and rate dx1 [m/s]."""
@@ -74,13 +80,17 @@ class IdealSim:
 
     def step(self) -> StepRecord:
         s, t, dt = self.state, self.t, self.dt
+        if not np.all(np.isfinite(s)):
+            raise DivergedError(f"non-finite state at t = {t:.4f} s")
+        self.x1e = self._x1e0 + self.faults.wall_offset(t)
+        self.kappa = self.faults.stiffness(t) or self._kappa0
         q1, q2, dq1, dq2 = (float(v) for v in s)
         _, _, _, (x1, x2, dx1, _) = self.arm.eval(q1, q2, dq1, dq2)
         force = self.contact_force(x1, dx1)
-        measured = force + self.sensor.error()
+        measured = self.faults.measure(t, force + self.sensor.error())
         obs = Observation(t=t, q=s[:2], dq=s[2:], force=np.array([measured]))
         cmd = self.controller.command(obs)
-        tau = np.array(cmd.tau)
+        tau = np.array(self.faults.clip(cmd.tau))
         k1 = self._deriv(t, s, tau)
         k2 = self._deriv(t + dt / 2, s + dt / 2 * k1, tau)
         k3 = self._deriv(t + dt / 2, s + dt / 2 * k2, tau)

@@ -28,7 +28,9 @@ import mujoco
 import numpy as np
 
 from hfpc.control.law import Command, HybridForcePositionController, Observation
+from hfpc.errors import DivergedError
 from hfpc.plant.model import Plant, no_control_callback
+from hfpc.sim.faults import Faults, MujocoFaultHook
 from hfpc.sim.step import StepRecord
 from hfpc.sim.unknowns import Disturbance, ForceSensor
 
@@ -36,6 +38,7 @@ _WATCHED = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
     mujoco.mjtWarning.mjWARN_CONTACTFULL,
     mujoco.mjtWarning.mjWARN_CNSTRFULL,
 )
@@ -51,6 +54,7 @@ class MujocoSim:
         q0: np.ndarray,
         disturbance: Disturbance,
         sensor: ForceSensor,
+        faults: Faults | None = None,
     ) -> None:
         self.plant = plant
         self.model = plant.model
@@ -70,11 +74,14 @@ class MujocoSim:
         self._measured = self._force_prev
         self._pending: Command | None = None
         self._installed = False
+        self.warning_texts: list[str] = []
+        self.faults = faults or Faults()
+        self._fault_hook = MujocoFaultHook(plant, self.faults) if self.faults.params.any else None
 
     def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         obs = Observation(t=d.time, q=d.qpos, dq=d.qvel, force=np.array([self._measured]))
         cmd = self.controller.command(obs)
-        d.ctrl[:] = cmd.tau
+        d.ctrl[:] = self.faults.clip(cmd.tau)
         td = self.disturbance(d.time)
         d.qfrc_applied[0] = -td[0]
         d.qfrc_applied[1] = -td[1]
@@ -83,15 +90,25 @@ class MujocoSim:
 
     @contextmanager
     def running(self) -> Iterator[MujocoSim]:
-        """Install the control callback; restore the previous one afterwards, on error too."""
+        """Install the control callback; restore the previous one afterwards, on error too.
+
+        MuJoCo's own warning printer (stderr) is replaced for the block by one that
+        keeps the text: :meth:`warnings` reports it and the runner logs it on /events.
+        """
         previous = mujoco.get_mjcb_control()
+        previous_warning = mujoco.get_mju_user_warning()
         mujoco.set_mjcb_control(self._callback)
+        mujoco.set_mju_user_warning(self._on_warning)
         self._installed = True
         try:
             yield self
         finally:
             mujoco.set_mjcb_control(previous)
+            mujoco.set_mju_user_warning(previous_warning)
             self._installed = False
+
+    def _on_warning(self, text: str) -> None:
+        self.warning_texts.append(" ".join(str(text).split()))
 
     def step(self) -> StepRecord:
         if not self._installed:
@@ -100,9 +117,13 @@ class MujocoSim:
         t = float(d.time)
         q = d.qpos.copy()
         dq = d.qvel.copy()
-        self._measured = self._force_prev + self.sensor.error()
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            raise DivergedError(f"non-finite state at t = {t:.4f} s")
+        self._measured = self.faults.measure(t, self._force_prev + self.sensor.error())
         measured = self._measured
         self._pending = None
+        if self._fault_hook is not None:
+            self._fault_hook.apply(t)
         mujoco.mj_step(self.model, d)
         cmd = self._pending
         if cmd is None:  # pragma: no cover - mj_step always runs the callback
@@ -130,4 +151,6 @@ class MujocoSim:
             info = self.data.warning[int(w)]
             if info.number > 0:
                 out.append(f"MuJoCo warning {w.name} (x{info.number}, info {info.lastinfo})")
+        if out and self.warning_texts:
+            out[0] += f": {self.warning_texts[0]}"
         return out

@@ -1,0 +1,248 @@
+"""Benchmark of the episode loop against the performance targets, in one run.
+
+Prints a Markdown table: per case the wall time, us per physics step, the
+real-time factor (simulated / wall time) and the ratio to the bare mj_step
+loop on the same compiled model (the floor); then the peak RSS of a short and
+a 10x longer episode, each in a fresh subprocess.
+
+    PYTHONPATH=src python scripts/bench.py [--quick] [--json FILE]
+
+Imports are excluded from every timing (everything is imported, and one
+short warm-up episode run, before the clock starts); episode times include
+building the plant and the controller (``make_sim``), as a user sees them.
+Targets (checked here, never by timed tests): logged paper episode >= 40x
+real time and <= 10x the bare loop; RSS(10x longer) <= 1.2 RSS(short);
+2-process sweep >= 1.8x the 1-process throughput.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import json
+import multiprocessing as mp
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import mujoco
+
+from hfpc.plant.model import build_plant, no_control_callback
+from hfpc.scenario import Scenario
+from hfpc.sim.episode import run_episode
+from hfpc.sim.factory import make_sim
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+@dataclass
+class Row:
+    """One timed case: wall [s] for ``steps`` physics steps of ``dt`` [s] each."""
+
+    case: str
+    steps: int
+    wall: float
+    dt: float = 0.001
+    note: str = ""
+
+    @property
+    def us_per_step(self) -> float:
+        return 1e6 * self.wall / self.steps
+
+    @property
+    def rtf(self) -> float:
+        """Real-time factor: simulated seconds per wall second."""
+        return self.steps * self.dt / self.wall
+
+
+def logging_available() -> bool:
+    """Whether run_episode can write an MCAP log here (the logger is integrated)."""
+    try:
+        import hfpc.log.episode_log  # noqa: F401
+    except Exception:
+        return False
+    return True
+
+
+def bare_loop(steps: int) -> Row:
+    """mj_step alone on the paper plant (no callback, zero torque, from the home pose)."""
+    plant = build_plant()
+    with no_control_callback():
+        d = plant.new_data()
+        m = plant.model
+        step = mujoco.mj_step
+        mujoco.mj_step(m, d)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step(m, d)
+        wall = time.perf_counter() - t0
+    return Row("(a) bare mj_step loop (floor)", steps, wall, float(m.opt.timestep))
+
+
+def setup_time(s: Scenario, repeat: int = 3) -> float:
+    """Best-of wall time of make_sim (plant compile + Pinocchio nominal) [s]."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        make_sim(s)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def episode(case: str, s: Scenario, log_dir: Path | None = None) -> Row:
+    """One run_episode of ``s``, record=False, logged under log_dir if given."""
+    log_path = None if log_dir is None else log_dir / f"{s.plant}-{s.seed}-{time.time_ns()}.mcap"
+    t0 = time.perf_counter()
+    res = run_episode(s, record=False, log_path=log_path)
+    wall = time.perf_counter() - t0
+    note = "" if res.ok else f"status {res.metrics.status}: {res.metrics.reason}"
+    if log_path is not None and log_path.exists():
+        note = (note + " " if note else "") + f"log {log_path.stat().st_size / 1e6:.2f} MB"
+        log_path.unlink()
+    return Row(case, s.n_steps, wall, s.dt, note)
+
+
+def _warm_worker() -> int:
+    """Runs in each pool worker before timing: imports and a tiny episode."""
+    run_episode(Scenario(duration=0.01), record=False)
+    time.sleep(0.2)  # keep this worker busy so the pool starts the others too
+    return os.getpid()
+
+
+def _sweep_one(s: Scenario) -> str:
+    return run_episode(s, record=False).metrics.status
+
+
+def sweep(workers: int, scenarios: list[Scenario]) -> Row:
+    """The scenarios on a spawn-context process pool of ``workers``; pool start-up
+    and worker imports excluded (the pool is warmed first)."""
+    ctx = mp.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pids = set(pool.map(_warm_worker_arg, range(workers)))
+        t0 = time.perf_counter()
+        statuses = list(pool.map(_sweep_one, scenarios))
+        wall = time.perf_counter() - t0
+    steps = sum(s.n_steps for s in scenarios)
+    note = f"{len(scenarios)} episodes, {len(pids)} worker(s)"
+    if any(st != "completed" for st in statuses):
+        note += f", statuses {statuses}"
+    return Row(f"(e) sweep of {len(scenarios)}, {workers} process(es)", steps, wall,
+               scenarios[0].dt, note)
+
+
+def _warm_worker_arg(_: int) -> int:
+    return _warm_worker()
+
+
+_RSS_CHILD = """
+import resource, sys, tempfile, pathlib
+from hfpc.scenario import Scenario
+from hfpc.sim.episode import run_episode
+duration, logged = float(sys.argv[1]), sys.argv[2] == "1"
+with tempfile.TemporaryDirectory() as tmp:
+    path = pathlib.Path(tmp) / "rss.mcap" if logged else None
+    res = run_episode(Scenario(duration=duration), record=False, log_path=path)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, res.metrics.status)
+"""
+
+
+def peak_rss_kb(duration: float, logged: bool) -> tuple[int, str]:
+    """Peak RSS [KiB] of a fresh interpreter running one episode of ``duration`` [s]."""
+    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    out = subprocess.run(
+        [sys.executable, "-c", _RSS_CHILD, repr(duration), "1" if logged else "0"],
+        check=True, capture_output=True, text=True, env=env,
+    ).stdout.split()
+    return int(out[0]), out[1]
+
+
+def table(rows: list[Row], floor: float) -> str:
+    lines = [
+        "| case | steps | wall [s] | us/step | x real time | / floor | note |",
+        "|---|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r.case} | {r.steps} | {r.wall:.3f} | {r.us_per_step:.1f} | {r.rtf:.1f} | "
+            f"{r.us_per_step / floor:.1f} | {r.note} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="3 s episodes (and 3 s vs 30 s for RSS)")
+    ap.add_argument("--json", type=Path, default=None, help="also write the results here")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the process-pool sweep")
+    ap.add_argument("--no-rss", action="store_true", help="skip the peak-RSS subprocesses")
+    args = ap.parse_args(argv)
+    duration = 3.0 if args.quick else 15.0
+    paper = Scenario(duration=duration)
+    logged = logging_available()
+
+    run_episode(Scenario(duration=0.05), record=False)  # warm-up: lazy imports, caches
+    if logged:
+        with tempfile.TemporaryDirectory() as tmp:
+            run_episode(Scenario(duration=0.05), record=False, log_path=Path(tmp) / "w.mcap")
+
+    rows = [bare_loop(paper.n_steps)]
+    floor = rows[0].us_per_step
+    setup = setup_time(paper)
+    rows.append(episode("(b) paper episode, no logging", paper))
+    with tempfile.TemporaryDirectory() as tmp:
+        if logged:
+            rows.append(episode("(c) paper episode, full MCAP logging", paper, Path(tmp)))
+        else:
+            rows.append(Row("(c) paper episode, full MCAP logging", paper.n_steps, float("nan"),
+                            note="n/a (logging not integrated)"))
+    rows.append(episode("(d) ideal plant, no logging", replace(paper, plant="ideal")))
+    if not args.no_sweep:
+        scenarios = [replace(paper, seed=k) for k in range(8)]
+        one = sweep(1, scenarios)
+        two = sweep(2, scenarios)
+        two.note += f", throughput {one.wall / two.wall:.2f}x of 1 process"
+        rows += [one, two]
+
+    print(f"# hfpc benchmark ({duration:g} s episodes, {os.cpu_count()} CPUs, "
+          f"Python {sys.version.split()[0]}, MuJoCo {mujoco.__version__})\n")
+    print(table(rows, floor))
+    print(f"\nsetup (make_sim: plant compile + Pinocchio nominal), included in (b)-(e): "
+          f"{1e3 * setup:.1f} ms per episode")
+
+    rss: dict[str, Any] = {}
+    if not args.no_rss:
+        short, long_ = duration, 10 * duration
+        print(f"\n| peak RSS, fresh process | {short:g} s episode [MiB] | {long_:g} s [MiB] | ratio |")
+        print("|---|---:|---:|---:|")
+        for label, with_log in (("record=False", False), ("full MCAP logging", True)):
+            if with_log and not logged:
+                print(f"| {label} | n/a | n/a | n/a (logging not integrated) |")
+                continue
+            a, _ = peak_rss_kb(short, with_log)
+            b, _ = peak_rss_kb(long_, with_log)
+            rss[label] = {"short_kib": a, "long_kib": b, "ratio": b / a}
+            print(f"| {label} | {a / 1024:.1f} | {b / 1024:.1f} | {b / a:.3f} |")
+
+    if args.json is not None:
+        out = {
+            "duration_s": duration,
+            "floor_us_per_step": floor,
+            "setup_s": setup,
+            "rows": [
+                {"case": r.case, "steps": r.steps, "wall_s": r.wall, "us_per_step": r.us_per_step,
+                 "realtime_factor": r.rtf, "ratio_to_floor": r.us_per_step / floor, "note": r.note}
+                for r in rows
+            ],
+            "peak_rss": rss,
+        }
+        args.json.write_text(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

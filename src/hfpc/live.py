@@ -1,0 +1,333 @@
+"""Live outputs of one episode: Foxglove WebSocket server, real-time pacing, viewer, video.
+
+``hfpc run paper --live [--port P] [--rate R]`` streams the episode's channels
+(/hfpc/state, /tf, /scene, /events, and /camera/side with --video) to the
+foxglove-sdk WebSocket server on 127.0.0.1, while the MCAP file is written as
+usual: the episode's one foxglove Context has two sinks, the MCAP writer and
+the server. The server advertises the Time capability and the simulation time
+is broadcast every BROADCAST_PERIOD_S of simulation time. The simulation is
+paced so that simulation time runs at R times the wall clock (monotonic
+clock, sleeping in the on_step hook; default R = 1 with --live or --viewer,
+no pacing otherwise). Everything that can be refused (port in use, no
+display for --viewer, no GL for --video, an existing --mp4) is refused by
+:meth:`EpisodeOutputs.open`, before the episode runs; :meth:`EpisodeOutputs.close`
+stops the server, the viewer and the video whatever happened.
+
+Connect the Foxglove app with "Open connection" -> Foxglove WebSocket ->
+``ws://127.0.0.1:8765``. foxglove-sdk 0.30 speaks the subprotocol
+``foxglove.sdk.v1`` (it refuses a client that offers only ``foxglove.websocket.v1``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from contextlib import ExitStack
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+from hfpc.errors import ConfigError, check_positive
+from hfpc.sim.step import StepRecord
+
+HOST: Final = "127.0.0.1"
+"""The server listens on loopback only."""
+DEFAULT_PORT: Final = 8765
+"""The Foxglove app's default WebSocket port."""
+BROADCAST_PERIOD_S: Final = 0.01
+"""Simulation time is broadcast to clients every this much simulation time [s]."""
+MIN_SLEEP_S: Final = 0.002
+"""The pacer sleeps only when the simulation is this far ahead of the wall clock [s]."""
+
+Hook = Callable[[StepRecord], None]
+
+
+class Pacer:
+    """An on_step hook that holds simulation time to ``rate`` x wall-clock time.
+
+    rate: simulation seconds per wall second (1 = real time). The first step's
+    time and ``time.monotonic()`` are the origin; a step at simulation time t waits
+    until ``origin + (t - t0) / rate``. It only sleeps when at least MIN_SLEEP_S ahead,
+    so it never slows a simulation that is already slower than the target.
+    """
+
+    def __init__(self, rate: float, clock: Callable[[], float] = time.monotonic) -> None:
+        self.rate = check_positive("--rate", rate)
+        self._clock = clock
+        self._origin: tuple[float, float] | None = None
+        self.slept_s = 0.0
+        """Total time slept so far [s]."""
+
+    def __call__(self, rec: StepRecord) -> None:
+        now = self._clock()
+        if self._origin is None:
+            self._origin = (now, rec.t)
+            return
+        wall0, t0 = self._origin
+        ahead = wall0 + (rec.t - t0) / self.rate - now
+        if ahead >= MIN_SLEEP_S:
+            time.sleep(ahead)
+            self.slept_s += ahead
+
+
+class TimeBroadcaster:
+    """An on_step hook: ``server.broadcast_time(t_ns)`` every ``period_s`` of simulation time [s]."""
+
+    def __init__(self, server: Any, period_s: float = BROADCAST_PERIOD_S) -> None:
+        self._server = server
+        self._period_ns = max(1, round(check_positive("period_s", period_s, "s") * 1e9))
+        self._next_ns = 0
+        self.count = 0
+
+    def __call__(self, rec: StepRecord) -> None:
+        t_ns = round(rec.t * 1e9)
+        if t_ns >= self._next_ns:
+            self._next_ns = (t_ns // self._period_ns + 1) * self._period_ns
+            self._server.broadcast_time(t_ns)
+            self.count += 1
+
+
+def start_live_server(context: Any, port: int = DEFAULT_PORT, name: str = "hfpc") -> Any:
+    """The foxglove WebSocket server on HOST:port, fed by ``context``, with the Time capability.
+
+    port 0 picks a free port (read it back from ``server.port``). A port in use is a
+    one-line ConfigError.
+    """
+    import foxglove
+    from foxglove.websocket import Capability
+
+    try:
+        return foxglove.start_server(
+            name=name, host=HOST, port=port, capabilities=[Capability.Time], context=context
+        )
+    except RuntimeError as exc:
+        text = str(exc).strip().splitlines()
+        why = text[0].removeprefix("FoxgloveError: ") if text else type(exc).__name__
+        raise ConfigError(
+            f"--port {port} cannot be used on {HOST} ({why}); pass another --port or stop the other server"
+        ) from None
+
+
+def check_port(port: object) -> int:
+    """``port`` as an int in 0..65535 (0 = any free port), else ConfigError."""
+    try:
+        p = int(str(port), 10)
+    except ValueError:
+        raise ConfigError(f"--port must be an integer in 0..65535, got {port!r}") from None
+    if not 0 <= p <= 65535:
+        raise ConfigError(f"--port must be an integer in 0..65535, got {port!r}")
+    return p
+
+
+@dataclass(frozen=True)
+class OutputOptions:
+    """What ``hfpc run`` adds to an episode beyond its MCAP log.
+
+    rate: simulation seconds per wall second, None = as fast as possible
+    (with live or viewer, None means 1). video_fps [frames per second of simulation time].
+    """
+
+    live: bool = False
+    port: int = DEFAULT_PORT
+    rate: float | None = None
+    viewer: bool = False
+    video: bool = False
+    video_fps: float = 30.0
+    mp4: Path | None = None
+
+    @property
+    def pace(self) -> float | None:
+        """The pacing rate in force: ``rate``, or 1 with live / viewer, or None (unpaced)."""
+        if self.rate is not None:
+            return self.rate
+        return 1.0 if (self.live or self.viewer) else None
+
+    @property
+    def any(self) -> bool:
+        return self.live or self.viewer or self.video or self.rate is not None
+
+
+def add_output_flags(p: argparse.ArgumentParser) -> None:
+    """--live, --port, --rate, --viewer, --video, --video-fps, --mp4 on ``hfpc run``."""
+    g = p.add_argument_group("live view and video")
+    g.add_argument(
+        "--live",
+        action="store_true",
+        help=f"stream the channels to Foxglove (WebSocket on {HOST}) while the log is written; "
+        "paced at real time unless --rate",
+    )
+    g.add_argument("--port", default=None, metavar="P", help="--live port (default 8765; 0 = any free)")
+    g.add_argument(
+        "--rate",
+        default=None,
+        metavar="R",
+        help="simulation seconds per wall second (default 1 with --live / --viewer, else unpaced)",
+    )
+    g.add_argument(
+        "--viewer", action="store_true", help="show the episode in MuJoCo's passive viewer (needs a display)"
+    )
+    g.add_argument(
+        "--video",
+        action="store_true",
+        help="log the 'side' camera as /camera/side (JPEG 640x480) at --video-fps of simulation time",
+    )
+    g.add_argument("--video-fps", default=None, metavar="FPS", help="frames per simulated second (30)")
+    g.add_argument(
+        "--mp4", default=None, metavar="PATH", help="with --video: also write an MP4 (extra 'video')"
+    )
+
+
+def options_from_args(args: argparse.Namespace) -> OutputOptions:
+    """OutputOptions from parsed flags, each checked (one-line ConfigError)."""
+    live = bool(getattr(args, "live", False))
+    video = bool(getattr(args, "video", False))
+    mp4 = getattr(args, "mp4", None)
+    if mp4 is not None and not video:
+        raise ConfigError(f"--mp4 needs --video, got --mp4 {mp4!r} without it")
+    port = getattr(args, "port", None)
+    if port is not None and not live:
+        raise ConfigError(f"--port needs --live, got --port {port!r} without it")
+    fps = getattr(args, "video_fps", None)
+    if fps is not None and not video:
+        raise ConfigError(f"--video-fps needs --video, got --video-fps {fps!r} without it")
+    rate = getattr(args, "rate", None)
+    return OutputOptions(
+        live=live,
+        port=check_port(port) if port is not None else DEFAULT_PORT,
+        rate=check_positive("--rate", rate) if rate is not None else None,
+        viewer=bool(getattr(args, "viewer", False)),
+        video=video,
+        video_fps=check_positive("--video-fps", fps, "1/s") if fps is not None else 30.0,
+        mp4=Path(mp4) if mp4 is not None else None,
+    )
+
+
+class EpisodeOutputs:
+    """The live server, pacer, viewer and video of one episode, and the Context they share.
+
+    Use :meth:`open` (everything refused there, before the episode), pass
+    :meth:`episode_kwargs` to ``run_episode``, and :meth:`close` at the end.
+    """
+
+    def __init__(self) -> None:
+        self.context: Any = None
+        self.server: Any = None
+        self.video: Any = None
+        self.hooks: list[Hook] = []
+        self._stack = ExitStack()
+
+    @classmethod
+    def open(cls, options: OutputOptions, scenario: Any, *, overwrite: bool = False) -> EpisodeOutputs:
+        """Check and start what ``options`` asks for; ConfigError / RenderError if it cannot be.
+
+        Order: the display for --viewer, the --mp4 path, the GL context for --video, the
+        viewer window, the server last; anything started is stopped if a later part fails.
+        """
+        out = cls()
+        if not options.any:
+            return out
+        if options.viewer:
+            from hfpc.viewer import check_display
+
+            check_display()
+        if options.mp4 is not None:
+            from hfpc.video import check_mp4_path
+
+            check_mp4_path(options.mp4, overwrite)
+        try:
+            if options.live or options.video:
+                import foxglove
+
+                out.context = foxglove.Context()
+            if options.video:
+                from hfpc.video import open_video
+
+                out.video = open_video(out.context, scenario, fps=options.video_fps, mp4=options.mp4)
+                out._stack.callback(out.video.close)
+                out.hooks.append(out.video)
+            if options.viewer:
+                from hfpc.viewer import open_viewer
+
+                viewer = open_viewer(scenario)
+                out._stack.callback(viewer.close)
+                out.hooks.append(viewer)
+            if options.live:
+                out.server = start_live_server(out.context, options.port)
+                out._stack.callback(out.server.stop)
+                out.hooks.append(TimeBroadcaster(out.server))
+            pace = options.pace
+            if pace is not None:
+                out.hooks.append(Pacer(pace))
+        except BaseException:
+            out.close()
+            raise
+        return out
+
+    @property
+    def port(self) -> int | None:
+        """The live server's port, or None without --live."""
+        return int(self.server.port) if self.server is not None else None
+
+    def on_step(self, rec: StepRecord) -> None:
+        """Every hook, in order: video, viewer, time broadcast, pacing."""
+        for hook in self.hooks:
+            hook(rec)
+
+    def episode_kwargs(self) -> dict[str, Any]:
+        """``context`` and ``on_step`` for ``run_episode`` (empty when nothing was asked for)."""
+        kw: dict[str, Any] = {}
+        if self.context is not None:
+            kw["context"] = self.context
+        if self.hooks:
+            kw["on_step"] = self.on_step
+        return kw
+
+    def close(self) -> None:
+        """Stop the server, close the viewer, finish the video (idempotent, in reverse order)."""
+        self._stack.close()
+
+    def __enter__(self) -> EpisodeOutputs:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_outputs(args: argparse.Namespace, scenario: Any) -> EpisodeOutputs:
+    """EpisodeOutputs of ``hfpc run``'s flags, with a one-line note of each on stdout."""
+    options = options_from_args(args)
+    out = EpisodeOutputs.open(options, scenario, overwrite=bool(getattr(args, "force", False)))
+    if out.server is not None:
+        url = f"ws://{HOST}:{out.port}"
+        print(f"live: {url} at {options.pace:g}x real time (Foxglove: Open connection -> {url})")
+    if out.video is not None:
+        backend = out.video.renderer.backend
+        mp4 = f", MP4 {options.mp4}" if options.mp4 is not None else ""
+        print(f"video: /camera/side at {options.video_fps:g} fps of simulation time ({backend}{mp4})")
+    return out
+
+
+def run_live(
+    scenario: Any,
+    log_path: Path,
+    *,
+    port: int = DEFAULT_PORT,
+    rate: float = 1.0,
+    video: bool = False,
+    overwrite: bool = False,
+    on_server: Callable[[int], None] | None = None,
+) -> Any:
+    """Python API of ``--live``: run ``scenario`` streamed on HOST:port, logged to ``log_path``.
+
+    on_server(port) is called once the server listens, before the episode starts.
+    Returns the EpisodeResult; the server is stopped when this returns or raises.
+    """
+    from hfpc.sim.episode import run_episode
+
+    options = OutputOptions(live=True, port=check_port(port), rate=rate, video=video)
+    with EpisodeOutputs.open(options, scenario, overwrite=overwrite) as out:
+        if on_server is not None and out.port is not None:
+            on_server(out.port)
+        kw = out.episode_kwargs()
+        return run_episode(scenario, log_path=log_path, overwrite=overwrite, record=False, **kw)

@@ -1,0 +1,455 @@
+"""Parameter sweeps: a cartesian grid over scenario fields x controllers.
+
+Every grid key and value is validated (and every grid point built as a
+:class:`~hfpc.scenario.Scenario`) before any episode runs. Episodes run
+serially, in a process pool (``spawn``/``forkserver``: MuJoCo's control
+callback is process-global, so one episode per process at a time) or on a
+dask.distributed cluster. Rows come back in grid order whatever the order of
+completion, so serial, parallel and dask sweeps give identical tables.
+
+Controller labels: every value of :data:`hfpc.scenario.CONTROLLERS`, plus
+``improved`` = controller ``paper`` with :data:`hfpc.scenario.IMPROVED`'s
+deviations. Precedence: grid value > controller label > ``--set`` > preset.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+import os
+import re
+import sys
+import threading
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from hfpc.errors import ConfigError
+from hfpc.scenario import CONTROLLERS, IMPROVED, Scenario, coerce
+from hfpc.sim.metrics import Metrics
+
+CONTROLLER_LABELS = (*CONTROLLERS, "improved")
+"""What ``--controllers`` accepts."""
+RESERVED = ("name", "controller")
+"""Scenario fields a grid may not set (``controller`` comes from --controllers)."""
+METRIC_FIELDS = tuple(f.name for f in fields(Metrics))
+
+Value = float | int | str | bool
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """One swept scenario field and its values (already coerced to the field's type)."""
+
+    name: str
+    values: tuple[Value, ...]
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One sweep episode: its position in the grid, label and full scenario."""
+
+    index: int
+    point: tuple[Value, ...]
+    controller: str
+    scenario: Scenario
+    log_path: Path | None = None
+
+
+Row = dict[str, Value]
+
+
+def _field_types() -> dict[str, object]:
+    return {f.name: f.type for f in fields(Scenario)}
+
+
+def parse_grid(text: str) -> tuple[str, list[str]]:
+    """``"key=v1,v2,..."`` -> (key, [v1, v2, ...]) as text; one-line ConfigError otherwise."""
+    key, sep, rest = text.partition("=")
+    key = key.strip().replace("-", "_")
+    if not sep or not key:
+        raise ConfigError(f"--grid must look like name=v1,v2,..., got {text!r}")
+    values = [v.strip() for v in rest.split(",")]
+    if rest.strip() == "" or any(v == "" for v in values):
+        raise ConfigError(f"--grid {key} must list one or more comma-separated values, got {rest!r}")
+    return key, values
+
+
+def parse_set(text: str) -> tuple[str, str]:
+    """``"key=value"`` -> (key, value) as text."""
+    key, sep, value = text.partition("=")
+    key = key.strip().replace("-", "_")
+    if not sep or not key or value.strip() == "":
+        raise ConfigError(f"--set must look like name=value, got {text!r}")
+    return key, value.strip()
+
+
+def make_axes(base: Scenario, grid: Sequence[tuple[str, Sequence[Any]]]) -> tuple[GridAxis, ...]:
+    """Validate keys and values one by one against ``base``; unknown keys list the allowed ones."""
+    types = _field_types()
+    allowed = sorted(k for k in types if k not in RESERVED)
+    seen: set[str] = set()
+    axes = []
+    for key, raw in grid:
+        if key in RESERVED:
+            raise ConfigError(
+                f"--grid {key} is not allowed (use --controllers for controllers); "
+                f"allowed: {', '.join(allowed)}"
+            )
+        if key not in types:
+            raise ConfigError(f"unknown sweep parameter {key!r}; allowed: {', '.join(allowed)}")
+        if key in seen:
+            raise ConfigError(f"--grid {key} is given twice; give each parameter once")
+        seen.add(key)
+        if len(raw) == 0:
+            raise ConfigError(f"--grid {key} must list one or more values, got none")
+        values = tuple(coerce(types[key], key, v) for v in raw)
+        for v in values:
+            base.with_overrides({key: v})  # range checks, one-line message naming the field
+        axes.append(GridAxis(key, values))
+    return tuple(axes)
+
+
+def controller_overrides(label: str) -> dict[str, Value]:
+    """Scenario overrides a controller label stands for."""
+    if label not in CONTROLLER_LABELS:
+        raise ConfigError(f"controller must be one of {', '.join(CONTROLLER_LABELS)}, got {label!r}")
+    if label == "improved":
+        return {"controller": "paper", **IMPROVED}
+    return {"controller": label}
+
+
+def parse_controllers(text: str) -> tuple[str, ...]:
+    """``"paper,model"`` -> validated labels (no duplicates, at least one)."""
+    labels = tuple(c.strip() for c in text.split(","))
+    if text.strip() == "" or any(c == "" for c in labels):
+        raise ConfigError(
+            f"--controllers must list one or more of {', '.join(CONTROLLER_LABELS)}, got {text!r}"
+        )
+    for c in labels:
+        controller_overrides(c)
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"--controllers lists a controller twice, got {text!r}")
+    return labels
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.=_-]+", "_", text)
+
+
+def build_episodes(
+    base: Scenario,
+    axes: Sequence[GridAxis],
+    controllers: Sequence[str],
+    mcap_dir: Path | None = None,
+) -> list[EpisodeSpec]:
+    """The grid's episodes in a fixed order (grid points in row-major order, then controllers);
+    every scenario is built (and so validated) here."""
+    if not controllers:
+        raise ConfigError("--controllers must list one or more controllers, got none")
+    episodes: list[EpisodeSpec] = []
+    for point in itertools.product(*(a.values for a in axes)):
+        for label in controllers:
+            over: dict[str, Value] = dict(controller_overrides(label))
+            over.update({a.name: v for a, v in zip(axes, point, strict=True)})
+            try:
+                scenario = base.with_overrides(over)
+            except ConfigError as exc:
+                where = ", ".join(f"{a.name}={v}" for a, v in zip(axes, point, strict=True))
+                raise ConfigError(f"grid point {where or '(base)'} with {label}: {exc}") from None
+            idx = len(episodes)
+            log = None
+            if mcap_dir is not None:
+                parts = [f"{a.name}={v}" for a, v in zip(axes, point, strict=True)]
+                log = mcap_dir / _slug(f"{idx:04d}-{label}-{'-'.join(parts)}.mcap")
+            episodes.append(EpisodeSpec(idx, tuple(point), label, scenario, log))
+    return episodes
+
+
+_EPISODE_LOCK = threading.Lock()
+"""One episode at a time per process: MuJoCo's control callback is process-global."""
+
+
+def run_one(ep: EpisodeSpec) -> tuple[int, dict[str, Any]]:
+    """Run one episode (in whatever process) -> (index, Metrics as a dict). Never raises."""
+    from hfpc.sim.episode import run_episode
+
+    with _EPISODE_LOCK:
+        try:
+            result = run_episode(ep.scenario, log_path=ep.log_path, record=False)
+            return ep.index, result.metrics.to_dict()
+        except Exception as exc:  # building the sim or opening the log failed
+            return ep.index, _failed(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
+
+
+def _failed(reason: str) -> dict[str, Any]:
+    out: dict[str, Any] = {k: math.nan for k in METRIC_FIELDS}
+    out.update(status="error", reason=reason, steps=0, t_end=0.0)
+    return out
+
+
+def _progress(total: int, quiet: bool) -> Any:
+    from tqdm import tqdm
+
+    return tqdm(total=total, file=sys.stderr, unit="ep", disable=quiet or not sys.stderr.isatty())
+
+
+def run_serial(episodes: Sequence[EpisodeSpec], quiet: bool = False) -> list[dict[str, Any]]:
+    """Episodes one after another in this process, in order."""
+    out = []
+    with _progress(len(episodes), quiet) as bar:
+        for ep in episodes:
+            out.append(run_one(ep)[1])
+            bar.update(1)
+    return out
+
+
+def _mp_context() -> Any:
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def run_parallel(
+    episodes: Sequence[EpisodeSpec], workers: int | None = None, quiet: bool = False
+) -> list[dict[str, Any]]:
+    """Episodes in a pool of ``workers`` processes (default os.cpu_count()), results in order."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    n = max(1, min(workers or os.cpu_count() or 1, len(episodes)))
+    results: dict[int, dict[str, Any]] = {}
+    with ProcessPoolExecutor(max_workers=n, mp_context=_mp_context()) as pool, _progress(
+        len(episodes), quiet
+    ) as bar:
+        futures = [pool.submit(run_one, ep) for ep in episodes]
+        for fut in as_completed(futures):
+            idx, metrics = fut.result()
+            results[idx] = metrics
+            bar.update(1)
+    return [results[ep.index] for ep in episodes]
+
+
+def run_dask(episodes: Sequence[EpisodeSpec], address: str, quiet: bool = False) -> list[dict[str, Any]]:
+    """Episodes on the dask.distributed scheduler at ``address``, results in order."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ConfigError(
+            "--dask needs dask.distributed: pip install 'hfpc[dask]' (or 'dask[distributed]')"
+        ) from None
+    results: dict[int, dict[str, Any]] = {}
+    try:
+        client = Client(address, timeout=10)
+    except OSError as exc:
+        raise ConfigError(f"--dask cannot reach a scheduler at {address!r}: {exc}") from None
+    try:
+        futures = client.map(run_one, list(episodes), pure=False)
+        with _progress(len(episodes), quiet) as bar:
+            for fut in as_completed(futures):
+                idx, metrics = fut.result()
+                results[idx] = metrics
+                bar.update(1)
+    finally:
+        client.close()
+    return [results[ep.index] for ep in episodes]
+
+
+def rows(
+    axes: Sequence[GridAxis], episodes: Sequence[EpisodeSpec], metrics: Sequence[dict[str, Any]]
+) -> list[Row]:
+    """One row per episode: grid values, controller, then every Metrics field."""
+    out = []
+    for ep, m in zip(episodes, metrics, strict=True):
+        row: Row = {a.name: v for a, v in zip(axes, ep.point, strict=True)}
+        row["controller"] = ep.controller
+        row.update({k: m[k] for k in METRIC_FIELDS})
+        out.append(row)
+    return out
+
+
+def columns(axes: Sequence[GridAxis]) -> list[str]:
+    return [a.name for a in axes] + ["controller", *METRIC_FIELDS]
+
+
+def write_csv(path: Path, table: Sequence[Row], cols: Sequence[str]) -> None:
+    """CSV with full-precision numbers (repr), one row per episode."""
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in table:
+            w.writerow([_csv_cell(row[c]) for c in cols])
+
+
+def _csv_cell(v: Value) -> str:
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def _md_cell(v: Value) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v).replace("|", "\\|")
+
+
+def markdown(table: Sequence[Row], cols: Sequence[str]) -> str:
+    """A GitHub Markdown table (numbers to 4 significant digits)."""
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    lines += ["| " + " | ".join(_md_cell(r[c]) for c in cols) + " |" for r in table]
+    return "\n".join(lines) + "\n"
+
+
+def axis_label(name: str) -> str:
+    """``wall_stiffness [N/m]``: the field's name and the unit from the CLI help."""
+    from hfpc.cli import FIELD_HELP
+
+    m = re.search(r"\[([^\]]+)\]", FIELD_HELP.get(name, ""))
+    return f"{name} [{m.group(1)}]" if m else f"{name} [-]"
+
+
+def heatmaps(
+    path: Path,
+    axes: Sequence[GridAxis],
+    controllers: Sequence[str],
+    table: Sequence[Row],
+    metric: str = "force_rms_late",
+    title: str = "late (t >= 2 s) RMS force error [N]",
+) -> Path | None:
+    """One panel per controller: ``metric`` over the first two grid axes (the mean over any
+    further axes), log colour scale shared by all panels; cells of episodes that did not
+    complete are marked x. None (no file) when the grid has no axis."""
+    if not axes:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.colors import LogNorm
+
+    ax0 = axes[0]
+    ax1 = axes[1] if len(axes) > 1 else None
+    ny = len(ax1.values) if ax1 is not None else 1
+    grids: dict[str, Any] = {}
+    failed: dict[str, Any] = {}
+    for c in controllers:
+        acc = np.zeros((ny, len(ax0.values)))
+        cnt = np.zeros_like(acc)
+        bad = np.zeros(acc.shape, dtype=bool)
+        for r in table:
+            if r["controller"] != c:
+                continue
+            i = ax0.values.index(r[ax0.name])
+            j = ax1.values.index(r[ax1.name]) if ax1 is not None else 0
+            v = float(r[metric])
+            if r["status"] != "completed" or not math.isfinite(v):
+                bad[j, i] = True
+            if math.isfinite(v):
+                acc[j, i] += v
+                cnt[j, i] += 1
+        with np.errstate(invalid="ignore", divide="ignore"):
+            grids[c] = np.where(cnt > 0, acc / np.maximum(cnt, 1), np.nan)
+        failed[c] = bad
+    finite = np.concatenate([g[np.isfinite(g) & (g > 0)] for g in grids.values()])
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (1e-3, 1.0)
+    if hi <= lo:
+        lo, hi = lo / 2, hi * 2
+    fig, panels = plt.subplots(
+        1, len(controllers), figsize=(3.2 * len(controllers) + 1.0, 3.0 + 0.15 * ny), squeeze=False,
+        constrained_layout=True,
+    )
+    im = None
+    for k, c in enumerate(controllers):
+        ax = panels[0, k]
+        im = ax.imshow(grids[c], origin="lower", aspect="auto", cmap="viridis", norm=LogNorm(lo, hi))
+        for j in range(ny):
+            for i in range(len(ax0.values)):
+                v = grids[c][j, i]
+                txt = ("x " if failed[c][j, i] else "") + (f"{v:.3g}" if math.isfinite(v) else "-")
+                ax.text(i, j, txt, ha="center", va="center", fontsize=7, color="w")
+        ax.set_xticks(range(len(ax0.values)), [f"{v:g}" if isinstance(v, float) else str(v)
+                                               for v in ax0.values], fontsize=7)
+        ax.set_xlabel(axis_label(ax0.name), fontsize=8)
+        if ax1 is not None:
+            ax.set_yticks(range(ny), [f"{v:g}" if isinstance(v, float) else str(v) for v in ax1.values],
+                          fontsize=7)
+            if k == 0:
+                ax.set_ylabel(axis_label(ax1.name), fontsize=8)
+        else:
+            ax.set_yticks([])
+        ax.set_title(c, fontsize=9)
+    extra = f" (mean over {', '.join(a.name for a in axes[2:])})" if len(axes) > 2 else ""
+    fig.suptitle(title + extra + "; x = did not complete", fontsize=9)
+    if im is not None:
+        fig.colorbar(im, ax=panels[0, :].tolist(), shrink=0.9, label=metric + " [N]")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A finished sweep: the table (grid order) and the files written."""
+
+    axes: tuple[GridAxis, ...]
+    controllers: tuple[str, ...]
+    table: list[Row]
+    files: list[Path]
+
+    @property
+    def n_failed(self) -> int:
+        return sum(1 for r in self.table if r["status"] != "completed")
+
+
+def run_sweep(
+    base: Scenario,
+    grid: Sequence[tuple[str, Sequence[Any]]],
+    controllers: Iterable[str],
+    *,
+    out: Path | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+    dask_address: str | None = None,
+    mcap: bool = False,
+    quiet: bool = False,
+) -> SweepResult:
+    """Validate everything, run the episodes, write results.csv, results.md and heatmap.png
+    to ``out`` (if given; MCAP logs to out/mcap/ with ``mcap``). Raises ConfigError before any
+    episode runs when an input is wrong."""
+    labels = tuple(controllers)
+    for c in labels:
+        controller_overrides(c)
+    if not labels:
+        raise ConfigError("--controllers must list one or more controllers, got none")
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
+    if mcap and out is None:
+        raise ConfigError("--mcap needs an output folder (--out)")
+    axes = make_axes(base, grid)
+    mcap_dir = out / "mcap" if (mcap and out is not None) else None
+    episodes = build_episodes(base, axes, labels, mcap_dir)
+    if mcap_dir is not None:
+        existing = [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
+        if existing:
+            raise ConfigError(f"log {existing[0]} already exists; choose another --out")
+        mcap_dir.mkdir(parents=True, exist_ok=True)
+    if dask_address is not None:
+        metrics = run_dask(episodes, dask_address, quiet)
+    elif serial:
+        metrics = run_serial(episodes, quiet)
+    else:
+        metrics = run_parallel(episodes, workers, quiet)
+    table = rows(axes, episodes, metrics)
+    files: list[Path] = []
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        cols = columns(axes)
+        write_csv(out / "results.csv", table, cols)
+        (out / "results.md").write_text(markdown(table, cols))
+        files += [out / "results.csv", out / "results.md"]
+        png = heatmaps(out / "heatmap.png", axes, labels, table)
+        if png is not None:
+            files.append(png)
+        files += [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
+    return SweepResult(axes, labels, table, files)

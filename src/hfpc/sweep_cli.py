@@ -1,0 +1,102 @@
+"""``hfpc sweep``: a grid of episodes, in parallel, to a CSV/Markdown table and heatmaps.
+
+  hfpc sweep --grid wall_stiffness=5e3,1e4,2e4 --grid mass_scale=0.8,1.0,1.2 \\
+             --controllers paper,model,raibert-craig --duration 15 --out runs/sweeps/demo
+
+Exit codes: 0 every episode completed, 1 some did not (the table says why),
+2 bad input (nothing was run), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from hfpc.errors import ConfigError
+from hfpc.scenario import PRESETS, preset
+
+
+def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``sweep`` on the ``hfpc`` subparsers object."""
+    from hfpc.sweep import CONTROLLER_LABELS
+
+    p: argparse.ArgumentParser = subparsers.add_parser(
+        "sweep",
+        help="run a grid of scenario parameters x controllers; table + heatmaps",
+        description=(__doc__ or "").split("\n\n")[0],
+    )
+    p.add_argument(
+        "--grid", action="append", default=[], metavar="NAME=V1,V2,...",
+        help="a scenario parameter and its values (repeatable; the first two make the heatmap axes)",
+    )
+    p.add_argument(
+        "--controllers", default="paper", metavar="C1,C2,...",
+        help=f"controllers to compare: {' | '.join(CONTROLLER_LABELS)} (default paper)",
+    )
+    p.add_argument("--preset", default="paper", help=f"base scenario: {' | '.join(sorted(PRESETS))}")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a base scenario parameter (repeatable)")
+    p.add_argument("--duration", default=None, metavar="S", help="episode length [s] (default: the preset's)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/sweeps/<time>)")
+    p.add_argument("--workers", default=None, metavar="N", help="worker processes (default os.cpu_count())")
+    p.add_argument("--serial", action="store_true", help="run in this process, one after another")
+    p.add_argument("--mcap", action="store_true", help="write one MCAP log per episode to DIR/mcap/")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="submit the episodes to a dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+    return p
+
+
+def _workers(text: str | None) -> int | None:
+    if text is None:
+        return None
+    try:
+        n = int(text, 10)
+    except ValueError:
+        raise ConfigError(f"--workers must be an integer >= 1, got {text!r}") from None
+    if n < 1:
+        raise ConfigError(f"--workers must be an integer >= 1, got {text!r}")
+    return n
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from hfpc.sweep import parse_controllers, parse_grid, parse_set, run_sweep
+
+    base = preset(args.preset)
+    overrides: dict[str, Any] = dict(parse_set(s) for s in args.set)
+    if args.duration is not None:
+        overrides["duration"] = args.duration
+    base = base.with_overrides(overrides)
+    grid = [parse_grid(g) for g in args.grid]
+    controllers = parse_controllers(args.controllers)
+    workers = _workers(args.workers)
+    if args.serial and args.dask is not None:
+        raise ConfigError("--serial and --dask exclude each other; give one")
+    out = Path(args.out) if args.out else Path("runs") / "sweeps" / f"{datetime.now():%Y%m%d-%H%M%S}"
+    _check_writable(out)
+    result = run_sweep(
+        base, grid, controllers, out=out, workers=workers, serial=args.serial,
+        dask_address=args.dask, mcap=args.mcap, quiet=args.quiet,
+    )
+    where = "serially" if args.serial else (f"on dask {args.dask}" if args.dask else
+                                             f"on {workers or os.cpu_count()} processes")
+    print(f"hfpc sweep: {len(result.table)} episodes {where}; {result.n_failed} did not complete")
+    for f in result.files:
+        if f.suffix != ".mcap":
+            print(f)
+    n_logs = sum(1 for f in result.files if f.suffix == ".mcap")
+    if n_logs:
+        print(f"{n_logs} MCAP logs in {out / 'mcap'}/")
+    return 1 if result.n_failed else 0
+
+
+def _check_writable(out: Path) -> None:
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError(f"--out must be a writable folder, got {str(out)!r}")

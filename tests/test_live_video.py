@@ -1,0 +1,282 @@
+"""hfpc run --live / --viewer / --video: WebSocket streaming, pacing, refusals, camera frames.
+
+The live test runs the CLI in a subprocess and talks to it with a plain
+`websockets` client on loopback (Foxglove WebSocket protocol: serverInfo,
+advertise, subscribe, binary opcode 1 = message data, opcode 2 = time).
+Every wait is bounded. The video tests skip, with the reason, where no
+headless GL backend (EGL / OSMesa) loads.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hfpc.cli import main
+from hfpc.live import Pacer, TimeBroadcaster
+from hfpc.log.channels import TOPICS
+from hfpc.log.reader import read_states
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
+"""foxglove-sdk 0.30 accepts foxglove.sdk.v1 only; offer both, as the Foxglove app does."""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _run_args(tmp_path: Path, *extra: str, duration: str = "0.4") -> list[str]:
+    out = str(tmp_path / "out")
+    return ["run", "paper", "--duration", duration, "--no-plot", "--out", out, "--name", "e", *extra]
+
+
+# --- refusals: one line, exit 2, nothing written ------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--mp4", "x.mp4"], "--mp4 needs --video"),
+        (["--port", "9000"], "--port needs --live"),
+        (["--video-fps", "10"], "--video-fps needs --video"),
+        (["--live", "--port", "70000"], "--port must be an integer in 0..65535"),
+        (["--live", "--port", "abc"], "--port must be an integer in 0..65535"),
+        (["--rate", "0"], "--rate must be a finite number > 0"),
+        (["--rate", "nan"], "--rate must be a finite number"),
+        (["--video", "--video-fps", "-1"], "--video-fps must be a finite number > 0"),
+        (["--video", "--mp4", "x.avi"], "--mp4 must be a path ending in .mp4"),
+    ],
+)
+def test_output_flag_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], needle: str
+) -> None:
+    assert main(_run_args(tmp_path, *extra)) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_viewer_without_display_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert main(_run_args(tmp_path, "--viewer")) == 2
+    err = capsys.readouterr().err
+    assert "--viewer needs a display" in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_port_in_use_is_refused_before_anything_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(1)
+        port = s.getsockname()[1]
+        assert main(_run_args(tmp_path, "--live", "--port", str(port))) == 2
+    err = capsys.readouterr().err
+    assert f"--port {port} cannot be used on 127.0.0.1" in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+# --- pacing and time broadcast --------------------------------------------------------------
+
+
+def _rec(t: float) -> Any:
+    return SimpleNamespace(t=t)
+
+
+def test_pacer_holds_simulation_time_to_rate() -> None:
+    pacer = Pacer(4.0)
+    start = time.monotonic()
+    for k in range(401):  # 0.4 s of simulation at 1 ms
+        pacer(_rec(k * 1e-3))
+    elapsed = time.monotonic() - start
+    assert 0.095 <= elapsed < 0.5, elapsed  # 0.4 s / 4 = 0.1 s of wall time
+
+
+def test_time_broadcaster_every_10_ms_of_simulation_time() -> None:
+    sent: list[int] = []
+    b = TimeBroadcaster(SimpleNamespace(broadcast_time=sent.append))
+    for k in range(100):
+        b(_rec(k * 1e-3))
+    assert sent == [k * 10_000_000 for k in range(10)]
+
+
+# --- live: a WebSocket client on loopback ---------------------------------------------------
+
+
+async def _subscribe(ws: Any, sub_id: int, channel_id: int) -> None:
+    """Subscribe, 20 ms after the advertise: foxglove-sdk 0.30.3 answers a subscribe sent
+    within ~1 ms of the advertise with status "Unknown channel ID" (seen here; a race in
+    the server, the Foxglove app subscribes later), so wait a little and retry on that status."""
+    await asyncio.sleep(0.02)
+    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": sub_id, "channelId": channel_id}]}))
+
+
+async def _client(port: int, deadline: float) -> dict[str, Any]:
+    import websockets
+
+    seen: dict[str, Any] = {"topics": {}, "states": [], "times": [], "info": None, "closed": False}
+    ws = None
+    while ws is None:  # the server starts a moment after the subprocess
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=2)
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            await asyncio.sleep(0.02)
+    sub_id, retries = 7, 0
+    try:
+        while time.monotonic() < deadline and len(seen["states"]) < 200:
+            try:
+                msg = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
+            except (TimeoutError, websockets.ConnectionClosed):
+                seen["closed"] = True
+                break
+            if isinstance(msg, str):
+                op = json.loads(msg)
+                if op["op"] == "serverInfo":
+                    seen["info"] = op
+                elif op["op"] == "advertise":
+                    for ch in op["channels"]:
+                        seen["topics"][ch["topic"]] = ch
+                        if ch["topic"] == "/hfpc/state":
+                            await _subscribe(ws, sub_id, ch["id"])
+                elif op["op"] == "status" and "Unknown channel" in op.get("message", "") and retries < 5:
+                    retries += 1  # see _subscribe
+                    await _subscribe(ws, sub_id, seen["topics"]["/hfpc/state"]["id"])
+            elif msg[0] == 1:  # message data: u32 subscription id, u64 log time [ns], payload
+                sid, log_time = struct.unpack_from("<IQ", msg, 1)
+                assert sid == sub_id
+                seen["states"].append((log_time, len(msg) - 13))
+            elif msg[0] == 2:  # time: u64 [ns]
+                seen["times"].append(struct.unpack_from("<Q", msg, 1)[0])
+    finally:
+        await ws.close()
+    return seen
+
+
+def test_live_streams_the_episode_channels(tmp_path: Path) -> None:
+    from hfpc.log.state_schema import STATE_MESSAGE_SIZE
+
+    port = _free_port()
+    args = _run_args(tmp_path, "--live", "--port", str(port), "--rate", "2", duration="1.0")
+    cmd = [sys.executable, "-m", "hfpc.cli", *args]
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = asyncio.run(_client(port, time.monotonic() + 30.0))
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert f"live: ws://127.0.0.1:{port}" in out
+    assert seen["info"] is not None and "time" in seen["info"]["capabilities"]
+    assert set(TOPICS) <= set(seen["topics"]), seen["topics"].keys()
+    assert seen["topics"]["/hfpc/state"]["encoding"] == "protobuf"
+    states = seen["states"]
+    assert len(states) >= 10, f"{len(states)} state messages received"
+    times = [t for t, _ in states]
+    assert times == sorted(times) and all(0 <= t < 1_000_000_000 for t in times)
+    assert {n for _, n in states} == {STATE_MESSAGE_SIZE}
+    assert seen["times"] and all(t % 10_000_000 == 0 for t in seen["times"])
+    # the MCAP sink got everything, whatever the client saw
+    assert len(read_states(tmp_path / "out" / "e.mcap")["t"]) == 1000
+
+
+# --- video ------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def gl() -> str:
+    from hfpc.video import CameraRenderer, RenderError, video_model
+
+    try:
+        with CameraRenderer(video_model()) as r:
+            return r.backend
+    except RenderError as exc:
+        pytest.skip(f"no headless OpenGL here (needs EGL or OSMesa): {exc}")
+
+
+def _images(path: Path) -> list[tuple[int, Any]]:
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [(m.log_time, msg) for _, _, m, msg in reader.iter_decoded_messages(topics=["/camera/side"])]
+
+
+def test_video_frames_in_the_log(tmp_path: Path, gl: str) -> None:
+    from PIL import Image
+
+    assert main(_run_args(tmp_path, "--video")) == 0
+    images = _images(tmp_path / "out" / "e.mcap")
+    t_last = 0.399  # 400 steps of 1 ms
+    assert len(images) == int(t_last * 30) + 1 == 12
+    period = round(1e9 / 30)
+    for k, (log_time, msg) in enumerate(images):
+        assert k * period <= log_time < k * period + 1_000_000  # the first 1 ms step on or after k / 30 s
+        assert msg.timestamp.seconds * 1_000_000_000 + msg.timestamp.nanos == log_time
+        assert msg.frame_id == "camera_side" and msg.format == "jpeg"
+        img = np.asarray(Image.open(io.BytesIO(msg.data)).convert("RGB"))
+        assert img.shape == (480, 640, 3)
+        assert img.std() > 10.0 and len(np.unique(img.reshape(-1, 3), axis=0)) > 100  # not one flat colour
+
+
+def test_video_shows_the_contact_force_arrow(gl: str) -> None:
+    from hfpc.video import CameraRenderer, video_model
+
+    model = video_model()
+    with CameraRenderer(model) as r:
+        q = np.array(model.key_qpos[0])
+        without = r.render(q, 0.0).astype(int)
+        with_force = r.render(q, 20.0).astype(int)
+    changed = np.abs(with_force - without).sum(axis=2) > 60
+    red = (with_force[..., 0] > 150) & (with_force[..., 1] < 80)
+    assert (changed & red).sum() > 50  # a red arrow appears near the tip
+
+
+def test_video_mp4(tmp_path: Path, gl: str) -> None:
+    ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="--mp4 needs the optional extra 'video'")
+    mp4 = tmp_path / "side.mp4"
+    assert main(_run_args(tmp_path, "--video", "--mp4", str(mp4), duration="0.3")) == 0
+    frames, secs = ffmpeg.count_frames_and_secs(str(mp4))
+    assert frames == 9 and abs(secs - 0.3) < 0.05
+
+
+def test_video_without_gl_is_refused_before_anything_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hfpc.video
+    from hfpc.video import RenderError
+
+    def no_gl(width: int, height: int) -> Any:
+        raise RenderError("offscreen rendering unavailable (MUJOCO_GL egl / osmesa): egl: OSError: no EGL")
+
+    monkeypatch.setattr(hfpc.video, "make_gl_context", no_gl)
+    assert main(_run_args(tmp_path, "--video")) == 2
+    err = capsys.readouterr().err
+    assert "offscreen rendering unavailable" in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()

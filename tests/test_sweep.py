@@ -1,0 +1,166 @@
+"""Sweeps: validation before running, identical tables serial / parallel / dask, files written."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import pytest
+
+from hfpc.cli import main
+from hfpc.errors import ConfigError
+from hfpc.scenario import Scenario
+from hfpc.sweep import (
+    axis_label,
+    build_episodes,
+    make_axes,
+    parse_controllers,
+    parse_grid,
+    run_sweep,
+)
+
+BASE = Scenario(duration=0.3)
+GRID = [("wall_stiffness", ["5e3", "2e4"]), ("mass_scale", ["0.8", "1.2"])]
+CTRLS = ("paper", "raibert-craig")
+
+
+def _read(path: Path) -> list[dict[str, str]]:
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("serial")
+    res = run_sweep(BASE, GRID, CTRLS, out=out, serial=True, quiet=True)
+    assert res.n_failed == 0
+    return out
+
+
+def test_serial_sweep_writes_table_and_heatmap(serial: Path) -> None:
+    rows = _read(serial / "results.csv")
+    assert len(rows) == 2 * 2 * 2
+    assert [(r["wall_stiffness"], r["mass_scale"], r["controller"]) for r in rows[:3]] == [
+        ("5000.0", "0.8", "paper"), ("5000.0", "0.8", "raibert-craig"), ("5000.0", "1.2", "paper")
+    ]
+    assert {"force_rms_late", "x2_rms", "contact_fraction", "tau_peak", "status", "zeta_max"} <= set(rows[0])
+    assert all(r["status"] == "completed" and r["steps"] == "300" for r in rows)
+    md = (serial / "results.md").read_text().splitlines()
+    assert md[0].startswith("| wall_stiffness | mass_scale | controller | status |")
+    assert len(md) == 2 + 8
+    png = (serial / "heatmap.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
+    # different grid points give different results: the grid reaches the episodes
+    forces = {r["force_rms"] for r in rows if r["controller"] == "raibert-craig"}
+    assert len(forces) == 4
+
+
+def test_parallel_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) -> None:
+    res = run_sweep(BASE, GRID, CTRLS, out=tmp_path, workers=2, quiet=True)
+    assert res.n_failed == 0
+    assert (tmp_path / "results.csv").read_text() == (serial / "results.csv").read_text()
+    assert (tmp_path / "results.md").read_text() == (serial / "results.md").read_text()
+
+
+def test_dask_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        res = run_sweep(BASE, GRID, CTRLS, out=tmp_path, dask_address=cluster.scheduler_address, quiet=True)
+    assert res.n_failed == 0
+    assert (tmp_path / "results.csv").read_text() == (serial / "results.csv").read_text()
+
+
+def test_one_axis_sweep_and_mcap_logs(tmp_path: Path) -> None:
+    res = run_sweep(
+        Scenario(duration=0.1), [("kd", ["150", "250"])], ["model"], out=tmp_path, serial=True, mcap=True,
+        quiet=True,
+    )
+    assert [r["kd"] for r in res.table] == [150.0, 250.0]
+    assert (tmp_path / "heatmap.png").is_file()
+    logs = sorted((tmp_path / "mcap").glob("*.mcap"))
+    assert len(logs) == 2 and all(f.stat().st_size > 0 for f in logs)
+
+
+def test_episodes_are_validated_and_ordered() -> None:
+    axes = make_axes(BASE, GRID)
+    eps = build_episodes(BASE, axes, ("improved", "model"))
+    assert [e.index for e in eps] == list(range(8))
+    assert eps[0].scenario.controller == "paper" and eps[0].scenario.boundary_layer > 0  # improved
+    assert eps[1].scenario.controller == "model" and eps[1].scenario.boundary_layer == 0
+    assert eps[-1].scenario.wall_stiffness == 2e4 and eps[-1].scenario.mass_scale == 1.2
+    assert axis_label("wall_stiffness") == "wall_stiffness [N/m]"
+    assert axis_label("mass_scale") == "mass_scale [-]"
+
+
+@pytest.mark.parametrize(
+    ("grid", "msg"),
+    [
+        ([("wall_stifness", ["1e4"])], "unknown sweep parameter 'wall_stifness'; allowed: "),
+        ([("wall_stiffness", ["abc"])], "wall_stiffness must be a finite number, got 'abc'"),
+        ([("wall_stiffness", ["-5"])], "wall_stiffness must be a finite number > 0"),
+        ([("wall_stiffness", [])], "--grid wall_stiffness must list one or more values"),
+        ([("seed", ["1.5"])], "seed must be an integer, got '1.5'"),
+        ([("controller", ["paper"])], "--grid controller is not allowed"),
+        ([("kd", ["1"]), ("kd", ["2"])], "--grid kd is given twice"),
+        ([("wall_stiffness", ["1e4", "1e6"]), ("dt", ["0.005"])], "dt must be <="),
+    ],
+)
+def test_bad_grid_is_refused_before_running(grid: list[tuple[str, list[str]]], msg: str) -> None:
+    with pytest.raises(ConfigError, match=msg.replace("(", r"\(").replace("[", r"\[")) as info:
+        run_sweep(BASE, grid, ["paper"], serial=True, quiet=True)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "msg"),
+    [("wall_stiffness", "--grid must look like name=v1,v2"), ("kd=", "must list one or more"),
+     ("kd=1,,2", "must list one or more")],
+)
+def test_parse_grid_errors(text: str, msg: str) -> None:
+    with pytest.raises(ConfigError, match=msg):
+        parse_grid(text)
+    assert parse_grid("wall-stiffness=1e4, 2e4") == ("wall_stiffness", ["1e4", "2e4"])
+
+
+def test_parse_controllers() -> None:
+    assert parse_controllers("paper,raibert-craig,improved") == ("paper", "raibert-craig", "improved")
+    for bad, msg in (("pid", "controller must be one of"), ("", "must list one or more"),
+                     ("paper,paper", "twice")):
+        with pytest.raises(ConfigError, match=msg):
+            parse_controllers(bad)
+
+
+@pytest.mark.parametrize(
+    ("argv", "msg"),
+    [
+        (["--grid", "bogus=1,2"], "unknown sweep parameter 'bogus'"),
+        (["--grid", "mass_scale=0.8,x"], "mass_scale must be a finite number, got 'x'"),
+        (["--grid", "mass_scale="], "--grid mass_scale must list one or more"),
+        (["--controllers", "paper,pid"], "controller must be one of"),
+        (["--set", "wall_stiffness=-1"], "wall_stiffness must be a finite number > 0"),
+        (["--workers", "0"], "--workers must be an integer >= 1"),
+        (["--preset", "nope"], "preset must be one of"),
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line(
+    argv: list[str], msg: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "sw"
+    code = main(["sweep", "--out", str(out), "--duration", "0.1", *argv])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert msg in err and err.count("\n") == 1, err
+    assert not out.exists()  # nothing ran, nothing written
+
+
+def test_cli_sweep_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["sweep", "--grid", "wall_stiffness=5e3,1e4", "--controllers", "model", "--serial",
+                 "--duration", "0.1", "--set", "disturbance=0", "--out", str(tmp_path), "--quiet"])
+    assert code == 0
+    assert "2 episodes serially; 0 did not complete" in capsys.readouterr().out
+    rows = _read(tmp_path / "results.csv")
+    assert [r["wall_stiffness"] for r in rows] == ["5000.0", "10000.0"]
+    assert all(math.isfinite(float(r["force_rms"])) for r in rows)
