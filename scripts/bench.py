@@ -84,6 +84,78 @@ def bare_loop(steps: int) -> Row:
     return Row("(a) bare mj_step loop (floor)", steps, wall, float(m.opt.timestep))
 
 
+def replay_loop(steps: int) -> Row:
+    """mj_step alone, replaying open loop the torques and T_d of a paper episode: the floor
+    with the tip on the wall (contact detection and the constraint solver run)."""
+    from hfpc.sim.mujoco_sim import MujocoSim
+
+    s = Scenario(duration=steps / 1000.0)
+    sim, fresh = make_sim(s), make_sim(s)
+    assert isinstance(sim, MujocoSim) and isinstance(fresh, MujocoSim)
+    ctrl, qfrc = [], []
+    with sim.running():
+        for _ in range(s.n_steps):
+            sim.step()
+            ctrl.append(sim.data.ctrl.copy())
+            qfrc.append(sim.data.qfrc_applied.copy())
+    m, d = fresh.model, fresh.data
+    step = mujoco.mj_step
+    with no_control_callback():
+        t0 = time.perf_counter()
+        for c, f in zip(ctrl, qfrc, strict=True):
+            d.ctrl[:] = c
+            d.qfrc_applied[:] = f
+            step(m, d)
+        wall = time.perf_counter() - t0
+    return Row("(a') mj_step, paper torques replayed (in contact)", s.n_steps, wall, s.dt,
+               "incl. 2 array writes per step")
+
+
+def controller_costs() -> list[tuple[str, float]]:
+    """us per call of the general and the fast controller (best of many batches)."""
+    import numpy as np
+
+    from hfpc.control.fast import FastPaperController
+    from hfpc.control.law import HybridForcePositionController, Observation
+    from hfpc.sim.factory import make_controller
+
+    def best(f: Any, n: int, rep: int = 20) -> float:
+        b = float("inf")
+        for _ in range(rep):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                f()
+            b = min(b, time.perf_counter() - t0)
+        return 1e6 * b / n
+
+    oracle = make_controller(Scenario())
+    assert isinstance(oracle, HybridForcePositionController)
+    fast = FastPaperController.from_controller(oracle)
+    rbf = FastPaperController.from_controller(make_controller(Scenario(input_norm=True, sigma=20.0)))
+    obs = Observation(t=0.5, q=np.array([-0.78, 1.57]), dq=np.array([0.1, 0.1]), force=np.array([20.0]))
+    args = (0.5, -0.78, 1.57, 0.1, 0.1, 20.0)
+    st = fast.compute(*args)
+    st_rbf = rbf.compute(*args)
+    fast_eval = fast.dynamics.eval
+    q1, q2, v1, v2 = args[1:5]
+    return [
+        ("HybridForcePositionController.command (general, Pinocchio)",
+         best(lambda: oracle.command(obs), 200)),
+        ("FastPaperController.command (same Command/Diagnostics objects)",
+         best(lambda: fast.command(obs), 1000)),
+        ("FastPaperController.compute, paper settings (RBF underflow shortcut)",
+         best(lambda: fast.compute(*args), 5000)),
+        ("FastPaperController.compute, RBF evaluated (input_norm, sigma 20)",
+         best(lambda: rbf.compute(*args), 5000)),
+        ("FastPaperController.advance_last, paper settings", best(lambda: fast.advance_last(1e-9, st), 5000)),
+        ("FastPaperController.advance_last, RBF evaluated (W moves)",
+         best(lambda: rbf.advance_last(1e-9, st_rbf), 5000)),
+        ("closed-form nominal terms (TwoLinkNominal.eval)", best(lambda: fast_eval(q1, q2, v1, v2), 5000)),
+        ("Pinocchio nominal terms (PinocchioArm.terms)",
+         best(lambda: oracle.dynamics.terms(obs.q, obs.dq), 500)),
+    ]
+
+
 def setup_time(s: Scenario, repeat: int = 3) -> float:
     """Best-of wall time of make_sim (plant compile + Pinocchio nominal) [s]."""
     best = float("inf")
@@ -94,17 +166,23 @@ def setup_time(s: Scenario, repeat: int = 3) -> float:
     return best
 
 
-def episode(case: str, s: Scenario, log_dir: Path | None = None) -> Row:
-    """One run_episode of ``s``, record=False, logged under log_dir if given."""
-    log_path = None if log_dir is None else log_dir / f"{s.plant}-{s.seed}-{time.time_ns()}.mcap"
-    t0 = time.perf_counter()
-    res = run_episode(s, record=False, log_path=log_path)
-    wall = time.perf_counter() - t0
-    note = "" if res.ok else f"status {res.metrics.status}: {res.metrics.reason}"
-    if log_path is not None and log_path.exists():
-        note = (note + " " if note else "") + f"log {log_path.stat().st_size / 1e6:.2f} MB"
-        log_path.unlink()
-    return Row(case, s.n_steps, wall, s.dt, note)
+def episode(case: str, s: Scenario, log_dir: Path | None = None, repeat: int = 3) -> Row:
+    """Best of ``repeat`` run_episode of ``s``, record=False, logged under log_dir if given.
+
+    Best-of, because the machine may be shared: the minimum is the least disturbed run.
+    """
+    best, note = float("inf"), ""
+    for _ in range(repeat):
+        log_path = None if log_dir is None else log_dir / f"{s.plant}-{s.seed}-{time.time_ns()}.mcap"
+        t0 = time.perf_counter()
+        res = run_episode(s, record=False, log_path=log_path)
+        wall = time.perf_counter() - t0
+        best = min(best, wall)
+        note = "" if res.ok else f"status {res.metrics.status}: {res.metrics.reason}"
+        if log_path is not None and log_path.exists():
+            note = (note + " " if note else "") + f"log {log_path.stat().st_size / 1e6:.2f} MB"
+            log_path.unlink()
+    return Row(case, s.n_steps, best, s.dt, (note + f" (best of {repeat})").strip())
 
 
 def _warm_worker() -> int:
@@ -180,6 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="also write the results here")
     ap.add_argument("--no-sweep", action="store_true", help="skip the process-pool sweep")
     ap.add_argument("--no-rss", action="store_true", help="skip the peak-RSS subprocesses")
+    ap.add_argument("--repeat", type=int, default=3, help="episodes: best of this many runs")
     args = ap.parse_args(argv)
     duration = 3.0 if args.quick else 15.0
     paper = Scenario(duration=duration)
@@ -190,17 +269,20 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             run_episode(Scenario(duration=0.05), record=False, log_path=Path(tmp) / "w.mcap")
 
+    load_before = os.getloadavg()[0]
     rows = [bare_loop(paper.n_steps)]
     floor = rows[0].us_per_step
+    rows.append(replay_loop(paper.n_steps))
     setup = setup_time(paper)
-    rows.append(episode("(b) paper episode, no logging", paper))
+    rep = args.repeat
+    rows.append(episode("(b) paper episode, no logging", paper, repeat=rep))
     with tempfile.TemporaryDirectory() as tmp:
         if logged:
-            rows.append(episode("(c) paper episode, full MCAP logging", paper, Path(tmp)))
+            rows.append(episode("(c) paper episode, full MCAP logging", paper, Path(tmp), repeat=rep))
         else:
             rows.append(Row("(c) paper episode, full MCAP logging", paper.n_steps, float("nan"),
                             note="n/a (logging not integrated)"))
-    rows.append(episode("(d) ideal plant, no logging", replace(paper, plant="ideal")))
+    rows.append(episode("(d) ideal plant, no logging", replace(paper, plant="ideal"), repeat=rep))
     if not args.no_sweep:
         scenarios = [replace(paper, seed=k) for k in range(8)]
         one = sweep(1, scenarios)
@@ -209,10 +291,16 @@ def main(argv: list[str] | None = None) -> int:
         rows += [one, two]
 
     print(f"# hfpc benchmark ({duration:g} s episodes, {os.cpu_count()} CPUs, "
-          f"Python {sys.version.split()[0]}, MuJoCo {mujoco.__version__})\n")
+          f"Python {sys.version.split()[0]}, MuJoCo {mujoco.__version__}; "
+          f"load average {load_before:.2f} at start, {os.getloadavg()[0]:.2f} at end)\n")
     print(table(rows, floor))
     print(f"\nsetup (make_sim: plant compile + Pinocchio nominal), included in (b)-(e): "
           f"{1e3 * setup:.1f} ms per episode")
+
+    costs = controller_costs()
+    print("\n| controller alone | us per call |\n|---|---:|")
+    for label, us in costs:
+        print(f"| {label} | {us:.2f} |")
 
     rss: dict[str, Any] = {}
     if not args.no_rss:
@@ -239,6 +327,7 @@ def main(argv: list[str] | None = None) -> int:
                 for r in rows
             ],
             "peak_rss": rss,
+            "controller_us": dict(costs),
         }
         args.json.write_text(json.dumps(out, indent=2))
     return 0

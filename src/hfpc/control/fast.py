@@ -195,6 +195,8 @@ class FastPaperController:
             np.random.default_rng(params.seed), scale,
         )
         self._centres = self.network.centres
+        self._ones = np.ones(7)
+        self._neg_sigma = -params.sigma
         self._c_max = float(np.sqrt(np.max(np.einsum("ij,ij->i", self._centres, self._centres))))
         self._scale = None if scale is None else tuple(float(v) for v in scale)
         self._paper: tuple[float, float, float, float, float, float, float] | None = None
@@ -211,6 +213,13 @@ class FastPaperController:
             params, nominal if singular_dynamics is None else singular_dynamics, reference, Pm
         )
         self._singular_sigma = params.singular_sigma * (1.0 + 1e-9)  # the oracle decides ties
+        self._eval = nominal.eval
+        # params read once per compute (one unpack instead of ten attribute loads)
+        self._consts = (
+            params.lam, params.use_model, params.use_network, params.use_bound,
+            params.use_force_feedforward, params.boundary_layer, params.gamma_phi,
+            params.phi_leakage,
+        )
         self._W = np.zeros((params.n_centres, 2))
         self._w_sq = 0.0
         self._phi = tuple(float(v) for v in params.phi0)
@@ -282,10 +291,9 @@ class FastPaperController:
             self._W = W
             self._w_sq = float(np.vdot(W, W))
         elif p.use_network and st.zeta is not None:
-            # (31) dW = -Gamma_W zeta r^T, as the oracle's np.multiply.outer
-            dW = np.multiply.outer(-p.gamma_w * st.zeta, (st.r1, st.r2))
-            W = self._W + dt * dW
-            self._W = W
+            # (31) W^ += dt dW with dW = -Gamma_W zeta r^T (self._W is private: in place)
+            W = self._W
+            W += np.multiply.outer(st.zeta * (-p.gamma_w * dt), (st.r1, st.r2))
             self._w_sq = float(np.vdot(W, W))
         if p.use_bound:
             d0, d1, d2, d3 = st.dphi
@@ -324,8 +332,7 @@ class FastPaperController:
         Returns the :class:`FastStep` (also kept in ``self.last``); its
         ``tau1, tau2`` [N m] are the torque. Pure apart from ``self.last``.
         """
-        p = self.params
-        lam = p.lam
+        lam, use_model, use_network, use_bound, use_ff, eps, g_phi, leak = self._consts
         kappa, pp = self._kappa, self._pp
         # references: F_s, x_s and derivatives (x1s matters only in diagnostics)
         if self._paper is not None:  # PaperReference.__call__ in floats, same operations
@@ -343,7 +350,7 @@ class FastPaperController:
             Fs, dFs, ddFs = float(rr.F_s[0]), float(rr.dF_s[0]), float(rr.ddF_s[0])
         # nominal M^, C^ = hc [[dq2, dq1 + dq2], [-dq1, 0]], G^, x, H, dH
         (m11, m12, m22, hc, g1, g2, x1, x2,
-         h11, h12, h21, h22, dh11, dh12, dh21, dh22) = self.dynamics.eval(q1, q2, dq1, dq2)
+         h11, h12, h21, h22, dh11, dh12, dh21, dh22) = self._eval(q1, q2, dq1, dq2)
         dx1 = h11 * dq1 + h12 * dq2
         dx2 = h21 * dq1 + h22 * dq2
         det = h11 * h22 - h12 * h21
@@ -378,7 +385,7 @@ class FastPaperController:
         ddqr1 = i11 * w1 + i12 * w2
         ddqr2 = i21 * w1 + i22 * w2
         # (23) h^ = M^ ddq_r + C^ dq_r + G^
-        if p.use_model:
+        if use_model:
             hh1 = m11 * ddqr1 + m12 * ddqr2 + (hc * dq2 * dqr1 + hc * (dq1 + dq2) * dqr2) + g1
             hh2 = m12 * ddqr1 + m22 * ddqr2 + (-hc * dq1 * dqr1) + g2
         else:
@@ -388,16 +395,14 @@ class FastPaperController:
         if self._scale is not None:
             y = tuple(a / b for a, b in zip(y, self._scale, strict=True))
         zeta = self._activations(y)
-        if zeta is None:  # all exactly 0: W^T zeta = 0, dW = 0
-            zeta_max = 0.0
+        zeta_max = 0.0 if zeta is None else float(zeta.max())
+        if zeta is None or zeta_max == 0.0:  # all exactly 0: W^T zeta = 0, dW = 0
+            zeta = None
             nn1 = nn2 = 0.0
+        elif use_network:
+            nn1, nn2 = (zeta @ self._W).tolist()  # W^T zeta
         else:
-            zeta_max = float(zeta.max())
-            if p.use_network:
-                nn = self._W.T @ zeta
-                nn1, nn2 = float(nn[0]), float(nn[1])
-            else:
-                nn1 = nn2 = 0.0
+            nn1 = nn2 = 0.0
         # (28) beta^ = Q^T phi^ with Q = [1, |dq|, 1, 1]
         ndq = math.sqrt(dq1 * dq1 + dq2 * dq2)
         f0, f1, f2, f3 = self._phi
@@ -405,19 +410,18 @@ class FastPaperController:
         nr = math.sqrt(r1 * r1 + r2 * r2)
         # robust term of (29): -beta r / (|r| + eps), 0 at r = 0
         rob1 = rob2 = 0.0
-        if p.use_bound:
-            den = nr + p.boundary_layer
+        if use_bound:
+            den = nr + eps
             if den != 0.0:
                 k = -beta / den
                 rob1, rob2 = k * r1, k * r2
             # (32) dphi = Gamma_phi (Q |r| - sigma_phi phi)
-            g, lk = p.gamma_phi, p.phi_leakage
-            dphi = (g * (nr - lk * f0), g * (ndq * nr - lk * f1),
-                    g * (nr - lk * f2), g * (nr - lk * f3))
+            dphi = (g_phi * (nr - leak * f0), g_phi * (ndq * nr - leak * f1),
+                    g_phi * (nr - leak * f2), g_phi * (nr - leak * f3))
         else:
             dphi = (0.0, 0.0, 0.0, 0.0)
         # tau_e = H^T [F, 0]^T (P's unit row is [1, 0])
-        te1, te2 = (h11 * F, h12 * F) if p.use_force_feedforward else (0.0, 0.0)
+        te1, te2 = (h11 * F, h12 * F) if use_ff else (0.0, 0.0)
         # K_d r
         if self._kd is None:
             kr1, kr2 = self._kd_scalar * r1, self._kd_scalar * r2
@@ -429,8 +433,8 @@ class FastPaperController:
         tau2 = te2 + hh2 - kr2 + nn2 + rob2
         # (33) with W* = 0, phi* = 0: r^T M^ r / 2 + |W^|^2 / (2 g_W) + |phi^|^2 / (2 g_phi)
         lyap = 0.5 * (r1 * (m11 * r1 + m12 * r2) + r2 * (m12 * r1 + m22 * r2))
-        lyap += 0.5 * self._w_sq / p.gamma_w
-        lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / p.gamma_phi
+        lyap += 0.5 * self._w_sq / self.params.gamma_w
+        lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / g_phi
         st = FastStep._make((
             t, tau1, tau2, r1, r2, dqr1, dqr2, ddqr1, ddqr2, hh1, hh2, nn1, nn2, rob1, rob2,
             te1, te2, beta, zeta_max, math.sqrt(self._w_sq), lyap, f_err, xe1, xe2, x1, x2, dF,
@@ -475,8 +479,8 @@ class FastPaperController:
         if gap > 0.0 and gap * gap > UNDERFLOW_EXPONENT * self.params.sigma:
             return None
         diff = self._centres - np.array(y)
-        zeta = np.exp(-np.einsum("ij,ij->i", diff, diff) / self.params.sigma)
-        return zeta if zeta.any() else None  # all underflowed after all
+        diff *= diff
+        return np.exp((diff @ self._ones) / self._neg_sigma)  # exp(-|y - c_i|^2 / sigma)
 
     def diagnostics(self, step: FastStep | None = None) -> Diagnostics:
         """``step``'s (default: the last compute's) internals as the oracle's Diagnostics."""
