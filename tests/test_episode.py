@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import mujoco
 import numpy as np
 import pytest
@@ -66,8 +68,9 @@ def test_paper_scenario_literal_result(paper_runs: dict[str, EpisodeResult]) -> 
     assert m.beta_hat > 10.0
 
 
-def _mujoco_sim(**kw: object) -> MujocoSim:
-    sim = make_sim(Scenario(duration=0.3, **kw))  # type: ignore[arg-type]
+def _mujoco_sim(fast: bool = False, **kw: object) -> MujocoSim:
+    """The general controller unless fast (these tests wrap command / advance)."""
+    sim = make_sim(Scenario(duration=0.3, **kw), fast=fast)  # type: ignore[arg-type]
     assert isinstance(sim, MujocoSim)
     return sim
 
@@ -155,3 +158,49 @@ def test_force_reading_is_one_step_old() -> None:
     measured = [r.measured for r in recs]
     assert max(forces) > 1.0
     np.testing.assert_array_equal(measured[1:], forces[:-1])
+
+
+def test_fast_path_is_used_and_advances_once_per_step_with_rk4() -> None:
+    """The FastPaperController twin: compute four times a step, advance_last once, with the
+    first call's step (as the general path's first-command rule)."""
+    from hfpc.control.fast import FastPaperController
+
+    sim = _mujoco_sim(fast=True, integrator="RK4")
+    fast = sim.controller
+    assert isinstance(fast, FastPaperController)
+    computes, advanced = 0, []
+    compute, advance_last = fast.compute, fast.advance_last
+
+    def counted(*args: float):  # type: ignore[no-untyped-def]
+        nonlocal computes
+        computes += 1
+        return compute(*args)
+
+    def recorded(dt, step=None):  # type: ignore[no-untyped-def]
+        advanced.append(step)
+        advance_last(dt, step)
+
+    sim._compute = counted  # type: ignore[method-assign]
+    fast.advance_last = recorded  # type: ignore[method-assign]
+    with sim.running():
+        recs = [sim.step() for _ in range(100)]
+    assert computes == 400 and len(advanced) == 100
+    assert all(st is not None and st.t == rec.t for st, rec in zip(advanced, recs, strict=True))
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "ideal"])
+def test_fast_and_general_episodes_agree(plant: str) -> None:
+    """Same scenario, fast path vs general controller: the same records to ~1e-9."""
+    s = Scenario(plant=plant, duration=0.5, boundary_layer=0.02, input_norm=True, sigma=20.0)
+    out = {}
+    for fast in (True, False):
+        sim = make_sim(s, fast=fast)
+        rows = []
+        with sim.running() if hasattr(sim, "running") else contextlib.nullcontext():  # type: ignore[attr-defined]
+            for _ in range(s.n_steps):
+                rec = sim.step()
+                d = rec.cmd.diagnostics
+                rows.append(np.r_[rec.q, rec.dq, rec.tau, rec.force, d.r, d.h_hat, d.beta_hat, d.w_norm,
+                                  sim.controller.phi, sim.controller.W.ravel()])
+        out[fast] = np.array(rows)
+    np.testing.assert_allclose(out[True], out[False], rtol=1e-9, atol=1e-9)

@@ -293,6 +293,16 @@ def test_uncovered_force_selection_is_refused() -> None:
     assert make_fast(oracle) is None
 
 
+def test_subclasses_and_other_controllers_are_not_replaced() -> None:
+    """A subclass may change the law: only the exact oracle class gets a fast twin."""
+
+    class Tweaked(HybridForcePositionController):
+        pass
+
+    assert make_fast(Tweaked(HfpcParams(), PinocchioArm(), PaperReference())) is None
+    assert make_fast(object()) is None
+
+
 def test_control_package_does_not_import_mujoco() -> None:
     code = textwrap.dedent(
         """

@@ -61,12 +61,32 @@ def test_forced_nan_torque_stops_at_that_step(
         return c
 
     monkeypatch.setattr(HybridForcePositionController, "command", nan_after)
+    monkeypatch.setattr("hfpc.sim.factory.make_fast", lambda ctrl: None)  # the general path
     r = run_episode(Scenario(plant=plant, duration=0.5), log_path=tmp_path / "n.mcap")
     assert r.metrics.status == "diverged"
     assert r.metrics.reason == "non-finite tau at t = 0.1000 s"
     assert r.metrics.steps == 101
     assert np.all(np.isfinite(r.series["q"])) and np.all(np.isfinite(r.series["tau"][:-1]))
     assert "status=diverged: non-finite tau" in read_events(tmp_path / "n.mcap")[-1].message
+
+
+@pytest.mark.parametrize("plant", ["mujoco", "ideal"])
+def test_forced_nan_torque_stops_at_that_step_fast_path(
+    plant: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from hfpc.control.fast import FastPaperController, FastStep
+
+    original = FastPaperController.compute
+
+    def nan_after(self: FastPaperController, t: float, *args: float) -> FastStep:
+        st = original(self, t, *args)
+        return st._replace(tau1=np.nan) if t >= 0.1 - 1e-9 else st
+
+    monkeypatch.setattr(FastPaperController, "compute", nan_after)
+    r = run_episode(Scenario(plant=plant, duration=0.5), log_path=tmp_path / "n.mcap")
+    assert r.metrics.status == "diverged"
+    assert r.metrics.reason == "non-finite tau at t = 0.1000 s"
+    assert r.metrics.steps == 101
 
 
 def test_cli_forced_nan_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
@@ -78,6 +98,7 @@ def test_cli_forced_nan_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         return Command(tau=np.full(2, np.inf), diagnostics=c.diagnostics, dW=c.dW, dphi=c.dphi)
 
     monkeypatch.setattr(HybridForcePositionController, "command", nan_now)
+    monkeypatch.setattr("hfpc.sim.factory.make_fast", lambda ctrl: None)  # the general path
     code = main(["run", "paper", "--out", str(tmp_path), "--name", "n", "--no-plot", "--duration", "0.1"])
     err = capsys.readouterr().err
     assert code == 1

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import fields
 from typing import NamedTuple
 
 import numpy as np
@@ -52,6 +53,14 @@ from hfpc.errors import ConfigError, ModelError, check_positive
 from hfpc.fastnominal import TwoLinkNominal
 
 __all__ = ["FastPaperController", "FastStep", "fast_nominal", "make_fast"]
+
+KNOWN_PARAMS = frozenset((
+    "lam", "kd", "gamma_w", "gamma_phi", "n_centres", "centre_range", "sigma", "seed",
+    "stiffness", "phi0", "use_model", "use_network", "use_bound", "use_force_feedforward",
+    "boundary_layer", "phi_leakage", "input_scale", "damping_mu", "dforce", "singular_sigma",
+))
+"""The HfpcParams fields this twin implements; any other field makes it refuse (ConfigError),
+so a new option falls back to the general controller until the fast path learns it."""
 
 UNDERFLOW_EXPONENT = 760.0
 """If every squared distance / sigma exceeds this, every zeta_i = exp(-that) is
@@ -157,6 +166,9 @@ class FastPaperController:
         P: ArrayLike | None = None,
         singular_dynamics: Dynamics | None = None,
     ) -> None:
+        unknown = {f.name for f in fields(params)} - KNOWN_PARAMS
+        if unknown:  # a parameter added to HfpcParams after this twin was written
+            raise ConfigError(f"the fast path does not know HfpcParams fields {sorted(unknown)}")
         if params.damping_mu != 0.0:
             raise ConfigError(f"the fast path needs damping_mu = 0 (H+ = H^-1), got {params.damping_mu!r}")
         if params.dforce != "model":
@@ -229,13 +241,14 @@ class FastPaperController:
     def from_controller(cls, controller: object) -> FastPaperController:
         """The fast equivalent of a HybridForcePositionController (its params,
         reference, P, nominal model and current adaptive state)."""
-        for name in ("params", "dynamics", "reference", "P", "state_dict"):
-            if not hasattr(controller, name):
-                raise ConfigError(f"not a controller: {type(controller).__name__} has no {name}")
-        c: object = controller
-        fast = cls(c.params, fast_nominal(c.dynamics), c.reference, c.P,  # type: ignore[attr-defined]
-                   c.dynamics)  # type: ignore[attr-defined]
-        fast.load_state(c.state_dict())  # type: ignore[attr-defined]
+        # exactly the oracle: a subclass may change the law, which this twin would not follow
+        if type(controller) is not HybridForcePositionController:
+            raise ConfigError(
+                f"the fast path replaces a HybridForcePositionController, got {type(controller).__name__}"
+            )
+        c = controller
+        fast = cls(c.params, fast_nominal(c.dynamics), c.reference, c.P, c.dynamics)
+        fast.load_state(c.state_dict())
         return fast
 
     # -- adaptive state ------------------------------------------------------

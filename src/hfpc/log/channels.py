@@ -18,7 +18,14 @@ from foxglove.messages import Log, LogLevel
 from hfpc.errors import ConfigError
 from hfpc.log.frames import arm_transforms, timestamp
 from hfpc.log.scene import SceneBuilder
-from hfpc.log.state_schema import SCHEMA_NAME, STATE_MESSAGE_SIZE, encode_state, state_file_descriptor_set
+from hfpc.log.state_schema import (
+    SCHEMA_NAME,
+    STATE_MESSAGE_SIZE,
+    StateRow,
+    encode_row,
+    encode_state,
+    state_file_descriptor_set,
+)
 from hfpc.log.types import ArmGeometry, StepSample, check_sample_shapes
 
 STATE_TOPIC: Final = "/hfpc/state"
@@ -83,6 +90,28 @@ class EpisodeChannels:
                 x, xd = s.x, s.x_des
                 tip, ref = (float(x[0]), float(x[1])), (float(xd[0]), float(xd[1]))
                 self._scene.log(self._builder.update(t_ns, tip, ref, float(s.force)), log_time=t_ns)
+
+    def write_rows(self, rows: Iterable[StateRow]) -> None:
+        """:meth:`write_steps` for :data:`StateRow` values (the episode loop's fast path)."""
+        log_state = self._state.log
+        tf_period, scene_period = self._tf_period, self._scene_period
+        for row in rows:
+            t = row[0]
+            t_ns = round(t * 1e9)
+            log_state(encode_row(row), log_time=t_ns)
+            self.t_ns = t_ns
+            contact = bool(row[18])
+            if contact is not self._contact:
+                self._contact = contact
+                word = "made" if contact else "lost"
+                self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={row[9]:.4g} N")
+            if t_ns >= self._next_tf:
+                self._next_tf = (t_ns // tf_period + 1) * tf_period
+                self._tf.log(arm_transforms(t_ns, row[1], row[2], self._lengths), log_time=t_ns)
+            if t_ns >= self._next_scene:
+                self._next_scene = (t_ns // scene_period + 1) * scene_period
+                update = self._builder.update(t_ns, (row[5], row[6]), (row[7], row[8]), row[9])
+                self._scene.log(update, log_time=t_ns)
 
     def event(self, t_ns: int, level: str, message: str) -> None:
         """One /events message at t_ns [ns]; level is a key of LEVELS."""

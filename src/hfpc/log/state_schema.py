@@ -99,3 +99,30 @@ def encode_state(s: StepSample) -> bytes:
             _T_B, s.beta_hat, _T_W, s.w_norm, _T_Z, s.zeta_max, _T_C, bool(s.contact),
         ),
     ))  # fmt: skip
+
+
+StateRow = tuple[
+    float, float, float, float, float, float, float, float, float, float,
+    float, float, float, float, float, float, float, float, bool,
+]
+"""One /hfpc/state message as plain values, in this order: t [s], q1, q2 [rad],
+qd1, qd2 [rad/s], x1, x2, x_des1, x_des2 [m], force, force_des [N], tau1, tau2
+[N m], r1, r2 [rad/s], beta_hat [N m], w_norm, zeta_max, contact."""
+
+_ROW: Final = struct.Struct(
+    "<" + "BB2d" * len(_ARRAYS)
+    + "".join("B?" if k == "?" else "Bd" for n, k, _u in STATE_FIELDS if k != "2d")
+)
+assert _ROW.size == STATE_MESSAGE_SIZE  # noqa: S101 - same bytes as encode_state
+_PACK_ROW = _ROW.pack
+_TAG = {n: (_NUMBER[n] << 3 | 2) for n in _ARRAYS}
+
+
+def encode_row(row: StateRow) -> bytes:
+    """:func:`encode_state` of the same values given as a :data:`StateRow` (one pack, no arrays)."""
+    t, q1, q2, v1, v2, x1, x2, xd1, xd2, f, fd, u1, u2, r1, r2, b, w, z, c = row
+    return _PACK_ROW(
+        _TAG["q"], 16, q1, q2, _TAG["qd"], 16, v1, v2, _TAG["x"], 16, x1, x2,
+        _TAG["x_des"], 16, xd1, xd2, _TAG["tau"], 16, u1, u2, _TAG["r"], 16, r1, r2,
+        _T_T, t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, b, _T_W, w, _T_Z, z, _T_C, bool(c),
+    )  # fmt: skip

@@ -22,7 +22,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from hfpc.errors import ConfigError, HfpcError, check_positive
 from hfpc.log.channels import LEVELS, EpisodeChannels
 from hfpc.log.scene import FORCE_ARROW_SCALE
-from hfpc.log.state_schema import SCHEMA_NAME
+from hfpc.log.state_schema import SCHEMA_NAME, StateRow
 from hfpc.log.types import ArmGeometry, StepSample, check_attachments, check_metadata, check_sample_shapes
 
 CHUNK_SIZE: Final = 128 * 1024
@@ -100,6 +100,8 @@ class EpisodeLog:
         self._closed = False
         self._pending: list[StepSample] = []
         self._append = self._pending.append
+        self._rows: list[StateRow] = []
+        self._append_row = self._rows.append
         ctx = context if context is not None else foxglove.Context()
         self._ctx = ctx  # keep it alive: dropping the Context closes its channels
         options = MCAPWriteOptions(
@@ -151,6 +153,16 @@ class EpisodeLog:
         if len(self._pending) >= STATE_BATCH:
             self._flush()
 
+    def log_row(self, row: StateRow) -> None:
+        """:meth:`log_step` for the same values as a plain tuple (see StateRow): no arrays,
+        no StepSample, one struct.pack per message. Use one of the two per log, not both."""
+        if self._closed:
+            raise HfpcError(f"log_row called after close() of '{self.path}'")
+        self._steps += 1
+        self._append_row(row)
+        if len(self._rows) >= STATE_BATCH:
+            self._flush()
+
     def event(self, t: float, level: str, message: str) -> None:
         """Log a message on /events at simulation time t [s]; level: "info" | "warning" | "error"."""
         if self._closed:
@@ -198,6 +210,10 @@ class EpisodeLog:
 
     def _flush(self) -> None:
         try:
-            self._channels.write_steps(self._pending)
+            if self._pending:
+                self._channels.write_steps(self._pending)
+            if self._rows:
+                self._channels.write_rows(self._rows)
         finally:
             self._pending.clear()
+            self._rows.clear()

@@ -15,7 +15,6 @@ import numpy as np
 
 from hfpc.dynamics import Array
 from hfpc.errors import DivergedError
-from hfpc.log.types import StepSample
 from hfpc.scenario import Scenario
 from hfpc.sim.factory import make_sim
 from hfpc.sim.metrics import Metrics, MetricsAccumulator
@@ -53,14 +52,17 @@ class EpisodeResult:
 
 
 def divergence(rec: StepRecord, x_err: float) -> str | None:
-    """Why this step counts as diverged, or None."""
-    for name, v in (("q", rec.q), ("dq", rec.dq), ("tau", rec.tau)):
-        if not np.all(np.isfinite(v)):
-            return f"non-finite {name} at t = {rec.t:.4f} s"
-    tau_peak = float(np.max(np.abs(rec.tau)))
+    """Why this step counts as diverged, or None (plain-float checks first: ~0.5 us)."""
+    isfinite = math.isfinite
+    if not (isfinite(rec.q1) and isfinite(rec.q2) and isfinite(rec.dq1) and isfinite(rec.dq2)
+            and isfinite(rec.tau1) and isfinite(rec.tau2)):
+        for name, v in (("q", rec.q), ("dq", rec.dq), ("tau", rec.tau)):
+            if not np.all(np.isfinite(v)):
+                return f"non-finite {name} at t = {rec.t:.4f} s"
+    tau_peak = max(abs(rec.tau1), abs(rec.tau2))
     if tau_peak > DIVERGED_TORQUE:
         return f"torque {tau_peak:.4g} N m beyond {DIVERGED_TORQUE:g} N m at t = {rec.t:.4f} s"
-    if not math.isfinite(rec.force) or abs(rec.force) > DIVERGED_FORCE:
+    if not isfinite(rec.force) or abs(rec.force) > DIVERGED_FORCE:
         return f"contact force {rec.force:.4g} N beyond {DIVERGED_FORCE:g} N at t = {rec.t:.4f} s"
     if abs(x_err) > DIVERGED_POSITION:
         return f"x2 error {x_err:.4g} m beyond {DIVERGED_POSITION:g} m at t = {rec.t:.4f} s"
@@ -85,7 +87,6 @@ def run_episode(
     The episode never raises for a failing simulation: the status says why.
     """
     sim = make_sim(scenario)
-    ref = sim.controller.reference
     n_steps = scenario.n_steps
     acc = MetricsAccumulator()
     rec_series = SeriesRecorder(n_steps) if record else None
@@ -97,37 +98,37 @@ def run_episode(
     stop = _StopFlag()
     try:
         with _running(sim), stop:
+            step, add = sim.step, acc.add
             for _ in range(n_steps):
                 if stop.requested:
                     raise KeyboardInterrupt
-                rec = sim.step()
-                r = ref(rec.t)
-                x_des = r.x_s
-                force_des = float(r.F_s[0])
-                f_err = rec.force - force_des
-                x2_err = float(rec.x[1] - x_des[1])
-                diag = rec.cmd.diagnostics
-                acc.add(
+                rec = step()
+                x2_err = rec.x2 - rec.x_des2
+                add(
                     rec.t,
-                    f_err,
+                    rec.force - rec.force_des,
                     x2_err,
                     rec.contact,
-                    float(np.max(np.abs(rec.tau))),
-                    diag.beta_hat,
-                    diag.w_norm,
-                    diag.zeta_max,
+                    max(abs(rec.tau1), abs(rec.tau2)),
+                    rec.beta_hat,
+                    rec.w_norm,
+                    rec.zeta_max,
                 )
                 if rec_series is not None:
-                    rec_series.add(rec, x_des, force_des)
+                    rec_series.add(rec, rec.x_des, rec.force_des)
                 if log is not None:
-                    log.log_step(_sample(rec, x_des, force_des))
+                    log.log_row((
+                        rec.t, rec.q1, rec.q2, rec.dq1, rec.dq2, rec.x1, rec.x2, rec.x_des1,
+                        rec.x_des2, rec.force, rec.force_des, rec.tau1, rec.tau2, rec.r1, rec.r2,
+                        rec.beta_hat, rec.w_norm, rec.zeta_max, rec.contact,
+                    ))
                 if on_step is not None:
                     on_step(rec)
                 why = divergence(rec, x2_err)
-                if diag.singular != singular:
-                    singular = diag.singular
+                if rec.singular != singular:
+                    singular = rec.singular
                     if log is not None:
-                        log.event(rec.t, *singular_event(diag))
+                        log.event(rec.t, *singular_event(rec.cmd.diagnostics))
                 if faults is not None and faults.notes and log is not None:
                     for t_note, note in faults.pop_notes():
                         log.event(t_note, "warning", note)
@@ -211,25 +212,6 @@ class _running:
     def __exit__(self, *exc: object) -> None:
         if self._ctx is not None:
             self._ctx.__exit__(*exc)  # type: ignore[attr-defined]
-
-
-def _sample(rec: StepRecord, x_des: Array, force_des: float) -> StepSample:
-    d = rec.cmd.diagnostics
-    return StepSample(
-        t=rec.t,
-        q=rec.q,
-        qd=rec.dq,
-        x=rec.x,
-        x_des=np.asarray(x_des),
-        force=rec.force,
-        force_des=force_des,
-        tau=rec.tau,
-        r=np.asarray(d.r),
-        beta_hat=d.beta_hat,
-        w_norm=d.w_norm,
-        zeta_max=d.zeta_max,
-        contact=rec.contact,
-    )
 
 
 def _open_log(

@@ -8,6 +8,7 @@ from typing import cast
 import mujoco
 import numpy as np
 
+from hfpc.control.fast import make_fast
 from hfpc.control.law import HybridForcePositionController
 from hfpc.control.params import HfpcParams
 from hfpc.control.raibert_craig import RaibertCraigController, RaibertCraigParams
@@ -120,14 +121,20 @@ def link_lengths(plant: Plant) -> tuple[float, float]:
     return float(np.linalg.norm(m.body_pos[link2])), float(np.linalg.norm(m.site_pos[plant.tip_site]))
 
 
-def make_sim(s: Scenario, controller: Controller | None = None) -> PlantSim:
+def make_sim(s: Scenario, controller: Controller | None = None, *, fast: bool = True) -> PlantSim:
     """The plant of ``s.plant`` with the scenario's controller (or the one given) attached.
 
     The sims are typed for the paper's controller; the baseline has the same
     duck-typed interface they use (command, advance, reference), hence the cast.
+    fast: when no controller is given, the scenario's HybridForcePositionController
+    is replaced by its :class:`~hfpc.control.fast.FastPaperController` twin if the
+    case is covered (closed-form two-link model, s = 1, undamped H+): the same
+    results (tests/test_fast_path.py), ~40x cheaper per step. A given controller is kept.
     """
     plant = build_plant(plant_params(s))
     ctrl = cast(HybridForcePositionController, controller or make_controller(s))
+    if fast and controller is None and isinstance(ctrl, HybridForcePositionController):
+        ctrl = cast(HybridForcePositionController, make_fast(ctrl) or ctrl)
     q0 = initial_q(s, plant)
     dist = Disturbance(s.disturbance, s.disturbance_freq)
     sensor = ForceSensor(s.sensor_noise, s.sensor_bias, s.seed)

@@ -17,16 +17,23 @@ The same cached value is used by every callback call of a step, so extra
 
 T_d enters through ``qfrc_applied`` (as -T_d, the paper's (1) has it on the
 left), friction as joint damping: neither is known to the controller.
+
+Fast path: with a :class:`~hfpc.control.fast.FastPaperController` the
+callback calls its float entry point ``compute`` (no Observation, no Command)
+and the step keeps the first call's :class:`~hfpc.control.fast.FastStep`, with
+the same once-per-step semantics; the record's ``cmd`` is built only if asked.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import mujoco
 import numpy as np
 
+from hfpc.control.fast import FastPaperController, FastStep
 from hfpc.control.law import Command, HybridForcePositionController, Observation
 from hfpc.errors import DivergedError
 from hfpc.plant.model import Plant, no_control_callback
@@ -50,7 +57,7 @@ class MujocoSim:
     def __init__(
         self,
         plant: Plant,
-        controller: HybridForcePositionController,
+        controller: HybridForcePositionController | FastPaperController,
         q0: np.ndarray,
         disturbance: Disturbance,
         sensor: ForceSensor,
@@ -77,6 +84,39 @@ class MujocoSim:
         self.warning_texts: list[str] = []
         self.faults = faults or Faults()
         self._fault_hook = MujocoFaultHook(plant, self.faults) if self.faults.params.any else None
+        self._warn_count = self.data.warning.number  # a live view of MuJoCo's counters
+        self._no_warning = bytes(self._warn_count.nbytes)
+        self._fast = controller if isinstance(controller, FastPaperController) else None
+        self._fast_pending: FastStep | None = None
+        if self._fast is not None:
+            self._compute = self._fast.compute
+            self._command_from = self._fast.command_from
+        # views into this MjData's buffers (they never move): ~0.1 us saved per access
+        d = self.data
+        self._qpos, self._qvel, self._ctrl, self._qfrc = d.qpos, d.qvel, d.ctrl, d.qfrc_applied
+        self._sensordata, self._site_xpos = d.sensordata, d.site_xpos
+        self._faults_on = self.faults.params.any
+
+    def _fast_callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        own = d is self.data  # the bindings pass the same object for our MjData
+        t = d.time
+        q1, q2 = (self._qpos if own else d.qpos).tolist()
+        dq1, dq2 = (self._qvel if own else d.qvel).tolist()
+        st = self._compute(t, q1, q2, dq1, dq2, self._measured)
+        tau1, tau2 = st.tau1, st.tau2
+        if self._faults_on:
+            lim = self.faults.params.tau_limit
+            if lim > 0.0:  # Faults.clip in floats
+                tau1, tau2 = min(max(tau1, -lim), lim), min(max(tau2, -lim), lim)
+        ctrl = self._ctrl if own else d.ctrl
+        ctrl[0] = tau1
+        ctrl[1] = tau2
+        td1, td2 = self.disturbance(t)
+        qfrc = self._qfrc if own else d.qfrc_applied
+        qfrc[0] = -td1
+        qfrc[1] = -td2
+        if self._fast_pending is None:
+            self._fast_pending = st
 
     def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         obs = Observation(t=d.time, q=d.qpos, dq=d.qvel, force=np.array([self._measured]))
@@ -97,7 +137,7 @@ class MujocoSim:
         """
         previous = mujoco.get_mjcb_control()
         previous_warning = mujoco.get_mju_user_warning()
-        mujoco.set_mjcb_control(self._callback)
+        mujoco.set_mjcb_control(self._callback if self._fast is None else self._fast_callback)
         mujoco.set_mju_user_warning(self._on_warning)
         self._installed = True
         try:
@@ -113,6 +153,8 @@ class MujocoSim:
     def step(self) -> StepRecord:
         if not self._installed:
             raise RuntimeError("MujocoSim.step() must run inside `with sim.running():`")
+        if self._fast is not None:
+            return self._fast_step()
         d = self.data
         t = float(d.time)
         q = d.qpos.copy()
@@ -133,19 +175,46 @@ class MujocoSim:
         force = float(d.sensordata[self._adr])
         self._force_prev = force
         x = d.site_xpos[self._site][[0, 2]].copy()
+        ref = self.controller.reference(t)
+        return StepRecord.from_command(
+            t, q, dq, x, force, measured, bool(d.ncon > 0 and force > 0.0), cmd,
+            np.array(d.ctrl), ref.x_s, float(ref.F_s[0]),
+        )
+
+    def _fast_step(self) -> StepRecord:
+        """:meth:`step` with the controller's float entry points (same order of events)."""
+        d = self.data
+        t = d.time
+        q1, q2 = self._qpos.tolist()
+        dq1, dq2 = self._qvel.tolist()
+        if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1) and math.isfinite(dq2)):
+            raise DivergedError(f"non-finite state at t = {t:.4f} s")
+        measured = self._force_prev + self.sensor.error()
+        if self._faults_on:
+            measured = self.faults.measure(t, measured)
+        self._measured = measured
+        self._fast_pending = None
+        if self._fault_hook is not None:
+            self._fault_hook.apply(t)
+        mujoco.mj_step(self.model, d)
+        st = self._fast_pending
+        if st is None:  # pragma: no cover - mj_step always runs the callback
+            raise RuntimeError("the control callback did not run during mj_step")
+        self._fast.advance_last(self.dt, st)
+        # after mj_step, kinematics and sensors are those of the pre-step state
+        force = float(self._sensordata[self._adr])
+        self._force_prev = force
+        x1, _, x2 = self._site_xpos[self._site].tolist()
+        tau1, tau2 = self._ctrl.tolist()
         return StepRecord(
-            t=t,
-            q=q,
-            dq=dq,
-            x=x,
-            force=force,
-            measured=measured,
-            contact=bool(d.ncon > 0 and force > 0.0),
-            cmd=cmd,
-            tau=np.array(d.ctrl),
+            t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0,
+            tau1, tau2, st.r1, st.r2, st.beta_hat, st.w_norm, st.zeta_max,
+            st.x_s1, st.x_s2, st.F_s, st.singular, lazy=(self._command_from, st),
         )
 
     def warnings(self) -> list[str]:
+        if self._warn_count.tobytes() == self._no_warning:  # the common case, in ~0.2 us
+            return []
         out = []
         for w in _WATCHED:
             info = self.data.warning[int(w)]
