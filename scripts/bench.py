@@ -239,6 +239,18 @@ def peak_rss_kb(duration: float, logged: bool) -> tuple[int, str]:
     return int(out[0]), out[1]
 
 
+def video_cost(n_frames: int) -> dict[str, Any]:
+    """Mean cost of one --video frame (render + JPEG) [ms], or {"error": why}."""
+    try:
+        from hfpc.video import RenderError, video_frame_cost
+    except ImportError as exc:  # pragma: no cover - the module ships with hfpc
+        return {"error": str(exc)}
+    try:
+        return dict(video_frame_cost(n_frames))
+    except RenderError as exc:
+        return {"error": str(exc)}
+
+
 def table(rows: list[Row], floor: float) -> str:
     lines = [
         "| case | steps | wall [s] | us/step | x real time | / floor | note |",
@@ -259,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-sweep", action="store_true", help="skip the process-pool sweep")
     ap.add_argument("--no-rss", action="store_true", help="skip the peak-RSS subprocesses")
     ap.add_argument("--repeat", type=int, default=3, help="episodes: best of this many runs")
+    ap.add_argument("--no-video", action="store_true", help="skip the offscreen video frame cost")
     args = ap.parse_args(argv)
     duration = 3.0 if args.quick else 15.0
     paper = Scenario(duration=duration)
@@ -316,6 +329,19 @@ def main(argv: list[str] | None = None) -> int:
             rss[label] = {"short_kib": a, "long_kib": b, "ratio": b / a}
             print(f"| {label} | {a / 1024:.1f} | {b / 1024:.1f} | {b / a:.3f} |")
 
+    video: dict[str, Any] = {}
+    if not args.no_video:
+        video = video_cost(100)
+        if "error" in video:
+            print(f"\nvideo frame cost: n/a ({video['error']})")
+        else:
+            per_sim_s = 30 * video["total_ms"]
+            print(f"\n| --video frame ({video['width']}x{video['height']}, {video['backend']}) | ms |")
+            print("|---|---:|")
+            for key in ("render_ms", "encode_ms", "total_ms", "cpu_ms"):
+                print(f"| {key[:-3]} | {video[key]:.2f} |")
+            print(f"| at 30 fps: per simulated second | {per_sim_s:.0f} |")
+
     if args.json is not None:
         out = {
             "duration_s": duration,
@@ -328,6 +354,7 @@ def main(argv: list[str] | None = None) -> int:
             ],
             "peak_rss": rss,
             "controller_us": dict(costs),
+            "video_frame": video,
         }
         args.json.write_text(json.dumps(out, indent=2))
     return 0

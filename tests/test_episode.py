@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -204,3 +205,101 @@ def test_fast_and_general_episodes_agree(plant: str) -> None:
                                   sim.controller.phi, sim.controller.W.ravel()])
         out[fast] = np.array(rows)
     np.testing.assert_allclose(out[True], out[False], rtol=1e-9, atol=1e-9)
+
+
+# -- the lean loop (record=False, no on_step) against the plain one ----------------------
+
+LEAN_CASES = {
+    "paper": dict(duration=2.0),
+    "noise": dict(duration=1.0, seed=3, sensor_noise=0.5),
+    "improved": dict(duration=1.0, input_norm=True, sigma=20.0),
+    "faults": dict(duration=3.0, tau_limit=300.0, dropout_start=0.5, dropout_end=0.7,
+                   spike_amplitude=5.0, spike_period=0.4, retract_distance=0.01,
+                   retract_start=1.0, retract_end=1.5, stiffness_step=2e4, stiffness_step_time=2.0),
+    "singular": dict(wall_x=0.85, x2_final=0.15, x2_tau=0.3, duration=2.0, disturbance=0.0),
+    "diverged": dict(kd=5000.0, duration=1.0),
+}
+
+
+def _messages(path: Path) -> list[tuple[str, int, bytes]]:
+    """(topic, log_time, payload) of every message of an MCAP log, in file order."""
+    from hfpc.log.reader import iter_records
+
+    topics: dict[int, str] = {}
+    out = []
+    for rec in iter_records(path):
+        name = type(rec).__name__
+        if name == "Channel":
+            topics[rec.id] = rec.topic
+        elif name == "Message":
+            out.append((topics[rec.channel_id], rec.log_time, bytes(rec.data)))
+    return out
+
+
+def _lean_and_plain(s: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[
+        EpisodeResult, EpisodeResult]:
+    """The episode through the lean loop (checked to be used) and through the plain loop
+    (an on_step hook forces it), both logged."""
+    calls = 0
+    step_values = MujocoSim.step_values
+
+    def counted(self: MujocoSim):  # type: ignore[no-untyped-def]
+        nonlocal calls
+        calls += 1
+        return step_values(self)
+
+    monkeypatch.setattr(MujocoSim, "step_values", counted)
+    lean = run_episode(s, record=False, log_path=tmp_path / "lean.mcap")
+    n = calls
+    assert n - lean.metrics.steps in (0, 1) and n > 0  # + 1: a step that raised
+    plain = run_episode(s, record=False, on_step=lambda rec: None, log_path=tmp_path / "plain.mcap")
+    assert calls == n  # the plain loop does not use step_values
+    return lean, plain
+
+
+def _assert_same(lean: EpisodeResult, plain: EpisodeResult) -> None:
+    a, b = lean.metrics.to_dict(), plain.metrics.to_dict()
+    assert a.keys() == b.keys()
+    for k in a:  # bit-identical, NaN included (the late metrics of an early end)
+        assert repr(a[k]) == repr(b[k]), (k, a[k], b[k])
+    assert lean.log_path is not None and plain.log_path is not None
+    ma, mb = _messages(lean.log_path), _messages(plain.log_path)
+    assert len(ma) == len(mb) and ma == mb
+
+
+@pytest.mark.parametrize("case", list(LEAN_CASES))
+def test_lean_loop_equals_plain_loop(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Same metrics (bit for bit) and the same log, every message of every topic."""
+    lean, plain = _lean_and_plain(Scenario(**LEAN_CASES[case]), tmp_path, monkeypatch)  # type: ignore[arg-type]
+    _assert_same(lean, plain)
+    events = [m for m in _messages(lean.log_path) if m[0] == "/events"]  # type: ignore[arg-type]
+    assert len(events) >= (1 if case == "diverged" else 2)  # contact, faults, near-singular H
+    if case == "diverged":
+        assert lean.metrics.status == "diverged" and "torque" in lean.metrics.reason
+    expected = {"singular": b"near-singular H", "faults": b"fault: wall stiffness"}.get(case)
+    assert expected is None or any(expected in m[2] for m in events)
+
+
+@pytest.mark.parametrize("fail", ["nan", "raise"])
+def test_lean_loop_equals_plain_loop_on_failure(
+    fail: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A NaN torque (divergence check) or an exception in the controller at t = 0.1 s: the
+    same status, reason, metrics of the steps done, and log."""
+    from hfpc.control.fast import FastPaperController, FastStep
+
+    original = FastPaperController.compute
+
+    def failing(self: FastPaperController, t: float, *args: float) -> FastStep:
+        st = original(self, t, *args)
+        if t >= 0.1 - 1e-9:
+            if fail == "raise":
+                raise RuntimeError("controller failed")
+            return st._replace(tau1=np.nan)
+        return st
+
+    monkeypatch.setattr(FastPaperController, "compute", failing)
+    lean, plain = _lean_and_plain(Scenario(duration=0.5), tmp_path, monkeypatch)
+    _assert_same(lean, plain)
+    status = {"nan": "diverged", "raise": "error"}[fail]
+    assert lean.metrics.status == status and lean.metrics.steps == (101 if fail == "nan" else 100)

@@ -8,12 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from hfpc.dynamics import two_link_ik
+from helpers import X1E, press
 from hfpc.plant import ContactParams, PlantParams, build_plant
-from hfpc.plant.model import Plant
 
 MODELS = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.xml"))
-X1E = 0.61
 
 
 @pytest.mark.parametrize("path", MODELS, ids=[p.name for p in MODELS])
@@ -51,35 +49,12 @@ def test_solref_set_from_newton_per_metre() -> None:
     assert 'solref="' in plant.xml  # the exported MJCF carries the edit
 
 
-def _press(plant: Plant, force: float, height: float, seconds: float = 2.0) -> tuple[float, float]:
-    """Hold the tip at x2 = height and push with ``force`` [N] along +x1 until at rest.
-
-    Returns (penetration [m], sensed force [N]) at the end. The push is a pure
-    task-space force through qfrc_applied; gravity is compensated exactly.
-    """
-    m = plant.model
-    data = plant.new_data()
-    data.qpos[:] = two_link_ik((X1E, height))
-    mujoco.mj_forward(m, data)
-    jac = np.zeros((3, m.nv))
-    for _ in range(int(seconds / m.opt.timestep)):
-        mujoco.mj_jacSite(m, data, jac, None, plant.tip_site)
-        tip = data.site_xpos[plant.tip_site]
-        vel = jac @ data.qvel
-        fz = 3000.0 * (height - tip[2]) - 150.0 * vel[2]
-        fx = force - 150.0 * vel[0]  # damping only: no force at rest
-        data.qfrc_applied[:] = jac.T @ np.array([fx, 0.0, fz]) + data.qfrc_bias
-        mujoco.mj_step(m, data)
-    mujoco.mj_forward(m, data)
-    return float(data.site_xpos[plant.tip_site][0] - X1E), float(data.sensordata[plant.touch_adr])
-
-
 @pytest.mark.parametrize("kappa", [2e3, 1e4, 5e4])
 def test_static_press_slope_is_kappa(kappa: float) -> None:
     plant = build_plant(PlantParams(contact=ContactParams(stiffness=kappa)))
     for height in (-0.1, 0.0, 0.3):
         forces = np.array([5.0, 20.0, 40.0])
-        pen, sensed = np.array([_press(plant, f, height) for f in forces]).T
+        pen, sensed = np.array([press(plant, f, height) for f in forces]).T
         slope = np.polyfit(pen, sensed, 1)[0]
         assert slope == pytest.approx(kappa, rel=0.02), (height, slope)
         assert sensed == pytest.approx(forces, rel=0.01), (height, sensed)

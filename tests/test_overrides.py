@@ -8,42 +8,19 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import X1E, press
 from hfpc.cli import build_parser, scenario_from_args
-from hfpc.dynamics import two_link_ik
 from hfpc.errors import ConfigError
 from hfpc.plant import build_plant
-from hfpc.plant.model import Plant
 from hfpc.scenario import IMPROVED, PRESETS, Scenario, load_toml
 from hfpc.sim.factory import initial_q, make_controller, make_sim, plant_params
-
-X1E = 0.61
-
-
-def _press(plant: Plant, force: float, seconds: float = 1.5) -> tuple[float, float]:
-    """Push the tip (held at x2 = 0) into the wall with ``force`` [N] until at rest;
-    (penetration [m], sensed force [N]). Same method as tests/test_model.py."""
-    m = plant.model
-    data = plant.new_data()
-    data.qpos[:] = two_link_ik((X1E, 0.0))
-    mujoco.mj_forward(m, data)
-    jac = np.zeros((3, m.nv))
-    for _ in range(int(seconds / m.opt.timestep)):
-        mujoco.mj_jacSite(m, data, jac, None, plant.tip_site)
-        tip = data.site_xpos[plant.tip_site]
-        vel = jac @ data.qvel
-        fz = 3000.0 * (0.0 - tip[2]) - 150.0 * vel[2]
-        fx = force - 150.0 * vel[0]
-        data.qfrc_applied[:] = jac.T @ np.array([fx, 0.0, fz]) + data.qfrc_bias
-        mujoco.mj_step(m, data)
-    mujoco.mj_forward(m, data)
-    return float(data.site_xpos[plant.tip_site][0] - X1E), float(data.sensordata[plant.touch_adr])
 
 
 @pytest.mark.parametrize("kappa", [5e3, 2e4])
 def test_wall_stiffness_override_changes_the_plant_slope(kappa: float) -> None:
     s = Scenario().with_overrides({"wall_stiffness": kappa})
     plant = build_plant(plant_params(s))
-    pen, sensed = np.array([_press(plant, f) for f in (10.0, 30.0)]).T
+    pen, sensed = np.array([press(plant, f, 0.0, 1.5) for f in (10.0, 30.0)]).T
     slope = (sensed[1] - sensed[0]) / (pen[1] - pen[0])
     assert slope == pytest.approx(kappa, rel=0.02)
     # the controller's belief is a separate field and is untouched

@@ -34,7 +34,7 @@ C is the Christoffel-symbol Coriolis matrix, the one Pinocchio's
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -79,6 +79,8 @@ class TwoLinkNominal:
     r2: float
     g: float
     x0: tuple[float, float] = (0.0, 0.0)
+    _consts: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    """The constant products of :meth:`eval` (set by __post_init__)."""
 
     @property
     def n(self) -> int:
@@ -150,28 +152,44 @@ class TwoLinkNominal:
             x0=(float(p1[0]), float(p1[2])),
         )
 
+    def __post_init__(self) -> None:
+        # the constant products of eval, each computed as eval's expressions would (Python
+        # evaluates left to right, so a constant prefix is the same float)
+        m1, m2, lc1, lc2, l1, lt, g = self.m1, self.m2, self.lc1, self.lc2, self.l1, self.lt, self.g
+        a = m2 * l1 * lc2
+        b = m2 * lc2 * lc2 + self.a2
+        consts = (
+            a, b,
+            m1 * lc1 * lc1 + self.a1 + m2 * l1 * l1,  # the first terms of M11
+            b + self.r2,  # M22
+            -a,  # h = -a s2
+            m2 * lc2 * g,  # G2 = m2 lc2 g c12
+            (m1 * lc1 + m2 * l1) * g,  # G1 = that c1 + G2
+            l1, -l1, lt, -lt, self.r1, self.x0[0], self.x0[1],
+        )  # fmt: skip
+        object.__setattr__(self, "_consts", consts)  # frozen dataclass
+
     def eval(self, q1: float, q2: float, dq1: float, dq2: float) -> FloatTerms:
         """All terms at q [rad], dq [rad/s] as plain floats (see :data:`FloatTerms`)."""
-        m1, m2, lc1, lc2, l1, lt, g = self.m1, self.m2, self.lc1, self.lc2, self.l1, self.lt, self.g
+        a, b, m11_0, m22, na, kg2, kg1, l1, nl1, lt, nlt, r1, x01, x02 = self._consts
         c1, s1 = math.cos(q1), math.sin(q1)
         c2, s2 = math.cos(q2), math.sin(q2)
         c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
-        a = m2 * l1 * lc2
-        b = m2 * lc2 * lc2 + self.a2
-        m12 = b + a * c2
-        m11 = m1 * lc1 * lc1 + self.a1 + m2 * l1 * l1 + m12 + a * c2 + self.r1
-        m22 = b + self.r2
-        h = -a * s2
+        ac2 = a * c2
+        m12 = b + ac2
+        m11 = m11_0 + m12 + ac2 + r1  # m1 lc1^2 + a1 + m2 l1^2 + M12 + a c2 + r1
+        h = na * s2
         w = dq1 + dq2
-        g2 = m2 * lc2 * g * c12
-        g1 = (m1 * lc1 + m2 * l1) * g * c1 + g2
+        g2 = kg2 * c12
+        g1 = kg1 * c1 + g2
         # tip: x = p0 + l1 (c1, s1) + lt (c12, s12); H = dx/dq; dH = dH/dt
-        h12, h22 = -lt * s12, lt * c12
-        h11, h21 = -l1 * s1 + h12, l1 * c1 + h22
+        h12, h22 = nlt * s12, lt * c12
+        nl1s1 = nl1 * s1
+        h11, h21 = nl1s1 + h12, l1 * c1 + h22  # -l1 s1 + H12, l1 c1 + H22
         dh12, dh22 = -h22 * w, h12 * w
-        dh11, dh21 = -l1 * c1 * dq1 + dh12, -l1 * s1 * dq1 + dh22
-        x1 = self.x0[0] + h21
-        x2 = self.x0[1] - h11
+        dh11, dh21 = nl1 * c1 * dq1 + dh12, nl1s1 * dq1 + dh22
+        x1 = x01 + h21
+        x2 = x02 - h11
         return (m11, m12, m22, h, g1, g2, x1, x2,
                 h11, h12, h21, h22, dh11, dh12, dh21, dh22)
 

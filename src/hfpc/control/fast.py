@@ -209,6 +209,7 @@ class FastPaperController:
         self._centres = self.network.centres
         self._ones = np.ones(7)
         self._neg_sigma = -params.sigma
+        self._underflow_gap_sq = UNDERFLOW_EXPONENT * params.sigma  # see _activations
         self._c_max = float(np.sqrt(np.max(np.einsum("ij,ij->i", self._centres, self._centres))))
         self._scale = None if scale is None else tuple(float(v) for v in scale)
         self._paper: tuple[float, float, float, float, float, float, float] | None = None
@@ -233,6 +234,7 @@ class FastPaperController:
             params.phi_leakage,
         )
         self._W = np.zeros((params.n_centres, 2))
+        self._r_buf = np.zeros(2)  # r of the step advance_last integrates
         self._w_sq = 0.0
         self._phi = tuple(float(v) for v in params.phi0)
         self.last: FastStep | None = None
@@ -304,9 +306,11 @@ class FastPaperController:
             self._W = W
             self._w_sq = float(np.vdot(W, W))
         elif p.use_network and st.zeta is not None:
-            # (31) W^ += dt dW with dW = -Gamma_W zeta r^T (self._W is private: in place)
-            W = self._W
-            W += np.multiply.outer(st.zeta * (-p.gamma_w * dt), (st.r1, st.r2))
+            # (31) W^ += dt dW with dW = -Gamma_W zeta r^T (self._W is private: in place);
+            # the outer product by broadcasting into a reused r buffer: the same products
+            W, r = self._W, self._r_buf
+            r[0], r[1] = st.r1, st.r2
+            W += (st.zeta * (-p.gamma_w * dt))[:, None] * r
             self._w_sq = float(np.vdot(W, W))
         if p.use_bound:
             d0, d1, d2, d3 = st.dphi
@@ -408,7 +412,9 @@ class FastPaperController:
         if self._scale is not None:
             y = tuple(a / b for a, b in zip(y, self._scale, strict=True))
         zeta = self._activations(y)
-        zeta_max = 0.0 if zeta is None else float(zeta.max())
+        # max over a list: exact like zeta.max() and ~0.4 us cheaper; zeta is all NaN or
+        # NaN-free (a NaN can only come from y), so NaN propagates the same way
+        zeta_max = 0.0 if zeta is None else max(zeta.tolist())
         if zeta is None or zeta_max == 0.0:  # all exactly 0: W^T zeta = 0, dW = 0
             zeta = None
             nn1 = nn2 = 0.0
@@ -489,7 +495,7 @@ class FastPaperController:
         """
         a, b, c, d, e, f, g = y
         gap = math.sqrt(a * a + b * b + c * c + d * d + e * e + f * f + g * g) - self._c_max
-        if gap > 0.0 and gap * gap > UNDERFLOW_EXPONENT * self.params.sigma:
+        if gap > 0.0 and gap * gap > self._underflow_gap_sq:
             return None
         diff = self._centres - np.array(y)
         diff *= diff

@@ -93,12 +93,14 @@ class EpisodeChannels:
 
     def write_rows(self, rows: Iterable[StateRow]) -> None:
         """:meth:`write_steps` for :data:`StateRow` values (the episode loop's fast path)."""
-        log_state = self._state.log
+        # the raw channel: Channel.log only dispatches on the message type (JSON or bytes),
+        # and these are always bytes (~0.2 us a message)
+        log_state = self._state.base.log
         tf_period, scene_period = self._tf_period, self._scene_period
         for row in rows:
             t = row[0]
             t_ns = round(t * 1e9)
-            log_state(encode_row(row), log_time=t_ns)
+            log_state(encode_row(row), t_ns)
             self.t_ns = t_ns
             contact = bool(row[18])
             if contact is not self._contact:

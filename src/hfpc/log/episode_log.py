@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import platform
 import sys
 from importlib import metadata as importlib_metadata
@@ -22,6 +23,13 @@ PACKAGES = ("mujoco", "pin", "numpy", "foxglove-sdk", "mcap", "mcap-protobuf-sup
 
 def versions() -> dict[str, str]:
     """Installed version of each of PACKAGES ("not installed" if absent), and Python's."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> tuple[tuple[str, str], ...]:
+    # read once per process: importlib.metadata scans site-packages (~3 ms per episode
+    # otherwise), and what is installed does not change under a running interpreter
     import hfpc
 
     out = {"python": platform.python_version(), "hfpc": hfpc.__version__}
@@ -30,7 +38,7 @@ def versions() -> dict[str, str]:
             out[name] = importlib_metadata.version(name)
         except importlib_metadata.PackageNotFoundError:
             out[name] = "not installed"
-    return out
+    return tuple(out.items())
 
 
 def scenario_metadata(scenario: Scenario) -> dict[str, dict[str, str]]:

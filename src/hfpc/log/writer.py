@@ -28,6 +28,11 @@ from hfpc.log.types import ArmGeometry, StepSample, check_attachments, check_met
 CHUNK_SIZE: Final = 128 * 1024
 """Target uncompressed chunk size [bytes]: about 700 steps of state; what a kill can lose."""
 
+ZSTD_LEVEL: Final = 1
+"""zstd level of the chunks: the fastest; float64 state compresses little at any level
+(a 15 s paper episode: 2.48 MB against 2.41 MB at zstd's default 3), and compressing
+is about 0.5 us of every logged step at level 3."""
+
 STATE_BATCH: Final = 50
 """Samples are written this many at a time: one tight loop is about twice as fast as one
 call per physics step (caches stay warm). A kill loses at most these plus the open chunk."""
@@ -105,7 +110,8 @@ class EpisodeLog:
         ctx = context if context is not None else foxglove.Context()
         self._ctx = ctx  # keep it alive: dropping the Context closes its channels
         options = MCAPWriteOptions(
-            compression=MCAPCompression.Zstd, chunk_size=CHUNK_SIZE, compression_threads=0
+            compression=MCAPCompression.Zstd, compression_level=ZSTD_LEVEL, chunk_size=CHUNK_SIZE,
+            compression_threads=0,
         )
         self._writer = foxglove.open_mcap(
             part, allow_overwrite=overwrite, context=ctx, writer_options=options
@@ -117,6 +123,7 @@ class EpisodeLog:
             "scene_rate_hz": repr(scene_rate),
             "force_arrow_scale_m_per_N": repr(FORCE_ARROW_SCALE),
             "chunk_size_bytes": str(CHUNK_SIZE),
+            "zstd_level": str(ZSTD_LEVEL),
         }
         self._writer.write_metadata("log", settings)
         for name, record in metadata.items():

@@ -9,17 +9,19 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
+from hfpc.control.fast import FastPaperController
 from hfpc.dynamics import Array
 from hfpc.errors import DivergedError
 from hfpc.scenario import Scenario
 from hfpc.sim.factory import make_sim
 from hfpc.sim.metrics import Metrics, MetricsAccumulator
+from hfpc.sim.mujoco_sim import MujocoSim
 from hfpc.sim.series import SeriesRecorder
-from hfpc.sim.step import StepRecord
+from hfpc.sim.step import PlantSim, StepRecord
 
 if TYPE_CHECKING:
     import foxglove
@@ -92,55 +94,15 @@ def run_episode(
     rec_series = SeriesRecorder(n_steps) if record else None
     log = _open_log(scenario, sim.model_xml, log_path, overwrite, context) if log_path is not None else None
     status, reason = "completed", f"reached t = {scenario.duration:g} s"
-    warned: set[str] = set()
-    faults = getattr(sim, "faults", None)
-    singular = False
     stop = _StopFlag()
     try:
         with _running(sim), stop:
-            step, add = sim.step, acc.add
-            for _ in range(n_steps):
-                if stop.requested:
-                    raise KeyboardInterrupt
-                rec = step()
-                x2_err = rec.x2 - rec.x_des2
-                add(
-                    rec.t,
-                    rec.force - rec.force_des,
-                    x2_err,
-                    rec.contact,
-                    max(abs(rec.tau1), abs(rec.tau2)),
-                    rec.beta_hat,
-                    rec.w_norm,
-                    rec.zeta_max,
-                )
-                if rec_series is not None:
-                    rec_series.add(rec, rec.x_des, rec.force_des)
-                if log is not None:
-                    log.log_row((
-                        rec.t, rec.q1, rec.q2, rec.dq1, rec.dq2, rec.x1, rec.x2, rec.x_des1,
-                        rec.x_des2, rec.force, rec.force_des, rec.tau1, rec.tau2, rec.r1, rec.r2,
-                        rec.beta_hat, rec.w_norm, rec.zeta_max, rec.contact,
-                    ))
-                if on_step is not None:
-                    on_step(rec)
-                why = divergence(rec, x2_err)
-                if rec.singular != singular:
-                    singular = rec.singular
-                    if log is not None:
-                        log.event(rec.t, *singular_event(rec.cmd.diagnostics))
-                if faults is not None and faults.notes and log is not None:
-                    for t_note, note in faults.pop_notes():
-                        log.event(t_note, "warning", note)
-                for w in sim.warnings():
-                    if w not in warned:
-                        warned.add(w)
-                        if log is not None:
-                            log.event(rec.t, "warning", w)
-                        why = why or w
-                if why is not None:
-                    status, reason = "diverged", why
-                    break
+            if isinstance(sim, MujocoSim) and sim.fast and rec_series is None and on_step is None:
+                why = _lean_loop(sim, n_steps, acc, log, stop)  # nobody needs a StepRecord
+            else:
+                why = _plain_loop(sim, n_steps, acc, rec_series, log, on_step, stop)
+            if why is not None:
+                status, reason = "diverged", why
     except KeyboardInterrupt:
         status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
     except DivergedError as exc:
@@ -157,6 +119,161 @@ def run_episode(
         log_path=final,
         model_xml=sim.model_xml,
     )
+
+
+def _plain_loop(
+    sim: PlantSim,
+    n_steps: int,
+    acc: MetricsAccumulator,
+    rec_series: SeriesRecorder | None,
+    log: EpisodeLog | None,
+    on_step: Callable[[StepRecord], None] | None,
+    stop: _StopFlag,
+) -> str | None:
+    """The steps of :func:`run_episode`, one StepRecord each: metrics, time series, log
+    rows, on_step, then the checks and events. Returns why the episode diverged, or None."""
+    warned: set[str] = set()
+    faults = getattr(sim, "faults", None)
+    singular = False
+    step, add = sim.step, acc.add
+    for _ in range(n_steps):
+        if stop.requested:
+            raise KeyboardInterrupt
+        rec = step()
+        x2_err = rec.x2 - rec.x_des2
+        add(
+            rec.t,
+            rec.force - rec.force_des,
+            x2_err,
+            rec.contact,
+            max(abs(rec.tau1), abs(rec.tau2)),
+            rec.beta_hat,
+            rec.w_norm,
+            rec.zeta_max,
+        )
+        if rec_series is not None:
+            rec_series.add(rec, rec.x_des, rec.force_des)
+        if log is not None:
+            log.log_row((
+                rec.t, rec.q1, rec.q2, rec.dq1, rec.dq2, rec.x1, rec.x2, rec.x_des1,
+                rec.x_des2, rec.force, rec.force_des, rec.tau1, rec.tau2, rec.r1, rec.r2,
+                rec.beta_hat, rec.w_norm, rec.zeta_max, rec.contact,
+            ))
+        if on_step is not None:
+            on_step(rec)
+        why = divergence(rec, x2_err)
+        if rec.singular != singular:
+            singular = rec.singular
+            if log is not None:
+                log.event(rec.t, *singular_event(rec.cmd.diagnostics))
+        if faults is not None and faults.notes and log is not None:
+            for t_note, note in faults.pop_notes():
+                log.event(t_note, "warning", note)
+        for w in sim.warnings():
+            if w not in warned:
+                warned.add(w)
+                if log is not None:
+                    log.event(rec.t, "warning", w)
+                why = why or w
+        if why is not None:
+            return why
+    return None
+
+
+def _lean_loop(
+    sim: MujocoSim, n_steps: int, acc: MetricsAccumulator, log: EpisodeLog | None, stop: _StopFlag
+) -> str | None:
+    """The loop of :func:`run_episode` for a MujocoSim on the fast path when no StepRecord
+    is needed (no time series, no on_step): the same steps, metrics, log rows, events and
+    checks in the same order, on the plain values of :meth:`MujocoSim.step_values`.
+
+    MetricsAccumulator.add is inlined on local floats (the same operations in the same
+    order: ``if b > a: a = b`` is ``a = max(a, b)``), written back to ``acc`` at the end
+    whatever happens; a StepRecord is built only for the rare slow branches (divergence
+    message). Returns why the episode diverged, or None. tests/test_episode.py checks
+    that metrics and the log are bit-identical to the plain loop's.
+    """
+    step, warnings = sim.step_values, sim.warnings
+    fast = cast(FastPaperController, sim.controller)  # sim.fast
+    faults = sim.faults
+    log_row = log.log_row if log is not None else None
+    late_start = acc.late_start - 1e-12
+    n, n_late, n_contact = acc.n, acc.n_late, acc.n_contact
+    sf, sx, sf_late, sx_late = acc.sf, acc.sx, acc.sf_late, acc.sx_late
+    mf, mx, mf_late, mx_late = acc.mf, acc.mx, acc.mf_late, acc.mx_late
+    tau_peak, t_end, last = acc.tau_peak, acc.t_end, None
+    singular = False
+    warned: set[str] = set()
+    why: str | None = None
+    try:
+        for _ in range(n_steps):
+            if stop.requested:
+                raise KeyboardInterrupt
+            t, q1, q2, dq1, dq2, x1, x2, force, measured, contact, tau1, tau2, st = step()
+            # MetricsAccumulator.add(t, force - F_s, x2 - x2s, contact, max |tau_i|, ...)
+            f_err = force - st.F_s
+            x2_err = x2 - st.x_s2
+            n += 1
+            t_end = t
+            af, ax = abs(f_err), abs(x2_err)
+            sf += f_err * f_err
+            sx += x2_err * x2_err
+            if af > mf:
+                mf = af
+            if ax > mx:
+                mx = ax
+            if t >= late_start:
+                n_late += 1
+                sf_late += f_err * f_err
+                sx_late += x2_err * x2_err
+                if af > mf_late:
+                    mf_late = af
+                if ax > mx_late:
+                    mx_late = ax
+            n_contact += contact
+            a1, a2 = abs(tau1), abs(tau2)
+            tau_abs = a2 if a2 > a1 else a1  # max(a1, a2)
+            if tau_abs > tau_peak:
+                tau_peak = tau_abs
+            last = st
+            if log_row is not None:
+                log_row((
+                    t, q1, q2, dq1, dq2, x1, x2, st.x_s1, st.x_s2, force, st.F_s, tau1, tau2,
+                    st.r1, st.r2, st.beta_hat, st.w_norm, st.zeta_max, contact,
+                ))  # fmt: skip
+            # divergence() is None whenever these hold (q, dq are finite: step_values
+            # raised otherwise; NaN fails every comparison): ask it only when one fails
+            if not (tau_abs <= DIVERGED_TORQUE and abs(force) <= DIVERGED_FORCE
+                    and not abs(x2_err) > DIVERGED_POSITION):
+                rec = StepRecord(
+                    t, q1, q2, dq1, dq2, x1, x2, force, measured, contact, tau1, tau2, st.r1,
+                    st.r2, st.beta_hat, st.w_norm, st.zeta_max, st.x_s1, st.x_s2, st.F_s,
+                    st.singular, lazy=(fast.command_from, st),
+                )  # fmt: skip
+                why = divergence(rec, x2_err)
+            if st.singular != singular:
+                singular = st.singular
+                if log is not None:
+                    log.event(t, *singular_event(fast.diagnostics(st)))
+            if faults.notes and log is not None:
+                for t_note, note in faults.pop_notes():
+                    log.event(t_note, "warning", note)
+            for w in warnings():  # the first new warning ends the episode
+                if w not in warned:
+                    warned.add(w)
+                    if log is not None:
+                        log.event(t, "warning", w)
+                    why = why or w
+            if why is not None:
+                break
+    finally:
+        acc.n, acc.n_late, acc.n_contact = n, n_late, n_contact
+        acc.sf, acc.sx, acc.sf_late, acc.sx_late = sf, sx, sf_late, sx_late
+        acc.mf, acc.mx, acc.mf_late, acc.mx_late = mf, mx, mf_late, mx_late
+        acc.tau_peak, acc.t_end = tau_peak, t_end
+        if last is not None:
+            acc.final = (last.beta_hat, last.w_norm, last.zeta_max)
+    return why
 
 
 def singular_event(diag: Diagnostics) -> tuple[str, str]:

@@ -41,6 +41,12 @@ from hfpc.sim.faults import Faults, MujocoFaultHook
 from hfpc.sim.step import StepRecord
 from hfpc.sim.unknowns import Disturbance, ForceSensor
 
+StepValues = tuple[
+    float, float, float, float, float, float, float, float, float, bool, float, float, FastStep
+]
+"""What :meth:`MujocoSim.step_values` returns: t [s], q1, q2 [rad], dq1, dq2 [rad/s],
+x1, x2 [m], force, measured [N], contact, tau1, tau2 [N m] and the FastStep."""
+
 _WATCHED = (
     mujoco.mjtWarning.mjWARN_BADQACC,
     mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -96,6 +102,14 @@ class MujocoSim:
         self._qpos, self._qvel, self._ctrl, self._qfrc = d.qpos, d.qvel, d.ctrl, d.qfrc_applied
         self._sensordata, self._site_xpos = d.sensordata, d.site_xpos
         self._faults_on = self.faults.params.any
+        self._sensor_error = sensor.constant_error  # None: draw sensor.error() every step
+        # T_d's (amplitude, frequency) for the callback, when it is the paper's Disturbance
+        self._td = (disturbance.amplitude, disturbance.freq) if type(disturbance) is Disturbance else None
+
+    @property
+    def fast(self) -> bool:
+        """Whether the controller is a FastPaperController (:meth:`step_values` works)."""
+        return self._fast is not None
 
     def _fast_callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
         own = d is self.data  # the bindings pass the same object for our MjData
@@ -111,7 +125,11 @@ class MujocoSim:
         ctrl = self._ctrl if own else d.ctrl
         ctrl[0] = tau1
         ctrl[1] = tau2
-        td1, td2 = self.disturbance(t)
+        if self._td is not None:  # Disturbance.__call__ inline (the same two products)
+            amp, w = self._td
+            td1, td2 = amp * math.cos(w * t), amp * math.sin(w * t)
+        else:
+            td1, td2 = self.disturbance(t)
         qfrc = self._qfrc if own else d.qfrc_applied
         qfrc[0] = -td1
         qfrc[1] = -td2
@@ -183,13 +201,37 @@ class MujocoSim:
 
     def _fast_step(self) -> StepRecord:
         """:meth:`step` with the controller's float entry points (same order of events)."""
+        t, q1, q2, dq1, dq2, x1, x2, force, measured, contact, tau1, tau2, st = self._step_values()
+        return StepRecord(
+            t, q1, q2, dq1, dq2, x1, x2, force, measured, contact,
+            tau1, tau2, st.r1, st.r2, st.beta_hat, st.w_norm, st.zeta_max,
+            st.x_s1, st.x_s2, st.F_s, st.singular, lazy=(self._command_from, st),
+        )
+
+    def step_values(self) -> StepValues:
+        """:meth:`step` on the fast path, as plain values instead of a StepRecord.
+
+        Returns ``(t, q1, q2, dq1, dq2, x1, x2, force, measured, contact, tau1, tau2, st)``,
+        the StepRecord fields of the same names and ``st``, the controller's
+        :class:`~hfpc.control.fast.FastStep` of this step (r, beta_hat, w_norm, zeta_max,
+        the reference x_s, F_s, singular). For a caller that needs no StepRecord (the
+        episode loop's lean path); only with a FastPaperController.
+        """
+        if not self._installed:
+            raise RuntimeError("MujocoSim.step_values() must run inside `with sim.running():`")
+        if self._fast is None:
+            raise RuntimeError("MujocoSim.step_values() needs a FastPaperController")
+        return self._step_values()
+
+    def _step_values(self) -> StepValues:
         d = self.data
         t = d.time
         q1, q2 = self._qpos.tolist()
         dq1, dq2 = self._qvel.tolist()
         if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1) and math.isfinite(dq2)):
             raise DivergedError(f"non-finite state at t = {t:.4f} s")
-        measured = self._force_prev + self.sensor.error()
+        err = self._sensor_error if self._sensor_error is not None else self.sensor.error()
+        measured = self._force_prev + err
         if self._faults_on:
             measured = self.faults.measure(t, measured)
         self._measured = measured
@@ -206,11 +248,7 @@ class MujocoSim:
         self._force_prev = force
         x1, _, x2 = self._site_xpos[self._site].tolist()
         tau1, tau2 = self._ctrl.tolist()
-        return StepRecord(
-            t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0,
-            tau1, tau2, st.r1, st.r2, st.beta_hat, st.w_norm, st.zeta_max,
-            st.x_s1, st.x_s2, st.F_s, st.singular, lazy=(self._command_from, st),
-        )
+        return t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0, tau1, tau2, st
 
     def warnings(self) -> list[str]:
         if self._warn_count.tobytes() == self._no_warning:  # the common case, in ~0.2 us

@@ -31,3 +31,8 @@ class ForceSensor:
     def error(self) -> float:
         """This step's sensor error [N]."""
         return self.bias + (float(self._rng.normal(0.0, self.noise)) if self.noise > 0 else 0.0)
+
+    @property
+    def constant_error(self) -> float | None:
+        """What every :meth:`error` returns when there is no noise [N], else None."""
+        return None if self.noise > 0 else self.bias + 0.0
