@@ -47,7 +47,7 @@ from hfpc.control.law import Command, Diagnostics, HybridForcePositionController
 from hfpc.control.params import HfpcParams
 from hfpc.control.projections import check_full_row_rank, force_projections
 from hfpc.control.rbf import RbfNetwork
-from hfpc.control.references import PaperReference, Reference
+from hfpc.control.references import PaperReference, Reference, check_reference_sizes
 from hfpc.dynamics import Array, Dynamics
 from hfpc.errors import ConfigError, ModelError, check_positive
 from hfpc.fastnominal import TwoLinkNominal
@@ -176,11 +176,7 @@ class FastPaperController:
         Pm = check_full_row_rank("P", [[params.stiffness, 0.0]] if P is None else P, cols=2)
         if Pm.shape != (1, 2) or Pm[0, 1] != 0.0 or not Pm[0, 0] > 0.0:
             raise ConfigError(f"the fast path needs P = [[p, 0]] with p > 0, got {Pm.tolist()}")
-        r0 = reference(0.0)
-        if (r0.m, r0.s, r0.n) != (2, 1, 2):
-            raise ConfigError(
-                f"reference must give x_s, F_s, q_s of sizes (2, 1, 2), got {(r0.m, r0.s, r0.n)}"
-            )
+        check_reference_sizes(reference, 2, 1, 2)
         self.params = params
         self.dynamics = nominal
         self.reference = reference

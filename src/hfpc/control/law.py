@@ -32,7 +32,7 @@ from hfpc.control.projections import (
     singular_damping,
 )
 from hfpc.control.rbf import RbfNetwork
-from hfpc.control.references import Reference
+from hfpc.control.references import Reference, check_reference_sizes
 from hfpc.dynamics import Array, Dynamics
 from hfpc.errors import ConfigError, check_finite, check_positive
 
@@ -177,12 +177,7 @@ class HybridForcePositionController:
             np.random.default_rng(params.seed), scale,
         )
         self.bound = AdaptiveBound(params.gamma_phi, params.boundary_layer, params.phi_leakage)
-        r0 = reference(0.0)
-        if (r0.m, r0.s, r0.n) != (m, s, n):
-            raise ConfigError(
-                f"reference must give x_s, F_s, q_s of sizes (m, s, n) = {(m, s, n)}, "
-                f"got {(r0.m, r0.s, r0.n)}"
-            )
+        check_reference_sizes(reference, m, s, n)
         self._W = np.zeros((params.n_centres, n))
         self._phi = np.array(params.phi0, dtype=float)
 

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike
 from hfpc.control.bound import K_BOUND
 from hfpc.control.law import Command, Diagnostics, Observation
 from hfpc.control.projections import sigma_min_from_gram
-from hfpc.control.references import Reference
+from hfpc.control.references import Reference, check_reference_sizes
 from hfpc.dynamics import Array, Dynamics
 from hfpc.errors import ConfigError, check_nonnegative, check_positive
 
@@ -91,11 +91,7 @@ class RaibertCraigController:
         n, m = int(dynamics.n), int(dynamics.m)
         if n != 2 or m != 2:
             raise ConfigError(f"raibert-craig needs n = m = 2 (square H), got n={n}, m={m}")
-        r0 = reference(0.0)
-        if (r0.m, r0.s, r0.n) != (2, 1, 2):
-            raise ConfigError(
-                f"reference must give x_s, F_s, q_s of sizes (2, 1, 2), got {(r0.m, r0.s, r0.n)}"
-            )
+        check_reference_sizes(reference, 2, 1, 2)
         self.params = params
         self.dynamics = dynamics
         self.reference = reference

@@ -7,6 +7,7 @@ Section 5 scenario, with analytic derivatives (no numerical differentiation).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -126,4 +127,14 @@ class PaperReference:
             q_s=zq,
             dq_s=zq,
             ddq_s=zq,
+        )
+
+
+def check_reference_sizes(reference: Callable[[float], Reference], m: int, s: int, n: int) -> None:
+    """Raise ConfigError unless ``reference`` gives x_s (m,), F_s (s,) and q_s (n,)."""
+    r0 = reference(0.0)
+    if (r0.m, r0.s, r0.n) != (m, s, n):
+        raise ConfigError(
+            f"reference must give x_s, F_s, q_s of sizes (m, s, n) = {(m, s, n)}, "
+            f"got {(r0.m, r0.s, r0.n)}"
         )
