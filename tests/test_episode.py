@@ -241,19 +241,24 @@ def _lean_and_plain(s: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     """The episode through the lean loop (checked to be used) and through the plain loop
     (an on_step hook forces it), both logged."""
     calls = 0
-    step_values = MujocoSim.step_values
+    value_stepper = MujocoSim.value_stepper
 
-    def counted(self: MujocoSim):  # type: ignore[no-untyped-def]
-        nonlocal calls
-        calls += 1
-        return step_values(self)
+    def counting_stepper(self: MujocoSim):  # type: ignore[no-untyped-def]
+        step = value_stepper(self)
 
-    monkeypatch.setattr(MujocoSim, "step_values", counted)
+        def counted():  # type: ignore[no-untyped-def]
+            nonlocal calls
+            calls += 1
+            return step()
+
+        return counted
+
+    monkeypatch.setattr(MujocoSim, "value_stepper", counting_stepper)
     lean = run_episode(s, record=False, log_path=tmp_path / "lean.mcap")
     n = calls
     assert n - lean.metrics.steps in (0, 1) and n > 0  # + 1: a step that raised
     plain = run_episode(s, record=False, on_step=lambda rec: None, log_path=tmp_path / "plain.mcap")
-    assert calls == n  # the plain loop does not use step_values
+    assert calls == n  # the plain loop does not use the value stepper
     return lean, plain
 
 
@@ -303,3 +308,23 @@ def test_lean_loop_equals_plain_loop_on_failure(
     _assert_same(lean, plain)
     status = {"nan": "diverged", "raise": "error"}[fail]
     assert lean.metrics.status == status and lean.metrics.steps == (101 if fail == "nan" else 100)
+
+
+def test_value_stepper_checks_once_and_steps_like_step_values() -> None:
+    """value_stepper() refuses outside running() and without the fast controller; inside,
+    its callable gives what step_values() gives on an identical sim."""
+    s = Scenario(duration=0.05)
+    a, b = make_sim(s), make_sim(s)
+    assert isinstance(a, MujocoSim) and isinstance(b, MujocoSim)
+    with pytest.raises(RuntimeError, match="inside `with sim.running"):
+        a.value_stepper()
+    general = make_sim(s, fast=False)
+    assert isinstance(general, MujocoSim)
+    with general.running(), pytest.raises(RuntimeError, match="needs a FastPaperController"):
+        general.value_stepper()
+    with a.running():
+        step = a.value_stepper()
+        va = [step()[:12] for _ in range(30)]
+    with b.running():
+        vb = [b.step_values()[:12] for _ in range(30)]
+    assert va == vb

@@ -202,11 +202,14 @@ class FastPaperController:
             params.n_centres, 7, params.centre_range, params.sigma,
             np.random.default_rng(params.seed), scale,
         )
-        self._centres = self.network.centres
-        self._ones = np.ones(7)
-        self._neg_sigma = -params.sigma
-        self._underflow_gap_sq = UNDERFLOW_EXPONENT * params.sigma  # see _activations
-        self._c_max = float(np.sqrt(np.max(np.einsum("ij,ij->i", self._centres, self._centres))))
+        centres = self.network.centres
+        c_sq = np.einsum("ij,ij->i", centres, centres)
+        # -|y - c_i|^2 / sigma = [2 c_i, -|c_i|^2, -1] . [y, 1, |y|^2] / sigma: one product
+        self._exponent_rows = np.hstack(
+            [2.0 * centres, -c_sq[:, None], -np.ones((params.n_centres, 1))]
+        ) / params.sigma
+        self._underflow_gap_sq = UNDERFLOW_EXPONENT * params.sigma  # see compute
+        self._c_max = float(np.sqrt(np.max(c_sq)))
         self._scale = None if scale is None else tuple(float(v) for v in scale)
         self._paper: tuple[float, float, float, float, float, float, float] | None = None
         self._x1e = 0.0
@@ -227,10 +230,9 @@ class FastPaperController:
         self._consts = (
             params.lam, params.use_model, params.use_network, params.use_bound,
             params.use_force_feedforward, params.boundary_layer, params.gamma_phi,
-            params.phi_leakage,
+            params.phi_leakage, params.gamma_w,
         )
         self._W = np.zeros((params.n_centres, 2))
-        self._r_buf = np.zeros(2)  # r of the step advance_last integrates
         self._w_sq = 0.0
         self._phi = tuple(float(v) for v in params.phi0)
         self.last: FastStep | None = None
@@ -296,19 +298,20 @@ class FastPaperController:
         st = self.last if step is None else step
         if st is None:
             raise RuntimeError("advance_last() before any compute()")
-        p = self.params
-        if st.dW is not None:  # a step delegated to the oracle
+        _lam, _model, use_network, use_bound, _ff, _eps, _g_phi, _leak, gamma_w = self._consts
+        zeta = st.zeta
+        if zeta is not None:
+            if use_network:
+                # (31) W^ += dt dW with dW = -Gamma_W zeta r^T (self._W is private: in place)
+                k = -gamma_w * dt
+                W = self._W
+                W += np.multiply.outer(zeta, (k * st.r1, k * st.r2))
+                self._w_sq = float(np.vdot(W, W))
+        elif st.dW is not None:  # a step delegated to the oracle
             W = self._W + dt * st.dW
             self._W = W
             self._w_sq = float(np.vdot(W, W))
-        elif p.use_network and st.zeta is not None:
-            # (31) W^ += dt dW with dW = -Gamma_W zeta r^T (self._W is private: in place);
-            # the outer product by broadcasting into a reused r buffer: the same products
-            W, r = self._W, self._r_buf
-            r[0], r[1] = st.r1, st.r2
-            W += (st.zeta * (-p.gamma_w * dt))[:, None] * r
-            self._w_sq = float(np.vdot(W, W))
-        if p.use_bound:
+        if use_bound:
             d0, d1, d2, d3 = st.dphi
             f0, f1, f2, f3 = self._phi
             self._phi = (f0 + dt * d0, f1 + dt * d1, f2 + dt * d2, f3 + dt * d3)
@@ -345,7 +348,7 @@ class FastPaperController:
         Returns the :class:`FastStep` (also kept in ``self.last``); its
         ``tau1, tau2`` [N m] are the torque. Pure apart from ``self.last``.
         """
-        lam, use_model, use_network, use_bound, use_ff, eps, g_phi, leak = self._consts
+        lam, use_model, use_network, use_bound, use_ff, eps, g_phi, leak, gamma_w = self._consts
         kappa, pp = self._kappa, self._pp
         # references: F_s, x_s and derivatives (x1s matters only in diagnostics)
         if self._paper is not None:  # PaperReference.__call__ in floats, same operations
@@ -404,10 +407,24 @@ class FastPaperController:
         else:
             hh1 = hh2 = 0.0
         # (24)-(25) RBF on y = [r, F, q, dq]: zeta_i = exp(-|y - c_i|^2 / sigma)
-        y: tuple[float, ...] = (r1, r2, F, q1, q2, dq1, dq2)
-        if self._scale is not None:
-            y = tuple(a / b for a, b in zip(y, self._scale, strict=True))
-        zeta = self._activations(y)
+        # |y - c_i| >= |y| - max|c|: past the underflow threshold no centre is near (the
+        # literal paper, F ~ 20 N in y against centres in [-2, 2]^7, on most steps) and the
+        # distances are not computed. Otherwise |y - c_i|^2 = |y|^2 - 2 c_i.y + |c_i|^2, all
+        # N exponents in one product. This rounds unlike the oracle's sum of squared
+        # differences: the exponent is off by a few ulp of (|y|^2 + |c_i|^2) / sigma, and a
+        # zeta_i that does not underflow has |y - c_i|^2 / sigma < 745, so it agrees to
+        # ~1e-13 relative (tests/test_fast_path.py holds it to 1e-9).
+        if self._scale is None:
+            y0, y1, y2, y3, y4, y5, y6 = r1, r2, F, q1, q2, dq1, dq2
+        else:
+            s0, s1, s2, s3, s4, s5, s6 = self._scale
+            y0, y1, y2, y3, y4, y5, y6 = r1 / s0, r2 / s1, F / s2, q1 / s3, q2 / s4, dq1 / s5, dq2 / s6
+        yy = y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3 + y4 * y4 + y5 * y5 + y6 * y6
+        gap = math.sqrt(yy) - self._c_max
+        if gap > 0.0 and gap * gap > self._underflow_gap_sq:
+            zeta = None
+        else:
+            zeta = np.exp(self._exponent_rows @ np.array((y0, y1, y2, y3, y4, y5, y6, 1.0, yy)))
         # max over a list: exact like zeta.max() and ~0.4 us cheaper; zeta is all NaN or
         # NaN-free (a NaN can only come from y), so NaN propagates the same way
         zeta_max = 0.0 if zeta is None else max(zeta.tolist())
@@ -448,11 +465,12 @@ class FastPaperController:
         tau2 = te2 + hh2 - kr2 + nn2 + rob2
         # (33) with W* = 0, phi* = 0: r^T M^ r / 2 + |W^|^2 / (2 g_W) + |phi^|^2 / (2 g_phi)
         lyap = 0.5 * (r1 * (m11 * r1 + m12 * r2) + r2 * (m12 * r1 + m22 * r2))
-        lyap += 0.5 * self._w_sq / self.params.gamma_w
+        w_sq = self._w_sq
+        lyap += 0.5 * w_sq / gamma_w
         lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / g_phi
         st = FastStep._make((
             t, tau1, tau2, r1, r2, dqr1, dqr2, ddqr1, ddqr2, hh1, hh2, nn1, nn2, rob1, rob2,
-            te1, te2, beta, zeta_max, math.sqrt(self._w_sq), lyap, f_err, xe1, xe2, x1, x2, dF,
+            te1, te2, beta, zeta_max, math.sqrt(w_sq), lyap, f_err, xe1, xe2, x1, x2, dF,
             smin, dphi, zeta, x1s, x2s, Fs, False, 0.0, None,
         ))
         self.last = st
@@ -480,22 +498,6 @@ class FastPaperController:
         )
         self.last = st
         return st
-
-    def _activations(self, y: tuple[float, ...]) -> Array | None:
-        """zeta(y) (N,), or None when every zeta_i is exactly 0.0.
-
-        |y - c_i| >= |y| - |c_i| >= |y| - max|c|: if (|y| - max|c|)^2 / sigma is
-        past the underflow threshold, no centre is near (the literal paper:
-        F ~ 20 N in y against centres in [-2, 2]^7), and the distances need not
-        be computed. Otherwise the oracle's formula, on arrays.
-        """
-        a, b, c, d, e, f, g = y
-        gap = math.sqrt(a * a + b * b + c * c + d * d + e * e + f * f + g * g) - self._c_max
-        if gap > 0.0 and gap * gap > self._underflow_gap_sq:
-            return None
-        diff = self._centres - np.array(y)
-        diff *= diff
-        return np.exp((diff @ self._ones) / self._neg_sigma)  # exp(-|y - c_i|^2 / sigma)
 
     def diagnostics(self, step: FastStep | None = None) -> Diagnostics:
         """``step``'s (default: the last compute's) internals as the oracle's Diagnostics."""

@@ -1,7 +1,7 @@
 """The episode's four channels in one foxglove Context, and what a step becomes on them.
 
-/hfpc/state: hfpc.State protobuf, every step. /tf: FrameTransforms at tf_rate_hz.
-/scene: SceneUpdate at scene_rate_hz. /events: foxglove Log (contact made or
+/hfpc/state: hfpc.State protobuf, every step. /tf: foxglove.FrameTransforms at
+tf_rate_hz. /scene: foxglove.SceneUpdate at scene_rate_hz. /events: foxglove Log (contact made or
 lost, runner warnings, the episode's end). log_time is simulation time [ns];
 /tf and /scene are emitted on a fixed grid of simulation time.
 """
@@ -12,12 +12,12 @@ from collections.abc import Iterable
 from typing import Final
 
 import foxglove
-from foxglove.channels import FrameTransformsChannel, LogChannel, SceneUpdateChannel
-from foxglove.messages import Log, LogLevel
+from foxglove.channels import LogChannel
+from foxglove.messages import FrameTransforms, Log, LogLevel, SceneUpdate
 
 from hfpc.errors import ConfigError
-from hfpc.log.frames import arm_transforms, timestamp
-from hfpc.log.scene import SceneBuilder
+from hfpc.log.frames import TransformsEncoder, timestamp
+from hfpc.log.scene import SceneEncoder
 from hfpc.log.state_schema import (
     SCHEMA_NAME,
     STATE_MESSAGE_SIZE,
@@ -48,11 +48,17 @@ class EpisodeChannels:
         self._state = foxglove.Channel(
             STATE_TOPIC, schema=schema, message_encoding="protobuf", context=context
         )
-        self._tf = FrameTransformsChannel(TF_TOPIC, context=context)
-        self._scene = SceneUpdateChannel(SCENE_TOPIC, context=context)
+        # /tf and /scene carry the SDK's schemas, but the messages are encoded here
+        # (TransformsEncoder, SceneEncoder: the same messages, a fifth of the cost)
+        self._tf = foxglove.Channel(
+            TF_TOPIC, schema=FrameTransforms.get_schema(), message_encoding="protobuf", context=context
+        )
+        self._scene = foxglove.Channel(
+            SCENE_TOPIC, schema=SceneUpdate.get_schema(), message_encoding="protobuf", context=context
+        )
         self._events = LogChannel(EVENTS_TOPIC, context=context)
-        self._builder = SceneBuilder(geometry)
-        self._lengths = geometry.lengths
+        self._scene_bytes = SceneEncoder(geometry).encode
+        self._tf_bytes = TransformsEncoder(geometry.lengths).encode
         self._tf_period = max(1, round(1e9 / tf_rate_hz))
         self._scene_period = max(1, round(1e9 / scene_rate_hz))
         self._next_tf = 0
@@ -64,6 +70,7 @@ class EpisodeChannels:
     def write_steps(self, samples: Iterable[StepSample]) -> None:
         """Write each sample's state, the /tf and /scene due, and contact transitions."""
         log_state = self._state.log
+        log_tf, log_scene = self._tf.base.log, self._scene.base.log
         tf_period, scene_period = self._tf_period, self._scene_period
         for s in samples:
             t_ns = round(s.t * 1e9)
@@ -83,37 +90,39 @@ class EpisodeChannels:
                 self.event(t_ns, "info", f"contact {word} at t={s.t:.4f} s, F={s.force:.4g} N")
             if t_ns >= self._next_tf:
                 self._next_tf = (t_ns // tf_period + 1) * tf_period
-                tf = arm_transforms(t_ns, float(s.q[0]), float(s.q[1]), self._lengths)
-                self._tf.log(tf, log_time=t_ns)
+                log_tf(self._tf_bytes(t_ns, float(s.q[0]), float(s.q[1])), t_ns)
             if t_ns >= self._next_scene:
                 self._next_scene = (t_ns // scene_period + 1) * scene_period
                 x, xd = s.x, s.x_des
                 tip, ref = (float(x[0]), float(x[1])), (float(xd[0]), float(xd[1]))
-                self._scene.log(self._builder.update(t_ns, tip, ref, float(s.force)), log_time=t_ns)
+                log_scene(self._scene_bytes(t_ns, tip, ref, float(s.force)), t_ns)
 
     def write_rows(self, rows: Iterable[StateRow]) -> None:
         """:meth:`write_steps` for :data:`StateRow` values (the episode loop's fast path)."""
         # the raw channel: Channel.log only dispatches on the message type (JSON or bytes),
         # and these are always bytes (~0.2 us a message)
         log_state = self._state.base.log
+        log_tf, log_scene = self._tf.base.log, self._scene.base.log
         tf_period, scene_period = self._tf_period, self._scene_period
-        for row in rows:
-            t = row[0]
-            t_ns = round(t * 1e9)
-            log_state(encode_row(row), t_ns)
-            self.t_ns = t_ns
-            contact = bool(row[18])
-            if contact is not self._contact:
-                self._contact = contact
-                word = "made" if contact else "lost"
-                self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={row[9]:.4g} N")
-            if t_ns >= self._next_tf:
-                self._next_tf = (t_ns // tf_period + 1) * tf_period
-                self._tf.log(arm_transforms(t_ns, row[1], row[2], self._lengths), log_time=t_ns)
-            if t_ns >= self._next_scene:
-                self._next_scene = (t_ns // scene_period + 1) * scene_period
-                update = self._builder.update(t_ns, (row[5], row[6]), (row[7], row[8]), row[9])
-                self._scene.log(update, log_time=t_ns)
+        next_tf, next_scene, was_contact = self._next_tf, self._next_scene, self._contact
+        t_ns = self.t_ns
+        try:
+            for row in rows:
+                t = row[0]
+                t_ns = round(t * 1e9)
+                log_state(encode_row(row), t_ns)
+                if row[18] != was_contact:
+                    was_contact = self._contact = bool(row[18])
+                    word = "made" if was_contact else "lost"
+                    self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={row[9]:.4g} N")
+                if t_ns >= next_tf:
+                    next_tf = self._next_tf = (t_ns // tf_period + 1) * tf_period
+                    log_tf(self._tf_bytes(t_ns, row[1], row[2]), t_ns)
+                if t_ns >= next_scene:
+                    next_scene = self._next_scene = (t_ns // scene_period + 1) * scene_period
+                    log_scene(self._scene_bytes(t_ns, (row[5], row[6]), (row[7], row[8]), row[9]), t_ns)
+        finally:
+            self.t_ns = t_ns  # log_time of the last state written
 
     def event(self, t_ns: int, level: str, message: str) -> None:
         """One /events message at t_ns [ns]; level is a key of LEVELS."""

@@ -10,6 +10,7 @@ arm: tail at the tip point, pointing -x, FORCE_ARROW_SCALE long per newton.
 from __future__ import annotations
 
 import math
+import struct
 from typing import Final
 
 from foxglove.messages import (
@@ -27,6 +28,15 @@ from foxglove.messages import (
 
 from hfpc.log.frames import LINK1, LINK2, TIP, WORLD, timestamp
 from hfpc.log.types import ArmGeometry
+from hfpc.log.wire import (
+    field_bool,
+    field_bytes,
+    field_double,
+    field_string,
+    length_prefix,
+    message_doubles,
+    timestamp_field,
+)
 
 FORCE_ARROW_SCALE: Final = 0.01
 """Length of the force arrow per unit force [m/N] (1 cm per N: 20 N draws 0.2 m)."""
@@ -41,14 +51,52 @@ WALL_WIDTH: Final = 0.4
 """Drawn width of the wall along y [m]."""
 
 _S = math.sqrt(0.5)
-_Z_TO_X = Quaternion(x=0.0, y=_S, z=0.0, w=_S)  # +90 deg about y: +z onto +x
-_IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
-_MINUS_X = Quaternion(x=0.0, y=0.0, z=1.0, w=0.0)  # 180 deg about z: +x onto -x
-_LINK_COLOR = Color(r=0.2, g=0.45, b=0.85, a=1.0)
-_TIP_COLOR = Color(r=0.95, g=0.6, b=0.1, a=1.0)
-_WALL_COLOR = Color(r=0.6, g=0.6, b=0.6, a=0.5)
-_REF_COLOR = Color(r=0.1, g=0.8, b=0.2, a=0.8)
-_FORCE_COLOR = Color(r=0.9, g=0.1, b=0.1, a=1.0)
+Z_TO_X: Final = (0.0, _S, 0.0, _S)
+"""Quaternion (x, y, z, w): +90 deg about y, +z onto +x (cylinder axis onto the link)."""
+IDENTITY: Final = (0.0, 0.0, 0.0, 1.0)
+MINUS_X: Final = (0.0, 0.0, 1.0, 0.0)
+"""Quaternion: 180 deg about z, +x onto -x (the force arrow points into the arm)."""
+LINK_RGBA: Final = (0.2, 0.45, 0.85, 1.0)
+TIP_RGBA: Final = (0.95, 0.6, 0.1, 1.0)
+WALL_RGBA: Final = (0.6, 0.6, 0.6, 0.5)
+REF_RGBA: Final = (0.1, 0.8, 0.2, 0.8)
+FORCE_RGBA: Final = (0.9, 0.1, 0.1, 1.0)
+ARROW_SHAFT_DIAMETER: Final = 0.008
+"""[m]"""
+ARROW_HEAD_DIAMETER: Final = 0.02
+"""[m]"""
+ARROW_HEAD_MAX: Final = 0.03
+"""Longest arrow head [m]; a short arrow's head is half its length."""
+
+ENTITY_IDS: Final = ("link1", "link2", "tip", "wall", "reference", "contact_force")
+"""The SceneEntity ids of every /scene message, in order."""
+
+
+def _q(xyzw: tuple[float, float, float, float]) -> Quaternion:
+    x, y, z, w = xyzw
+    return Quaternion(x=x, y=y, z=z, w=w)
+
+
+def _c(rgba: tuple[float, float, float, float]) -> Color:
+    r, g, b, a = rgba
+    return Color(r=r, g=g, b=b, a=a)
+
+
+_Z_TO_X = _q(Z_TO_X)
+_IDENTITY = _q(IDENTITY)
+_MINUS_X = _q(MINUS_X)
+_LINK_COLOR = _c(LINK_RGBA)
+_TIP_COLOR = _c(TIP_RGBA)
+_WALL_COLOR = _c(WALL_RGBA)
+_REF_COLOR = _c(REF_RGBA)
+_FORCE_COLOR = _c(FORCE_RGBA)
+
+
+def arrow_lengths(force: float) -> tuple[float, float]:
+    """(shaft, head) length [m] of the force arrow for a force > 0 [N]."""
+    length = FORCE_ARROW_SCALE * force
+    head = min(ARROW_HEAD_MAX, 0.5 * length)
+    return length - head, head
 
 
 def _v(x: float, y: float, z: float) -> Vector3:
@@ -93,13 +141,12 @@ class SceneBuilder:
         ts = timestamp(t_ns)
         arrows = []
         if force > 0.0:
-            length = FORCE_ARROW_SCALE * force
-            head = min(0.03, 0.5 * length)
+            shaft, head = arrow_lengths(force)
             arrows.append(
                 ArrowPrimitive(
                     pose=Pose(position=_v(tip[0], 0.0, tip[1]), orientation=_MINUS_X),
-                    shaft_length=length - head, shaft_diameter=0.008,
-                    head_length=head, head_diameter=0.02, color=_FORCE_COLOR,
+                    shaft_length=shaft, shaft_diameter=ARROW_SHAFT_DIAMETER,
+                    head_length=head, head_diameter=ARROW_HEAD_DIAMETER, color=_FORCE_COLOR,
                 )
             )  # fmt: skip
         ref_sphere = SpherePrimitive(
@@ -119,3 +166,110 @@ class SceneBuilder:
                 SceneEntity(timestamp=ts, frame_id=WORLD, id="contact_force", arrows=arrows),
             ]
         )  # fmt: skip
+
+
+def _pose(position: tuple[float, float, float], orientation: tuple[float, float, float, float]) -> bytes:
+    return field_bytes(1, message_doubles(position)) + field_bytes(2, message_doubles(orientation))
+
+
+def _entity_head(frame_id: str, entity_id: str, frame_locked: bool) -> bytes:
+    """SceneEntity fields 2, 3 and 5 (the SDK leaves a false frame_locked out)."""
+    head = field_string(2, frame_id) + field_string(3, entity_id)
+    return head + field_bool(5, True) if frame_locked else head
+
+
+_PACK_XZ = struct.Struct("<BdBd").pack  # Vector3 with only x (field 1) and z (field 3)
+_PACK_ARROW = struct.Struct("<BdBdBdBd").pack  # ArrowPrimitive fields 2-5, doubles
+
+
+def _position_xz(x: float, z: float) -> bytes:
+    """Pose.position (x, 0, z) as field 1 of a Pose, zeros left out like the SDK's."""
+    if x != 0.0 and z != 0.0:
+        return b"\x0a\x12" + _PACK_XZ(0x09, x, 0x19, z)
+    return field_bytes(1, message_doubles((x, 0.0, z)))
+
+
+class SceneEncoder:
+    """:meth:`SceneBuilder.update` as protobuf bytes, without building SDK objects
+    (~5x cheaper; the episode logs /scene through a raw channel with the SDK's
+    foxglove.SceneUpdate schema). Everything but the timestamps, the reference
+    point and the force arrow is encoded once. tests/test_log.py checks that the
+    bytes decode to the same message as the SDK's encoding of SceneBuilder's."""
+
+    def __init__(self, geometry: ArmGeometry) -> None:
+        l1, l2 = geometry.lengths
+        d = LINK_DIAMETER
+        dia = 2.0 * geometry.tip_radius
+        lo, hi = geometry.wall_height
+
+        def cylinder(length: float) -> bytes:
+            return (
+                field_bytes(1, _pose((0.5 * length, 0.0, 0.0), Z_TO_X))
+                + field_bytes(2, message_doubles((d, d, length)))
+                + field_double(3, 1.0) + field_double(4, 1.0)
+                + field_bytes(5, message_doubles(LINK_RGBA))
+            )  # fmt: skip
+
+        tip = (
+            field_bytes(1, _pose((0.0, 0.0, 0.0), IDENTITY))
+            + field_bytes(2, message_doubles((dia, dia, dia)))
+            + field_bytes(3, message_doubles(TIP_RGBA))
+        )
+        wall = (
+            field_bytes(1, _pose((geometry.wall_x + 0.5 * WALL_THICKNESS, 0.0, 0.5 * (lo + hi)), IDENTITY))
+            + field_bytes(2, message_doubles((WALL_THICKNESS, WALL_WIDTH, hi - lo)))
+            + field_bytes(3, message_doubles(WALL_RGBA))
+        )
+        # SceneEntity bodies after the timestamp (field 1): arrows 7, cubes 8, spheres 9, cylinders 10
+        self._static = (
+            _entity_head(LINK1, "link1", True) + field_bytes(10, cylinder(l1)),
+            _entity_head(LINK2, "link2", True) + field_bytes(10, cylinder(l2)),
+            _entity_head(TIP, "tip", True) + field_bytes(9, tip),
+            _entity_head(WORLD, "wall", False) + field_bytes(8, wall),
+        )
+        self._static_pieces: dict[int, list[bytes]] = {}
+        self._ref_head = _entity_head(WORLD, "reference", False)
+        self._ref_orientation = field_bytes(2, message_doubles(IDENTITY))
+        self._ref_rest = field_bytes(2, message_doubles((dia, dia, dia))) + field_bytes(
+            3, message_doubles(REF_RGBA)
+        )
+        self._force_head = _entity_head(WORLD, "contact_force", False)
+        self._arrow_orientation = field_bytes(2, message_doubles(MINUS_X))
+        self._arrow_color = field_bytes(6, message_doubles(FORCE_RGBA))
+
+    def _pieces(self, n_ts: int) -> list[bytes]:
+        """[p0, b0 + p1, ..., b3]: the fixed entities joined by a timestamp of n_ts bytes."""
+        pieces, tail = [], b""
+        for body in self._static:
+            pieces.append(tail + length_prefix(2, n_ts + len(body)))
+            tail = body
+        return [*pieces, tail]
+
+    def encode(self, t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float) -> bytes:
+        """The SceneUpdate at t_ns [ns] as bytes: tip (x1, x2) [m], reference (x1, x2) [m], force [N]."""
+        ts = timestamp_field(1, t_ns)
+        n_ts = len(ts)
+        # SceneUpdate.entities (field 2), each a SceneEntity: timestamp, then its body; the
+        # fixed entities are prefix_k + ts + body_k, i.e. ts.join of pieces that depend on
+        # the timestamp's length only (a few lengths per episode)
+        pieces = self._static_pieces.get(n_ts)
+        if pieces is None:
+            pieces = self._static_pieces[n_ts] = self._pieces(n_ts)
+        parts = [ts.join(pieces)]
+        # the reference sphere: pose (position, orientation), size, color
+        pose = _position_xz(ref[0], ref[1]) + self._ref_orientation
+        sphere = length_prefix(1, len(pose)) + pose + self._ref_rest
+        body = self._ref_head + length_prefix(9, len(sphere)) + sphere
+        parts += (length_prefix(2, n_ts + len(body)), ts, body)
+        body = self._force_head
+        if force > 0.0:
+            shaft, head = arrow_lengths(force)
+            pose = _position_xz(tip[0], tip[1]) + self._arrow_orientation
+            arrow = (
+                length_prefix(1, len(pose)) + pose
+                + _PACK_ARROW(0x11, shaft, 0x19, ARROW_SHAFT_DIAMETER, 0x21, head, 0x29, ARROW_HEAD_DIAMETER)
+                + self._arrow_color
+            )  # fmt: skip
+            body += length_prefix(7, len(arrow)) + arrow
+        parts += (length_prefix(2, n_ts + len(body)), ts, body)
+        return b"".join(parts)

@@ -115,14 +115,14 @@ _ROW: Final = struct.Struct(
 )
 assert _ROW.size == STATE_MESSAGE_SIZE  # noqa: S101 - same bytes as encode_state
 _PACK_ROW = _ROW.pack
-_TAG = {n: (_NUMBER[n] << 3 | 2) for n in _ARRAYS}
+_A_Q, _A_QD, _A_X, _A_XD, _A_TAU, _A_R = (_NUMBER[n] << 3 | 2 for n in _ARRAYS)
 
 
 def encode_row(row: StateRow) -> bytes:
     """:func:`encode_state` of the same values given as a :data:`StateRow` (one pack, no arrays)."""
     t, q1, q2, v1, v2, x1, x2, xd1, xd2, f, fd, u1, u2, r1, r2, b, w, z, c = row
     return _PACK_ROW(
-        _TAG["q"], 16, q1, q2, _TAG["qd"], 16, v1, v2, _TAG["x"], 16, x1, x2,
-        _TAG["x_des"], 16, xd1, xd2, _TAG["tau"], 16, u1, u2, _TAG["r"], 16, r1, r2,
+        _A_Q, 16, q1, q2, _A_QD, 16, v1, v2, _A_X, 16, x1, x2,
+        _A_XD, 16, xd1, xd2, _A_TAU, 16, u1, u2, _A_R, 16, r1, r2,
         _T_T, t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, b, _T_W, w, _T_Z, z, _T_C, bool(c),
     )  # fmt: skip

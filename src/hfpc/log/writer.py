@@ -106,7 +106,6 @@ class EpisodeLog:
         self._pending: list[StepSample] = []
         self._append = self._pending.append
         self._rows: list[StateRow] = []
-        self._append_row = self._rows.append
         ctx = context if context is not None else foxglove.Context()
         self._ctx = ctx  # keep it alive: dropping the Context closes its channels
         options = MCAPWriteOptions(
@@ -165,9 +164,9 @@ class EpisodeLog:
         no StepSample, one struct.pack per message. Use one of the two per log, not both."""
         if self._closed:
             raise HfpcError(f"log_row called after close() of '{self.path}'")
-        self._steps += 1
-        self._append_row(row)
-        if len(self._rows) >= STATE_BATCH:
+        rows = self._rows
+        rows.append(row)
+        if len(rows) >= STATE_BATCH:
             self._flush()
 
     def event(self, t: float, level: str, message: str) -> None:
@@ -220,6 +219,7 @@ class EpisodeLog:
             if self._pending:
                 self._channels.write_steps(self._pending)
             if self._rows:
+                self._steps += len(self._rows)  # log_step counts its own
                 self._channels.write_rows(self._rows)
         finally:
             self._pending.clear()

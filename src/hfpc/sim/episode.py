@@ -193,7 +193,7 @@ def _lean_loop(
     message). Returns why the episode diverged, or None. tests/test_episode.py checks
     that metrics and the log are bit-identical to the plain loop's.
     """
-    step, warnings = sim.step_values, sim.warnings
+    step, warnings = sim.value_stepper(), sim.warnings
     fast = cast(FastPaperController, sim.controller)  # sim.fast
     faults = sim.faults
     log_row = log.log_row if log is not None else None

@@ -27,7 +27,7 @@ the same once-per-step semantics; the record's ``cmd`` is built only if asked.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import mujoco
@@ -100,7 +100,7 @@ class MujocoSim:
         # views into this MjData's buffers (they never move): ~0.1 us saved per access
         d = self.data
         self._qpos, self._qvel, self._ctrl, self._qfrc = d.qpos, d.qvel, d.ctrl, d.qfrc_applied
-        self._sensordata, self._site_xpos = d.sensordata, d.site_xpos
+        self._sensordata, self._tip_xpos = d.sensordata, d.site_xpos[self._site]
         self._faults_on = self.faults.params.any
         self._sensor_error = sensor.constant_error  # None: draw sensor.error() every step
         # T_d's (amplitude, frequency) for the callback, when it is the paper's Disturbance
@@ -223,6 +223,16 @@ class MujocoSim:
             raise RuntimeError("MujocoSim.step_values() needs a FastPaperController")
         return self._step_values()
 
+    def value_stepper(self) -> Callable[[], StepValues]:
+        """:meth:`step_values` with its checks done once, as a bare callable (the
+        episode loop's lean path calls it every step). Valid inside this
+        :meth:`running` block only."""
+        if not self._installed:
+            raise RuntimeError("MujocoSim.value_stepper() must run inside `with sim.running():`")
+        if self._fast is None:
+            raise RuntimeError("MujocoSim.value_stepper() needs a FastPaperController")
+        return self._step_values
+
     def _step_values(self) -> StepValues:
         d = self.data
         t = d.time
@@ -246,7 +256,7 @@ class MujocoSim:
         # after mj_step, kinematics and sensors are those of the pre-step state
         force = float(self._sensordata[self._adr])
         self._force_prev = force
-        x1, _, x2 = self._site_xpos[self._site].tolist()
+        x1, _, x2 = self._tip_xpos.tolist()
         tau1, tau2 = self._ctrl.tolist()
         return t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0, tau1, tau2, st
 
