@@ -196,17 +196,19 @@ def _sweep_one(s: Scenario) -> str:
     return run_episode(s, record=False).metrics.status
 
 
-def sweep(workers: int, scenarios: list[Scenario]) -> Row:
-    """The scenarios on a spawn-context process pool of ``workers``; pool start-up
-    and worker imports excluded (the pool is warmed first)."""
+def sweep(workers: int, scenarios: list[Scenario], repeat: int = 1) -> Row:
+    """The scenarios on a spawn-context process pool of ``workers``, best of ``repeat``
+    passes; pool start-up and worker imports excluded (the pool is warmed first)."""
     ctx = mp.get_context("spawn")
+    wall = float("inf")
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         pids = set(pool.map(_warm_worker_arg, range(workers)))
-        t0 = time.perf_counter()
-        statuses = list(pool.map(_sweep_one, scenarios))
-        wall = time.perf_counter() - t0
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            statuses = list(pool.map(_sweep_one, scenarios))
+            wall = min(wall, time.perf_counter() - t0)
     steps = sum(s.n_steps for s in scenarios)
-    note = f"{len(scenarios)} episodes, {len(pids)} worker(s)"
+    note = f"{len(scenarios)} episodes, {len(pids)} worker(s)" + (f", best of {repeat}" if repeat > 1 else "")
     if any(st != "completed" for st in statuses):
         note += f", statuses {statuses}"
     return Row(f"(e) sweep of {len(scenarios)}, {workers} process(es)", steps, wall,
@@ -298,8 +300,9 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(episode("(d) ideal plant, no logging", replace(paper, plant="ideal"), repeat=rep))
     if not args.no_sweep:
         scenarios = [replace(paper, seed=k) for k in range(8)]
-        one = sweep(1, scenarios)
-        two = sweep(2, scenarios)
+        sweep_rep = max(1, min(rep, 3))  # a pass is 8 episodes: at most 3 of them
+        one = sweep(1, scenarios, sweep_rep)
+        two = sweep(2, scenarios, sweep_rep)
         two.note += f", throughput {one.wall / two.wall:.2f}x of 1 process"
         rows += [one, two]
 

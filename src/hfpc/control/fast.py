@@ -62,6 +62,8 @@ KNOWN_PARAMS = frozenset((
 """The HfpcParams fields this twin implements; any other field makes it refuse (ConfigError),
 so a new option falls back to the general controller until the fast path learns it."""
 
+_new_step = tuple.__new__  # FastStep._make without its classmethod layer
+
 UNDERFLOW_EXPONENT = 760.0
 """If every squared distance / sigma exceeds this, every zeta_i = exp(-that) is
 exactly 0.0 in IEEE double (exp underflows below about -745.13); the margin
@@ -232,6 +234,11 @@ class FastPaperController:
             params.use_force_feedforward, params.boundary_layer, params.gamma_phi,
             params.phi_leakage, params.gamma_w,
         )
+        # the other constants compute reads every call, in one tuple
+        self._law = (
+            self._kappa, self._pp, self._x1e, self._singular_sigma, self._c_max,
+            self._underflow_gap_sq, self._kd_scalar,
+        )  # fmt: skip
         self._W = np.zeros((params.n_centres, 2))
         self._w_sq = 0.0
         self._phi = tuple(float(v) for v in params.phi0)
@@ -349,13 +356,13 @@ class FastPaperController:
         ``tau1, tau2`` [N m] are the torque. Pure apart from ``self.last``.
         """
         lam, use_model, use_network, use_bound, use_ff, eps, g_phi, leak, gamma_w = self._consts
-        kappa, pp = self._kappa, self._pp
+        kappa, pp, x1e, singular_sigma, c_max, underflow_gap_sq, kd_s = self._law
         # references: F_s, x_s and derivatives (x1s matters only in diagnostics)
         if self._paper is not None:  # PaperReference.__call__ in floats, same operations
             w, f0, x2f, tau, fa, faw, faww = self._paper
             sw, cw = math.sin(w * t), math.cos(w * t)
             e = math.exp(-t / tau)
-            x1s, x2s = self._x1e, x2f * (1.0 - e)
+            x1s, x2s = x1e, x2f * (1.0 - e)
             dx2s = x2f * e / tau
             ddx2s = -x2f * e / (tau * tau)
             Fs, dFs, ddFs = f0 - fa * sw, -faw * cw, faww * sw
@@ -374,7 +381,7 @@ class FastPaperController:
         a_, b_, c_ = h11 * h11 + h12 * h12, h11 * h21 + h12 * h22, h21 * h21 + h22 * h22
         big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
         smin = abs(det) / math.sqrt(big) if big > 0.0 else 0.0
-        if smin < self._singular_sigma:  # damped H+ near the singularity: the oracle's step
+        if smin < singular_sigma:  # damped H+ near the singularity: the oracle's step
             return self._delegate(t, q1, q2, dq1, dq2, F, x1s, x2s, Fs)
         if det == 0.0:  # as the oracle's np.linalg.inv(H H^T) would
             raise np.linalg.LinAlgError(f"Singular matrix: H is singular at q = ({q1!r}, {q2!r})")
@@ -420,8 +427,8 @@ class FastPaperController:
             s0, s1, s2, s3, s4, s5, s6 = self._scale
             y0, y1, y2, y3, y4, y5, y6 = r1 / s0, r2 / s1, F / s2, q1 / s3, q2 / s4, dq1 / s5, dq2 / s6
         yy = y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3 + y4 * y4 + y5 * y5 + y6 * y6
-        gap = math.sqrt(yy) - self._c_max
-        if gap > 0.0 and gap * gap > self._underflow_gap_sq:
+        gap = math.sqrt(yy) - c_max
+        if gap > 0.0 and gap * gap > underflow_gap_sq:
             zeta = None
         else:
             zeta = np.exp(self._exponent_rows @ np.array((y0, y1, y2, y3, y4, y5, y6, 1.0, yy)))
@@ -456,7 +463,7 @@ class FastPaperController:
         te1, te2 = (h11 * F, h12 * F) if use_ff else (0.0, 0.0)
         # K_d r
         if self._kd is None:
-            kr1, kr2 = self._kd_scalar * r1, self._kd_scalar * r2
+            kr1, kr2 = kd_s * r1, kd_s * r2
         else:
             k11, k12, k21, k22 = self._kd
             kr1, kr2 = k11 * r1 + k12 * r2, k21 * r1 + k22 * r2
@@ -468,7 +475,7 @@ class FastPaperController:
         w_sq = self._w_sq
         lyap += 0.5 * w_sq / gamma_w
         lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / g_phi
-        st = FastStep._make((
+        st = _new_step(FastStep, (
             t, tau1, tau2, r1, r2, dqr1, dqr2, ddqr1, ddqr2, hh1, hh2, nn1, nn2, rob1, rob2,
             te1, te2, beta, zeta_max, math.sqrt(w_sq), lyap, f_err, xe1, xe2, x1, x2, dF,
             smin, dphi, zeta, x1s, x2s, Fs, False, 0.0, None,
