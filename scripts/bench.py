@@ -156,6 +156,57 @@ def controller_costs() -> list[tuple[str, float]]:
     ]
 
 
+def controller_in_episode(s: Scenario, repeat: int = 5) -> dict[str, float]:
+    """The fast controller's average cost on a paper episode's own inputs [us per step].
+
+    One episode records what the callback passes to ``compute`` each step; the inputs are
+    then replayed on a fresh controller: ``compute`` alone, and ``compute`` plus
+    ``advance_last`` (the adaptation), best of ``repeat``. Also the fraction of steps on
+    which the RBF activations had to be evaluated (not provably 0).
+    """
+    from hfpc.sim.mujoco_sim import MujocoSim
+
+    sim = make_sim(s)
+    assert isinstance(sim, MujocoSim) and sim.fast
+    inputs: list[tuple[float, ...]] = []
+    compute = sim._compute  # the callback's entry point (a benchmark may look inside)
+
+    def recording(*args: float) -> Any:
+        inputs.append(args)
+        return compute(*args)
+
+    sim._compute = recording
+    with sim.running():
+        step = sim.value_stepper()
+        for _ in range(s.n_steps):
+            step()
+    evaluated = 0
+    best_c = best_ca = float("inf")
+    for _ in range(repeat):
+        fresh = make_sim(s)
+        assert isinstance(fresh, MujocoSim)
+        ctrl = fresh.controller
+        c = ctrl.compute
+        t0 = time.perf_counter()
+        for a in inputs:
+            c(*a)
+        best_c = min(best_c, time.perf_counter() - t0)
+        fresh = make_sim(s)
+        assert isinstance(fresh, MujocoSim)
+        ctrl = fresh.controller
+        c, adv, dt = ctrl.compute, ctrl.advance_last, s.dt
+        t0 = time.perf_counter()
+        for a in inputs:
+            adv(dt, c(*a))
+        best_ca = min(best_ca, time.perf_counter() - t0)
+    fresh = make_sim(s)
+    assert isinstance(fresh, MujocoSim)
+    evaluated = sum(fresh.controller.compute(*a).zeta is not None for a in inputs)
+    n = len(inputs)
+    return {"compute_us": 1e6 * best_c / n, "advance_us": 1e6 * (best_ca - best_c) / n,
+            "rbf_evaluated_fraction": evaluated / n}
+
+
 def setup_time(s: Scenario, repeat: int = 3) -> float:
     """Best-of wall time of make_sim (plant compile + Pinocchio nominal) [s]."""
     best = float("inf")
@@ -318,6 +369,25 @@ def main(argv: list[str] | None = None) -> int:
     for label, us in costs:
         print(f"| {label} | {us:.2f} |")
 
+    by_case = {r.case[:3]: r.us_per_step for r in rows}
+    inside = controller_in_episode(paper, repeat=rep)
+    parts: dict[str, float] = {}
+    if "(c)" in by_case and "(b)" in by_case and "(a'" in by_case:
+        b, c, mj = by_case["(b)"], by_case["(c)"], by_case["(a'"]
+        parts = {
+            "MuJoCo with the tip on the wall, (a')": mj,
+            "the controller's compute (its own inputs replayed)": inside["compute_us"],
+            "adaptation (advance_last)": inside["advance_us"],
+            "callback hand-off, episode loop, metrics, setup: (b) - the above": (
+                b - mj - inside["compute_us"] - inside["advance_us"]),
+            "logging: (c) - (b)": c - b,
+        }
+        print(f"\n| where a logged step's {c:.1f} us go | us |\n|---|---:|")
+        for label, us in parts.items():
+            print(f"| {label} | {us:.2f} |")
+        print(f"\nthe RBF activations were evaluated on {100 * inside['rbf_evaluated_fraction']:.1f} % "
+              "of the steps (elsewhere they provably underflow to 0)")
+
     rss: dict[str, Any] = {}
     if not args.no_rss:
         short, long_ = duration, 10 * duration
@@ -357,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
             ],
             "peak_rss": rss,
             "controller_us": dict(costs),
+            "controller_in_episode": inside,
+            "breakdown_us": parts,
             "video_frame": video,
         }
         args.json.write_text(json.dumps(out, indent=2))

@@ -23,6 +23,23 @@ def test_gravity_copied_from_mujoco(nominal: PinocchioArm) -> None:
     assert np.allclose(nominal.model.gravity.linear, [0.0, 0.0, -9.8])  # not Pinocchio's 9.81
 
 
+def test_given_gravity_is_used_and_checked() -> None:
+    """make_sim hands the compiled plant's gravity over (no second compile): the same vector
+    as reading the file; a given one is used as is; a malformed one is refused."""
+    from hfpc.scenario import Scenario
+    from hfpc.sim.factory import make_sim
+
+    sim = make_sim(Scenario(duration=0.01), fast=False)
+    ctrl = sim.controller
+    assert isinstance(ctrl.dynamics, PinocchioArm)
+    assert np.array_equal(ctrl.dynamics.model.gravity.linear, PinocchioArm().model.gravity.linear)
+    moon = PinocchioArm(NominalParams(gravity=(0.0, 0.0, -1.62)))
+    assert np.array_equal(moon.model.gravity.linear, [0.0, 0.0, -1.62])
+    for bad in ((0.0, -9.8), (0.0, 0.0, float("nan"))):
+        with pytest.raises(ConfigError, match="gravity must be 3 finite numbers"):
+            NominalParams(gravity=bad)  # type: ignore[arg-type]
+
+
 def test_pinocchio_equals_mujoco(plant: Plant, nominal: PinocchioArm) -> None:
     m = plant.model
     d = mujoco.MjData(m)

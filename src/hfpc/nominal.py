@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from hfpc.dynamics import Array, Terms
-from hfpc.errors import ModelError, check_positive
+from hfpc.errors import ConfigError, ModelError, check_positive
 from hfpc.plant.model import DEFAULT_MODEL, TIP_SITE, no_control_callback
 
 _WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -30,14 +30,23 @@ TASK_ROWS = (0, 2)
 @dataclass(frozen=True)
 class NominalParams:
     """model_path: the MJCF. mass_scale: the controller's belief of link masses
-    and inertias, relative to the file (1 = exact). tip_frame: the task point."""
+    and inertias, relative to the file (1 = exact). tip_frame: the task point.
+    gravity: the gravity vector [m/s^2]; None compiles ``model_path`` with MuJoCo
+    to read its ``<option gravity>`` (a caller that has compiled the same file
+    already, :func:`hfpc.sim.factory.make_sim`, passes the plant's)."""
 
     model_path: Path = DEFAULT_MODEL
     mass_scale: float = 1.0
     tip_frame: str = TIP_SITE
+    gravity: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         check_positive("mass_scale", self.mass_scale)
+        if self.gravity is not None:
+            g = tuple(float(v) for v in self.gravity)
+            if len(g) != 3 or not all(np.isfinite(g)):
+                raise ConfigError(f"gravity must be 3 finite numbers [m/s^2] or None, got {self.gravity!r}")
+            object.__setattr__(self, "gravity", g)
 
 
 class PinocchioArm:
@@ -52,7 +61,8 @@ class PinocchioArm:
             model = pin.buildModelFromMJCF(str(path))
         except Exception as exc:
             raise ModelError(f"Pinocchio cannot read model file {path}: {exc}") from None
-        model.gravity.linear = _mujoco_gravity(path)
+        g = self.params.gravity
+        model.gravity.linear = _mujoco_gravity(path) if g is None else np.array(g)
         s = self.params.mass_scale
         for i in range(1, model.njoints):
             inertia = model.inertias[i]

@@ -101,9 +101,10 @@ def fault_params(s: Scenario) -> FaultParams:
     return FaultParams(**{k: getattr(s, k) for k in FAULT_FIELDS})
 
 
-def make_controller(s: Scenario) -> Controller:
-    """The scenario's controller with its nominal Pinocchio model (mass_scale applied)."""
-    nominal = PinocchioArm(NominalParams(model_path=Path(s.model), mass_scale=s.mass_scale))
+def make_controller(s: Scenario, gravity: tuple[float, float, float] | None = None) -> Controller:
+    """The scenario's controller with its nominal Pinocchio model (mass_scale applied).
+    gravity [m/s^2]: the plant's, if compiled already (else read from the model file)."""
+    nominal = PinocchioArm(NominalParams(model_path=Path(s.model), mass_scale=s.mass_scale, gravity=gravity))
     if s.controller == "raibert-craig":
         return RaibertCraigController(raibert_craig_params(s), nominal, reference(s))
     return HybridForcePositionController(controller_params(s), nominal, reference(s))
@@ -132,7 +133,8 @@ def make_sim(s: Scenario, controller: Controller | None = None, *, fast: bool = 
     results (tests/test_fast_path.py), ~40x cheaper per step. A given controller is kept.
     """
     plant = build_plant(plant_params(s))
-    ctrl = cast(HybridForcePositionController, controller or make_controller(s))
+    gx, gy, gz = plant.model.opt.gravity.tolist()  # build_plant does not change gravity
+    ctrl = cast(HybridForcePositionController, controller or make_controller(s, (gx, gy, gz)))
     if fast and controller is None and isinstance(ctrl, HybridForcePositionController):
         ctrl = cast(HybridForcePositionController, make_fast(ctrl) or ctrl)
     q0 = initial_q(s, plant)

@@ -100,6 +100,7 @@ class MujocoSim:
         # views into this MjData's buffers (they never move): ~0.1 us saved per access
         d = self.data
         self._qpos, self._qvel, self._ctrl, self._qfrc = d.qpos, d.qvel, d.ctrl, d.qfrc_applied
+        self._views = (self._qpos, self._qvel, self._ctrl, self._qfrc)
         self._sensordata, self._tip_xpos = d.sensordata, d.site_xpos[self._site]
         self._faults_on = self.faults.params.any
         self._sensor_error = sensor.constant_error  # None: draw sensor.error() every step
@@ -112,17 +113,19 @@ class MujocoSim:
         return self._fast is not None
 
     def _fast_callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        own = d is self.data  # the bindings pass the same object for our MjData
+        if d is self.data:  # the bindings pass the same object for our MjData
+            qpos, qvel, ctrl, qfrc = self._views
+        else:
+            qpos, qvel, ctrl, qfrc = d.qpos, d.qvel, d.ctrl, d.qfrc_applied
         t = d.time
-        q1, q2 = (self._qpos if own else d.qpos).tolist()
-        dq1, dq2 = (self._qvel if own else d.qvel).tolist()
+        q1, q2 = qpos.tolist()
+        dq1, dq2 = qvel.tolist()
         st = self._compute(t, q1, q2, dq1, dq2, self._measured)
         tau1, tau2 = st.tau1, st.tau2
         if self._faults_on:
             lim = self.faults.params.tau_limit
             if lim > 0.0:  # Faults.clip in floats
                 tau1, tau2 = min(max(tau1, -lim), lim), min(max(tau2, -lim), lim)
-        ctrl = self._ctrl if own else d.ctrl
         ctrl[0] = tau1
         ctrl[1] = tau2
         if self._td is not None:  # Disturbance.__call__ inline (the same two products)
@@ -130,7 +133,6 @@ class MujocoSim:
             td1, td2 = amp * math.cos(w * t), amp * math.sin(w * t)
         else:
             td1, td2 = self.disturbance(t)
-        qfrc = self._qfrc if own else d.qfrc_applied
         qfrc[0] = -td1
         qfrc[1] = -td2
         if self._fast_pending is None:
