@@ -69,22 +69,27 @@ def logging_available() -> bool:
     return True
 
 
-def bare_loop(steps: int) -> Row:
-    """mj_step alone on the paper plant (no callback, zero torque, from the home pose)."""
+def bare_loop(steps: int, repeat: int = 3) -> Row:
+    """mj_step alone on the paper plant (no callback, zero torque, from the home pose),
+    best of ``repeat`` runs from that pose: the lowest floor, so the ratios are not
+    flattered by a disturbed floor."""
     plant = build_plant()
+    wall = float("inf")
     with no_control_callback():
-        d = plant.new_data()
         m = plant.model
         step = mujoco.mj_step
-        mujoco.mj_step(m, d)
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            step(m, d)
-        wall = time.perf_counter() - t0
-    return Row("(a) bare mj_step loop (floor)", steps, wall, float(m.opt.timestep))
+        for _ in range(repeat):
+            d = plant.new_data()
+            mujoco.mj_step(m, d)
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                step(m, d)
+            wall = min(wall, time.perf_counter() - t0)
+    note = f"best of {repeat}" if repeat > 1 else ""
+    return Row("(a) bare mj_step loop (floor)", steps, wall, float(m.opt.timestep), note)
 
 
-def replay_loop(steps: int) -> Row:
+def replay_loop(steps: int, repeat: int = 3) -> Row:
     """mj_step alone, replaying open loop the torques and T_d of a paper episode: the floor
     with the tip on the wall (contact detection and the constraint solver run)."""
     from hfpc.sim.mujoco_sim import MujocoSim
@@ -98,17 +103,22 @@ def replay_loop(steps: int) -> Row:
             sim.step()
             ctrl.append(sim.data.ctrl.copy())
             qfrc.append(sim.data.qfrc_applied.copy())
-    m, d = fresh.model, fresh.data
+    m = fresh.model
     step = mujoco.mj_step
+    wall = float("inf")
     with no_control_callback():
-        t0 = time.perf_counter()
-        for c, f in zip(ctrl, qfrc, strict=True):
-            d.ctrl[:] = c
-            d.qfrc_applied[:] = f
-            step(m, d)
-        wall = time.perf_counter() - t0
+        for _ in range(repeat):
+            d = mujoco.MjData(m)
+            d.qpos[:] = fresh.data.qpos
+            mujoco.mj_forward(m, d)
+            t0 = time.perf_counter()
+            for c, f in zip(ctrl, qfrc, strict=True):
+                d.ctrl[:] = c
+                d.qfrc_applied[:] = f
+                step(m, d)
+            wall = min(wall, time.perf_counter() - t0)
     return Row("(a') mj_step, paper torques replayed (in contact)", s.n_steps, wall, s.dt,
-               "incl. 2 array writes per step")
+               f"incl. 2 array writes per step, best of {repeat}")
 
 
 def controller_costs() -> list[tuple[str, float]]:
@@ -336,11 +346,11 @@ def main(argv: list[str] | None = None) -> int:
             run_episode(Scenario(duration=0.05), record=False, log_path=Path(tmp) / "w.mcap")
 
     load_before = os.getloadavg()[0]
-    rows = [bare_loop(paper.n_steps)]
-    floor = rows[0].us_per_step
-    rows.append(replay_loop(paper.n_steps))
-    setup = setup_time(paper)
     rep = args.repeat
+    rows = [bare_loop(paper.n_steps, rep)]
+    floor = rows[0].us_per_step
+    rows.append(replay_loop(paper.n_steps, rep))
+    setup = setup_time(paper)
     rows.append(episode("(b) paper episode, no logging", paper, repeat=rep))
     with tempfile.TemporaryDirectory() as tmp:
         if logged:
