@@ -1,0 +1,40 @@
+"""scripts/bench.py runs and reports every case (a smoke test: no timing is asserted)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "scripts" / "bench.py"
+
+
+@pytest.mark.slow
+def test_bench_quick_reports_every_case(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    spec = importlib.util.spec_from_file_location("hfpc_bench", BENCH)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, bench)  # its dataclasses look themselves up there
+    spec.loader.exec_module(bench)
+    out = tmp_path / "bench.json"
+    argv = ["--quick", "--repeat", "1", "--no-sweep", "--no-rss", "--no-video", "--json", str(out)]
+    assert bench.main(argv) == 0
+    res = json.loads(out.read_text())
+    cases = [r["case"][:4] for r in res["rows"]]
+    assert cases == ["(a) ", "(a')", "(b) ", "(c) ", "(d) "]
+    for r in res["rows"]:
+        assert r["steps"] == 3000 and math.isfinite(r["us_per_step"]) and r["us_per_step"] > 0
+        assert "status" not in r["note"]  # every episode completed
+    assert res["rows"][0]["ratio_to_floor"] == 1.0
+    parts = res["breakdown_us"]
+    total = sum(parts.values())
+    assert total == pytest.approx(res["rows"][3]["us_per_step"])  # the parts add up to (c)
+    assert 0.0 < res["controller_in_episode"]["rbf_evaluated_fraction"] < 1.0
+    printed = capsys.readouterr().out
+    assert "| (c) paper episode, full MCAP logging |" in printed and "where a logged step's" in printed
