@@ -10,6 +10,9 @@ a 10x longer episode, each in a fresh subprocess.
 Imports are excluded from every timing (everything is imported, and one
 short warm-up episode run, before the clock starts); episode times include
 building the plant and the controller (``make_sim``), as a user sees them.
+The single-process cases (a)-(d) take turns for ``--repeat`` rounds and each
+keeps its best run, so a slow spell of a shared machine hits the floor and the
+episodes alike; the sweeps keep the best of up to 3 passes.
 Targets (checked here, never by timed tests): logged paper episode >= 40x
 real time and <= 10x the bare loop; RSS(10x longer) <= 1.2 RSS(short);
 2-process sweep >= 1.8x the 1-process throughput.
@@ -26,6 +29,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -60,38 +64,30 @@ class Row:
         return self.steps * self.dt / self.wall
 
 
-def logging_available() -> bool:
-    """Whether run_episode can write an MCAP log here (the logger is integrated)."""
-    try:
-        import hfpc.log.episode_log  # noqa: F401
-    except Exception:
-        return False
-    return True
-
-
-def bare_loop(steps: int, repeat: int = 3) -> Row:
-    """mj_step alone on the paper plant (no callback, zero torque, from the home pose),
-    best of ``repeat`` runs from that pose: the lowest floor, so the ratios are not
-    flattered by a disturbed floor."""
+def bare_loop(steps: int) -> Callable[[], Row]:
+    """mj_step alone on the paper plant (no callback, zero torque, from the home pose):
+    a function timing one such run."""
     plant = build_plant()
-    wall = float("inf")
-    with no_control_callback():
-        m = plant.model
-        step = mujoco.mj_step
-        for _ in range(repeat):
+    m = plant.model
+
+    def run() -> Row:
+        with no_control_callback():
             d = plant.new_data()
-            mujoco.mj_step(m, d)
+            step = mujoco.mj_step
+            step(m, d)
             t0 = time.perf_counter()
             for _ in range(steps):
                 step(m, d)
-            wall = min(wall, time.perf_counter() - t0)
-    note = f"best of {repeat}" if repeat > 1 else ""
-    return Row("(a) bare mj_step loop (floor)", steps, wall, float(m.opt.timestep), note)
+            wall = time.perf_counter() - t0
+        return Row("(a) bare mj_step loop (floor)", steps, wall, float(m.opt.timestep))
+
+    return run
 
 
-def replay_loop(steps: int, repeat: int = 3) -> Row:
+def replay_loop(steps: int) -> Callable[[], Row]:
     """mj_step alone, replaying open loop the torques and T_d of a paper episode: the floor
-    with the tip on the wall (contact detection and the constraint solver run)."""
+    with the tip on the wall (contact detection and the constraint solver run). The
+    episode is recorded once; the function returned times one replay."""
     from hfpc.sim.mujoco_sim import MujocoSim
 
     s = Scenario(duration=steps / 1000.0)
@@ -103,22 +99,41 @@ def replay_loop(steps: int, repeat: int = 3) -> Row:
             sim.step()
             ctrl.append(sim.data.ctrl.copy())
             qfrc.append(sim.data.qfrc_applied.copy())
-    m = fresh.model
-    step = mujoco.mj_step
-    wall = float("inf")
-    with no_control_callback():
-        for _ in range(repeat):
+    m, q0 = fresh.model, fresh.data.qpos.copy()
+
+    def run() -> Row:
+        step = mujoco.mj_step
+        with no_control_callback():
             d = mujoco.MjData(m)
-            d.qpos[:] = fresh.data.qpos
+            d.qpos[:] = q0
             mujoco.mj_forward(m, d)
             t0 = time.perf_counter()
             for c, f in zip(ctrl, qfrc, strict=True):
                 d.ctrl[:] = c
                 d.qfrc_applied[:] = f
                 step(m, d)
-            wall = min(wall, time.perf_counter() - t0)
-    return Row("(a') mj_step, paper torques replayed (in contact)", s.n_steps, wall, s.dt,
-               f"incl. 2 array writes per step, best of {repeat}")
+            wall = time.perf_counter() - t0
+        return Row("(a') mj_step, paper torques replayed (in contact)", s.n_steps, wall, s.dt,
+                   "incl. 2 array writes per step")
+
+    return run
+
+
+def interleaved(cases: list[Callable[[], Row]], rounds: int) -> list[Row]:
+    """Each case's best of ``rounds`` runs, the cases taking turns within every round: a
+    slow spell of a shared machine then hits all cases alike, so the ratios of one run
+    compare like with like (the minimum is each case's least disturbed run)."""
+    best: list[Row | None] = [None] * len(cases)
+    for _ in range(rounds):
+        for i, case in enumerate(cases):
+            row = case()
+            b = best[i]
+            if b is None or row.wall < b.wall:
+                best[i] = row
+    out = [b for b in best if b is not None]
+    for r in out:
+        r.note = (r.note + " " if r.note else "") + f"(best of {rounds}, interleaved)"
+    return out
 
 
 def controller_costs() -> list[tuple[str, float]]:
@@ -227,23 +242,21 @@ def setup_time(s: Scenario, repeat: int = 3) -> float:
     return best
 
 
-def episode(case: str, s: Scenario, log_dir: Path | None = None, repeat: int = 3) -> Row:
-    """Best of ``repeat`` run_episode of ``s``, record=False, logged under log_dir if given.
+def episode(case: str, s: Scenario, log_dir: Path | None = None) -> Callable[[], Row]:
+    """A function timing one run_episode of ``s`` (record=False), logged under log_dir if given."""
 
-    Best-of, because the machine may be shared: the minimum is the least disturbed run.
-    """
-    best, note = float("inf"), ""
-    for _ in range(repeat):
+    def run() -> Row:
         log_path = None if log_dir is None else log_dir / f"{s.plant}-{s.seed}-{time.time_ns()}.mcap"
         t0 = time.perf_counter()
         res = run_episode(s, record=False, log_path=log_path)
         wall = time.perf_counter() - t0
-        best = min(best, wall)
         note = "" if res.ok else f"status {res.metrics.status}: {res.metrics.reason}"
         if log_path is not None and log_path.exists():
             note = (note + " " if note else "") + f"log {log_path.stat().st_size / 1e6:.2f} MB"
             log_path.unlink()
-    return Row(case, s.n_steps, best, s.dt, (note + f" (best of {repeat})").strip())
+        return Row(case, s.n_steps, wall, s.dt, note)
+
+    return run
 
 
 def _warm_worker() -> int:
@@ -333,32 +346,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="also write the results here")
     ap.add_argument("--no-sweep", action="store_true", help="skip the process-pool sweep")
     ap.add_argument("--no-rss", action="store_true", help="skip the peak-RSS subprocesses")
-    ap.add_argument("--repeat", type=int, default=3, help="episodes: best of this many runs")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="rounds: each single-process case is timed this often, taking turns; best kept")
     ap.add_argument("--no-video", action="store_true", help="skip the offscreen video frame cost")
     args = ap.parse_args(argv)
     duration = 3.0 if args.quick else 15.0
     paper = Scenario(duration=duration)
-    logged = logging_available()
-
     run_episode(Scenario(duration=0.05), record=False)  # warm-up: lazy imports, caches
-    if logged:
-        with tempfile.TemporaryDirectory() as tmp:
-            run_episode(Scenario(duration=0.05), record=False, log_path=Path(tmp) / "w.mcap")
+    with tempfile.TemporaryDirectory() as tmp:
+        run_episode(Scenario(duration=0.05), record=False, log_path=Path(tmp) / "w.mcap")
 
     load_before = os.getloadavg()[0]
     rep = args.repeat
-    rows = [bare_loop(paper.n_steps, rep)]
-    floor = rows[0].us_per_step
-    rows.append(replay_loop(paper.n_steps, rep))
     setup = setup_time(paper)
-    rows.append(episode("(b) paper episode, no logging", paper, repeat=rep))
     with tempfile.TemporaryDirectory() as tmp:
-        if logged:
-            rows.append(episode("(c) paper episode, full MCAP logging", paper, Path(tmp), repeat=rep))
-        else:
-            rows.append(Row("(c) paper episode, full MCAP logging", paper.n_steps, float("nan"),
-                            note="n/a (logging not integrated)"))
-    rows.append(episode("(d) ideal plant, no logging", replace(paper, plant="ideal"), repeat=rep))
+        rows = interleaved([
+            bare_loop(paper.n_steps),
+            replay_loop(paper.n_steps),
+            episode("(b) paper episode, no logging", paper),
+            episode("(c) paper episode, full MCAP logging", paper, Path(tmp)),
+            episode("(d) ideal plant, no logging", replace(paper, plant="ideal")),
+        ], rep)  # fmt: skip
+    floor = rows[0].us_per_step
     if not args.no_sweep:
         scenarios = [replace(paper, seed=k) for k in range(8)]
         sweep_rep = max(1, min(rep, 3))  # a pass is 8 episodes: at most 3 of them
@@ -404,9 +413,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n| peak RSS, fresh process | {short:g} s episode [MiB] | {long_:g} s [MiB] | ratio |")
         print("|---|---:|---:|---:|")
         for label, with_log in (("record=False", False), ("full MCAP logging", True)):
-            if with_log and not logged:
-                print(f"| {label} | n/a | n/a | n/a (logging not integrated) |")
-                continue
             a, _ = peak_rss_kb(short, with_log)
             b, _ = peak_rss_kb(long_, with_log)
             rss[label] = {"short_kib": a, "long_kib": b, "ratio": b / a}
