@@ -269,7 +269,7 @@ def _assert_same(lean: EpisodeResult, plain: EpisodeResult) -> None:
         assert repr(a[k]) == repr(b[k]), (k, a[k], b[k])
     assert lean.log_path is not None and plain.log_path is not None
     ma, mb = _messages(lean.log_path), _messages(plain.log_path)
-    assert len(ma) == len(mb) and ma == mb
+    assert len(ma) == len(mb) and ma == mb  # in file order, though the loops batch differently
 
 
 @pytest.mark.parametrize("case", list(LEAN_CASES))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import mimetypes
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Final
@@ -169,12 +170,22 @@ class EpisodeLog:
         if len(rows) >= STATE_BATCH:
             self._flush()
 
+    def log_rows(self, rows: Sequence[StateRow]) -> None:
+        """:meth:`log_row` for many rows at once, written now, after any pending ones (a
+        caller that gathers its own batch: the episode loop's lean path)."""
+        if self._closed:
+            raise HfpcError(f"log_rows called after close() of '{self.path}'")
+        self._flush()
+        self._steps += len(rows)
+        self._channels.write_rows(rows)
+
     def event(self, t: float, level: str, message: str) -> None:
         """Log a message on /events at simulation time t [s]; level: "info" | "warning" | "error"."""
         if self._closed:
             raise HfpcError(f"event called after close() of '{self.path}'")
         if level not in LEVELS:
             raise ConfigError(f"level must be one of 'info', 'warning', 'error', got {level!r}")
+        self._flush()  # the steps before it first: the file stays in time order
         self._channels.event(round(t * 1e9), level, message)
 
     def close(self, status: str, reason: str) -> Path:

@@ -27,7 +27,14 @@ if TYPE_CHECKING:
     import foxglove
 
     from hfpc.control.law import Diagnostics
+    from hfpc.log.state_schema import StateRow
     from hfpc.log.writer import EpisodeLog
+
+LEAN_LOG_BATCH = 200
+"""State rows the lean loop gathers before handing them to the log at once. The plain
+loop, which may feed a live viewer, leaves batching to EpisodeLog (50 rows: 50 ms at
+real time); nobody watches the lean loop live, and longer batches are ~0.3 us a step
+cheaper (the simulation and the logger take turns less often)."""
 
 DIVERGED_FORCE = 1.0e4
 """|F| beyond this [N] ends the episode as diverged (500 x the paper's reference)."""
@@ -196,7 +203,19 @@ def _lean_loop(
     step, warnings = sim.value_stepper(), sim.warnings
     fast = cast(FastPaperController, sim.controller)  # sim.fast
     faults = sim.faults
-    log_row = log.log_row if log is not None else None
+    rows: list[StateRow] = []
+    add_row = rows.append
+    log_rows = log.log_rows if log is not None else None
+    rows_left = LEAN_LOG_BATCH
+
+    def event(t: float, level: str, message: str) -> None:
+        """log.event after the rows gathered so far (the file stays in time order)."""
+        nonlocal rows_left
+        if log is not None:
+            log.log_rows(rows)
+            rows.clear()
+            rows_left = LEAN_LOG_BATCH
+            log.event(t, level, message)
     late_start = acc.late_start - 1e-12
     n, n_late, n_contact = acc.n, acc.n_late, acc.n_contact
     sf, sx, sf_late, sx_late = acc.sf, acc.sx, acc.sf_late, acc.sx_late
@@ -236,11 +255,16 @@ def _lean_loop(
             if tau_abs > tau_peak:
                 tau_peak = tau_abs
             last = st
-            if log_row is not None:
-                log_row((
+            if log_rows is not None:
+                add_row((
                     t, q1, q2, dq1, dq2, x1, x2, st.x_s1, st.x_s2, force, st.F_s, tau1, tau2,
                     st.r1, st.r2, st.beta_hat, st.w_norm, st.zeta_max, contact,
                 ))  # fmt: skip
+                rows_left -= 1
+                if not rows_left:
+                    log_rows(rows)
+                    rows.clear()
+                    rows_left = LEAN_LOG_BATCH
             # divergence() is None whenever these hold (q, dq are finite: step_values
             # raised otherwise; NaN fails every comparison): ask it only when one fails
             if not (tau_abs <= DIVERGED_TORQUE and abs(force) <= DIVERGED_FORCE
@@ -253,20 +277,20 @@ def _lean_loop(
                 why = divergence(rec, x2_err)
             if st.singular != singular:
                 singular = st.singular
-                if log is not None:
-                    log.event(t, *singular_event(fast.diagnostics(st)))
+                event(t, *singular_event(fast.diagnostics(st)))
             if faults.notes and log is not None:
                 for t_note, note in faults.pop_notes():
-                    log.event(t_note, "warning", note)
+                    event(t_note, "warning", note)
             for w in warnings():  # the first new warning ends the episode
                 if w not in warned:
                     warned.add(w)
-                    if log is not None:
-                        log.event(t, "warning", w)
+                    event(t, "warning", w)
                     why = why or w
             if why is not None:
                 break
     finally:
+        if rows and log_rows is not None:  # the steps done, whatever ended the loop
+            log_rows(rows)
         acc.n, acc.n_late, acc.n_contact = n, n_late, n_contact
         acc.sf, acc.sx, acc.sf_late, acc.sx_late = sf, sx, sf_late, sx_late
         acc.mf, acc.mx, acc.mf_late, acc.mx_late = mf, mx, mf_late, mx_late
