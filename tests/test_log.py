@@ -389,3 +389,41 @@ def test_bad_sample_found_at_close_still_ends_the_log(tmp_path: Path) -> None:
     assert len(read_states(path)["t"]) == 5
     last = read_events(path)[-1]
     assert last.level == "error" and "StepSample.tau must be a float64 ndarray" in last.message
+
+
+def _row(t: float, contact: bool = True) -> tuple:  # type: ignore[type-arg]
+    return (t, 0.1, 0.2, 0.0, 0.0, 0.6, 0.0, 0.61, 0.0, 20.0 if contact else 0.0, 20.0,
+            1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, contact)  # fmt: skip
+
+
+def test_event_follows_the_steps_before_it_in_the_file(tmp_path: Path) -> None:
+    """Rows wait in a batch, an event does not: it flushes them first, so the file (not only
+    the index) is in time order, whether rows come one by one or many at once."""
+    path = tmp_path / "order.mcap"
+    with EpisodeLog(path, GEOM, metadata={}, attachments={}) as log:
+        for k in range(10):  # fewer than a batch: still pending at the event
+            log.log_row(_row(k * DT))
+        log.event(9 * DT, "warning", "after ten steps")
+        log.log_rows([_row(k * DT) for k in range(10, 20)])
+        log.event(19 * DT, "info", "after twenty")
+        log.close("ok", "done")
+    order = []
+    topics: dict[int, str] = {}
+    for rec in iter_records(path):
+        name = type(rec).__name__
+        if name == "Channel":
+            topics[rec.id] = rec.topic
+        elif name == "Message" and topics[rec.channel_id] in ("/hfpc/state", "/events"):
+            order.append((topics[rec.channel_id], rec.log_time))
+    states = [t for topic, t in order if topic == "/hfpc/state"]
+    assert states == [round(k * DT * 1e9) for k in range(20)]
+    i_first = order.index(("/events", round(9 * DT * 1e9)))
+    assert [t for topic, t in order[:i_first] if topic == "/hfpc/state"] == states[:10]
+    assert read_metadata(path)["result"]["steps"] == "20"
+
+
+def test_log_rows_after_close_is_refused(tmp_path: Path) -> None:
+    log = EpisodeLog(tmp_path / "closed.mcap", GEOM, metadata={}, attachments={})
+    log.close("ok", "done")
+    with pytest.raises(HfpcError, match="log_rows called after close"):
+        log.log_rows([_row(0.0)])
