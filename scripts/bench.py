@@ -270,23 +270,53 @@ def _sweep_one(s: Scenario) -> str:
     return run_episode(s, record=False).metrics.status
 
 
-def sweep(workers: int, scenarios: list[Scenario], repeat: int = 1) -> Row:
-    """The scenarios on a spawn-context process pool of ``workers``, best of ``repeat``
-    passes; pool start-up and worker imports excluded (the pool is warmed first)."""
+def _burn(n: int) -> float:
+    """A pure-Python loop of n iterations (no memory traffic, no I/O): the machine's own
+    per-core speed."""
+    x = 0
+    for i in range(n):
+        x += i * i
+    return float(x)
+
+
+BURN_N = 5_000_000
+"""Iterations of one calibration task (~0.2 s on this machine)."""
+
+
+def sweeps(scenarios: list[Scenario], rounds: int) -> tuple[Row, Row, float]:
+    """The scenarios on a 1-worker and on a 2-worker spawn-context process pool, the pools
+    taking turns for ``rounds`` passes (best pass kept); pool start-up and worker imports
+    excluded (both pools are warmed first). Also the machine's own 2-process scaling: one
+    pure-Python task per worker, 1 worker against 2, best of the same rounds: on a shared
+    host the second core may give less than a core, and no sweep can scale beyond that."""
     ctx = mp.get_context("spawn")
-    wall = float("inf")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        pids = set(pool.map(_warm_worker_arg, range(workers)))
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            statuses = list(pool.map(_sweep_one, scenarios))
-            wall = min(wall, time.perf_counter() - t0)
+    walls = {1: float("inf"), 2: float("inf")}
+    burns = {1: float("inf"), 2: float("inf")}
+    statuses: list[str] = []
+    pids: dict[int, set[int]] = {}
+    with (cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx) as p1,
+          cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as p2):
+        pools = {1: p1, 2: p2}
+        for w, pool in pools.items():
+            pids[w] = set(pool.map(_warm_worker_arg, range(w)))
+        for _ in range(rounds):
+            for w, pool in pools.items():
+                t0 = time.perf_counter()
+                statuses += list(pool.map(_sweep_one, scenarios))
+                walls[w] = min(walls[w], time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                list(pool.map(_burn, [BURN_N] * w))
+                burns[w] = min(burns[w], time.perf_counter() - t0)
     steps = sum(s.n_steps for s in scenarios)
-    note = f"{len(scenarios)} episodes, {len(pids)} worker(s)" + (f", best of {repeat}" if repeat > 1 else "")
+    rows = []
+    for w in (1, 2):
+        note = f"{len(scenarios)} episodes, {len(pids[w])} worker(s), best of {rounds}, interleaved"
+        rows.append(Row(f"(e) sweep of {len(scenarios)}, {w} process(es)", steps, walls[w],
+                        scenarios[0].dt, note))
     if any(st != "completed" for st in statuses):
-        note += f", statuses {statuses}"
-    return Row(f"(e) sweep of {len(scenarios)}, {workers} process(es)", steps, wall,
-               scenarios[0].dt, note)
+        rows[1].note += f", statuses {sorted(set(statuses))}"
+    machine = 2.0 * burns[1] / burns[2]  # throughput of 2 workers over 1, same work per task
+    return rows[0], rows[1], machine
 
 
 def _warm_worker_arg(_: int) -> int:
@@ -368,13 +398,15 @@ def main(argv: list[str] | None = None) -> int:
             episode("(d) ideal plant, no logging", replace(paper, plant="ideal")),
         ], rep)  # fmt: skip
     floor = rows[0].us_per_step
+    sweep_info: dict[str, float] = {}
     if not args.no_sweep:
         scenarios = [replace(paper, seed=k) for k in range(8)]
         sweep_rep = max(1, min(rep, 3))  # a pass is 8 episodes: at most 3 of them
-        one = sweep(1, scenarios, sweep_rep)
-        two = sweep(2, scenarios, sweep_rep)
-        two.note += f", throughput {one.wall / two.wall:.2f}x of 1 process"
+        one, two, machine = sweeps(scenarios, sweep_rep)
+        two.note += (f", throughput {one.wall / two.wall:.2f}x of 1 process (this machine's own "
+                     f"2-process scaling at the time: {machine:.2f}x)")
         rows += [one, two]
+        sweep_info = {"throughput_2_over_1": one.wall / two.wall, "machine_2_over_1": machine}
 
     print(f"# hfpc benchmark ({duration:g} s episodes, {os.cpu_count()} CPUs, "
           f"Python {sys.version.split()[0]}, MuJoCo {mujoco.__version__}; "
@@ -445,6 +477,7 @@ def main(argv: list[str] | None = None) -> int:
             "controller_us": dict(costs),
             "controller_in_episode": inside,
             "breakdown_us": parts,
+            "sweep": sweep_info,
             "video_frame": video,
         }
         args.json.write_text(json.dumps(out, indent=2))
