@@ -64,22 +64,33 @@ class Row:
         return self.steps * self.dt / self.wall
 
 
+BLOCKS_FLOOR = 8
+"""Runs of the bare loop per timing of (a), BLOCKS_REPLAY of (a'): a timed block then lasts
+about as long as an episode (~0.25 s), so that interference from a shared host, which
+comes in spells, weighs on the floor as on the episodes (best-of over 30 ms blocks was
+seen to give a floor ~4 % lower than over 0.25 s blocks)."""
+BLOCKS_REPLAY = 4
+
+
 def bare_loop(steps: int) -> Callable[[], Row]:
     """mj_step alone on the paper plant (no callback, zero torque, from the home pose):
-    a function timing one such run."""
+    a function timing BLOCKS_FLOOR such runs of ``steps``, each from the home pose."""
     plant = build_plant()
     m = plant.model
 
     def run() -> Row:
         with no_control_callback():
-            d = plant.new_data()
             step = mujoco.mj_step
-            step(m, d)
-            t0 = time.perf_counter()
-            for _ in range(steps):
+            data = [plant.new_data() for _ in range(BLOCKS_FLOOR)]
+            for d in data:
                 step(m, d)
+            t0 = time.perf_counter()
+            for d in data:
+                for _ in range(steps):
+                    step(m, d)
             wall = time.perf_counter() - t0
-        return Row("(a) bare mj_step loop (floor)", steps, wall, float(m.opt.timestep))
+        return Row("(a) bare mj_step loop (floor)", BLOCKS_FLOOR * steps, wall, float(m.opt.timestep),
+                   f"{BLOCKS_FLOOR} x {steps} steps per timing")
 
     return run
 
@@ -104,17 +115,19 @@ def replay_loop(steps: int) -> Callable[[], Row]:
     def run() -> Row:
         step = mujoco.mj_step
         with no_control_callback():
-            d = mujoco.MjData(m)
-            d.qpos[:] = q0
-            mujoco.mj_forward(m, d)
+            data = [mujoco.MjData(m) for _ in range(BLOCKS_REPLAY)]
+            for d in data:
+                d.qpos[:] = q0
+                mujoco.mj_forward(m, d)
             t0 = time.perf_counter()
-            for c, f in zip(ctrl, qfrc, strict=True):
-                d.ctrl[:] = c
-                d.qfrc_applied[:] = f
-                step(m, d)
+            for d in data:
+                for c, f in zip(ctrl, qfrc, strict=True):
+                    d.ctrl[:] = c
+                    d.qfrc_applied[:] = f
+                    step(m, d)
             wall = time.perf_counter() - t0
-        return Row("(a') mj_step, paper torques replayed (in contact)", s.n_steps, wall, s.dt,
-                   "incl. 2 array writes per step")
+        return Row("(a') mj_step, paper torques replayed (in contact)", BLOCKS_REPLAY * s.n_steps, wall,
+                   s.dt, f"incl. 2 array writes per step; {BLOCKS_REPLAY} x {s.n_steps} steps per timing")
 
     return run
 

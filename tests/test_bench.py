@@ -28,8 +28,10 @@ def test_bench_quick_reports_every_case(
     res = json.loads(out.read_text())
     cases = [r["case"][:4] for r in res["rows"]]
     assert cases == ["(a) ", "(a')", "(b) ", "(c) ", "(d) "]
+    steps = [r["steps"] for r in res["rows"]]
+    assert steps == [bench.BLOCKS_FLOOR * 3000, bench.BLOCKS_REPLAY * 3000, 3000, 3000, 3000]
     for r in res["rows"]:
-        assert r["steps"] == 3000 and math.isfinite(r["us_per_step"]) and r["us_per_step"] > 0
+        assert math.isfinite(r["us_per_step"]) and r["us_per_step"] > 0
         assert "status" not in r["note"]  # every episode completed
     assert res["rows"][0]["ratio_to_floor"] == 1.0
     parts = res["breakdown_us"]
