@@ -12,7 +12,7 @@ short warm-up episode run, before the clock starts); episode times include
 building the plant and the controller (``make_sim``), as a user sees them.
 The single-process cases (a)-(d) take turns for ``--repeat`` rounds and each
 keeps its best run, so a slow spell of a shared machine hits the floor and the
-episodes alike; the sweeps keep the best of up to 3 passes.
+episodes alike; the 1- and 2-process sweeps take turns in the same way.
 Targets (checked here, never by timed tests): logged paper episode >= 40x
 real time and <= 10x the bare loop; RSS(10x longer) <= 1.2 RSS(short);
 2-process sweep >= 1.8x the 1-process throughput.
@@ -414,8 +414,7 @@ def main(argv: list[str] | None = None) -> int:
     sweep_info: dict[str, float] = {}
     if not args.no_sweep:
         scenarios = [replace(paper, seed=k) for k in range(8)]
-        sweep_rep = max(1, min(rep, 3))  # a pass is 8 episodes: at most 3 of them
-        one, two, machine = sweeps(scenarios, sweep_rep)
+        one, two, machine = sweeps(scenarios, rep)
         two.note += (f", throughput {one.wall / two.wall:.2f}x of 1 process (this machine's own "
                      f"2-process scaling at the time: {machine:.2f}x)")
         rows += [one, two]
