@@ -76,6 +76,32 @@ def test_contact_loss(plant: str, clean: dict[str, EpisodeResult]) -> None:
 
 
 @pytest.mark.parametrize("plant", PLANTS)
+def test_scene_draws_the_retracted_wall(plant: str, tmp_path: Path) -> None:
+    """/scene shows the wall where it is: 5 cm back in [1, 2) s, in place before and after,
+    on the plain loop (series recorded) and on the lean loop (record=False) alike."""
+    from hfpc.log.reader import iter_decoded
+
+    s = Scenario(plant=plant, duration=T, retract_distance=0.05, retract_start=1.0, retract_end=2.0)
+    for record in (True, False):
+        path = tmp_path / f"scene-{record}.mcap"
+        assert run_episode(s, log_path=path, record=record).metrics.status == "completed"
+        faces = {}
+        for _ch, msg, m in iter_decoded(path, ["/scene"]):
+            (wall,) = [e for e in m.entities if e.id == "wall"]
+            cube = wall.cubes[0]
+            faces[msg.log_time] = cube.pose.position.x - 0.5 * cube.size.x
+        # the wall moves at the steps the /events notes name (their t: the step's start time)
+        moves = [e.t for e in read_events(path) if e.message.startswith("fault: wall")]
+        assert len(moves) == 2 and moves[0] == pytest.approx(1.0) and moves[1] == pytest.approx(2.0, abs=2e-3)
+        t = np.array(sorted(faces)) / 1e9
+        face = np.array([faces[k] for k in sorted(faces)])
+        inside = (t >= moves[0]) & (t < moves[1])
+        assert 49 <= inside.sum() <= 51 and (~inside).sum() > 60  # 50 Hz, 1 s of 2.5
+        np.testing.assert_allclose(face[inside], 0.61 + 0.05, atol=1e-12)
+        np.testing.assert_allclose(face[~inside], 0.61, atol=1e-12)
+
+
+@pytest.mark.parametrize("plant", PLANTS)
 def test_torque_saturation(plant: str, clean: dict[str, EpisodeResult]) -> None:
     r = _run(plant, tau_limit=300.0)
     assert np.abs(r.series["tau"]).max() == 300.0 < clean[plant].metrics.tau_peak

@@ -68,13 +68,17 @@ edge = st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 1.0, -2.5])
     ref=st.tuples(finite | edge, finite | edge),
     force=st.floats(-50.0, 500.0, allow_nan=False) | edge,
     geometry=st.sampled_from(GEOMETRIES),
+    wall=st.sampled_from([0.0, 0.05, 0.3]) | st.floats(0.0, 1.0),
 )
 def test_scene_bytes_decode_to_the_sdk_message(
-    t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float, geometry: ArmGeometry
+    t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float, geometry: ArmGeometry,
+    wall: float,
 ) -> None:
-    sdk = SCENE.FromString(SceneBuilder(geometry).update(t_ns, tip, ref, force).encode())
-    ours = SCENE.FromString(SceneEncoder(geometry).encode(t_ns, tip, ref, force))
+    sdk = SCENE.FromString(SceneBuilder(geometry).update(t_ns, tip, ref, force, wall).encode())
+    ours = SCENE.FromString(SceneEncoder(geometry).encode(t_ns, tip, ref, force, wall))
     assert ours == sdk
+    cube = ours.entities[3].cubes[0]
+    assert cube.pose.position.x - 0.5 * cube.size.x == pytest.approx(geometry.wall_x + wall)  # face
     assert [e.id for e in ours.entities] == list(ENTITY_IDS)
     assert len(ours.entities[-1].arrows) == (1 if force > 0.0 else 0)
 

@@ -64,6 +64,8 @@ class EpisodeChannels:
         self._next_tf = 0
         self._next_scene = 0
         self._contact = False
+        self._wall_moves: list[tuple[int, float]] = []  # (from t_ns, offset [m]), in time order
+        self._wall_offset = 0.0
         self.t_ns = 0
         """log_time of the last step written [ns]."""
 
@@ -95,7 +97,8 @@ class EpisodeChannels:
                 self._next_scene = (t_ns // scene_period + 1) * scene_period
                 x, xd = s.x, s.x_des
                 tip, ref = (float(x[0]), float(x[1])), (float(xd[0]), float(xd[1]))
-                log_scene(self._scene_bytes(t_ns, tip, ref, float(s.force)), t_ns)
+                wall = self._wall_at(t_ns) if self._wall_moves or self._wall_offset else 0.0
+                log_scene(self._scene_bytes(t_ns, tip, ref, float(s.force), wall), t_ns)
 
     def write_rows(self, rows: Iterable[StateRow]) -> None:
         """:meth:`write_steps` for :data:`StateRow` values (the episode loop's fast path)."""
@@ -120,9 +123,22 @@ class EpisodeChannels:
                     log_tf(self._tf_bytes(t_ns, row[1], row[2]), t_ns)
                 if t_ns >= next_scene:
                     next_scene = self._next_scene = (t_ns // scene_period + 1) * scene_period
-                    log_scene(self._scene_bytes(t_ns, (row[5], row[6]), (row[7], row[8]), row[9]), t_ns)
+                    wall = self._wall_at(t_ns) if self._wall_moves or self._wall_offset else 0.0
+                    scene = self._scene_bytes(t_ns, (row[5], row[6]), (row[7], row[8]), row[9], wall)
+                    log_scene(scene, t_ns)
         finally:
             self.t_ns = t_ns  # log_time of the last state written
+
+    def wall_moved(self, t_ns: int, offset: float) -> None:
+        """/scene draws the wall ``offset`` [m] beyond its place from t_ns [ns] on."""
+        self._wall_moves.append((t_ns, offset))
+
+    def _wall_at(self, t_ns: int) -> float:
+        """The wall offset [m] in force at t_ns (moves are applied in time order)."""
+        moves = self._wall_moves
+        while moves and moves[0][0] <= t_ns:
+            self._wall_offset = moves.pop(0)[1]
+        return self._wall_offset
 
     def event(self, t_ns: int, level: str, message: str) -> None:
         """One /events message at t_ns [ns]; level is a key of LEVELS."""

@@ -123,22 +123,29 @@ class SceneBuilder:
             pose=Pose(position=_v(0.0, 0.0, 0.0), orientation=_IDENTITY),
             size=_v(dia, dia, dia), color=_TIP_COLOR,
         )  # fmt: skip
-        lo, hi = geometry.wall_height
-        self._wall = CubePrimitive(
+        self._wall = self._wall_cube(0.0)
+        self._ref_size = _v(dia, dia, dia)
+
+    def _wall_cube(self, offset: float) -> CubePrimitive:
+        g = self._g
+        lo, hi = g.wall_height
+        return CubePrimitive(
             pose=Pose(
-                position=_v(geometry.wall_x + 0.5 * WALL_THICKNESS, 0.0, 0.5 * (lo + hi)),
+                position=_v(g.wall_x + 0.5 * WALL_THICKNESS + offset, 0.0, 0.5 * (lo + hi)),
                 orientation=_IDENTITY,
             ),
             size=_v(WALL_THICKNESS, WALL_WIDTH, hi - lo),
             color=_WALL_COLOR,
         )
-        self._ref_size = _v(dia, dia, dia)
 
     def update(
-        self, t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float
+        self, t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float,
+        wall_offset: float = 0.0,
     ) -> SceneUpdate:
-        """The scene at t_ns [ns]: tip (x1, x2) [m], reference (x1, x2) [m], force [N]."""
+        """The scene at t_ns [ns]: tip (x1, x2) [m], reference (x1, x2) [m], force [N];
+        wall_offset [m]: how far the wall has moved beyond its place (+x1), a retraction fault."""
         ts = timestamp(t_ns)
+        wall = self._wall if wall_offset == 0.0 else self._wall_cube(wall_offset)
         arrows = []
         if force > 0.0:
             shaft, head = arrow_lengths(force)
@@ -161,7 +168,7 @@ class SceneBuilder:
                             cylinders=[self._link2]),
                 SceneEntity(timestamp=ts, frame_id=TIP, id="tip", frame_locked=True,
                             spheres=[self._tip]),
-                SceneEntity(timestamp=ts, frame_id=WORLD, id="wall", cubes=[self._wall]),
+                SceneEntity(timestamp=ts, frame_id=WORLD, id="wall", cubes=[wall]),
                 SceneEntity(timestamp=ts, frame_id=WORLD, id="reference", spheres=[ref_sphere]),
                 SceneEntity(timestamp=ts, frame_id=WORLD, id="contact_force", arrows=arrows),
             ]
@@ -215,9 +222,10 @@ class SceneEncoder:
             + field_bytes(2, message_doubles((dia, dia, dia)))
             + field_bytes(3, message_doubles(TIP_RGBA))
         )
-        wall = (
-            field_bytes(1, _pose((geometry.wall_x + 0.5 * WALL_THICKNESS, 0.0, 0.5 * (lo + hi)), IDENTITY))
-            + field_bytes(2, message_doubles((WALL_THICKNESS, WALL_WIDTH, hi - lo)))
+        self._wall_x, self._wall_z = geometry.wall_x + 0.5 * WALL_THICKNESS, 0.5 * (lo + hi)
+        self._wall_head = _entity_head(WORLD, "wall", False)
+        self._wall_rest = (
+            field_bytes(2, message_doubles((WALL_THICKNESS, WALL_WIDTH, hi - lo)))
             + field_bytes(3, message_doubles(WALL_RGBA))
         )
         # SceneEntity bodies after the timestamp (field 1): arrows 7, cubes 8, spheres 9, cylinders 10
@@ -225,9 +233,8 @@ class SceneEncoder:
             _entity_head(LINK1, "link1", True) + field_bytes(10, cylinder(l1)),
             _entity_head(LINK2, "link2", True) + field_bytes(10, cylinder(l2)),
             _entity_head(TIP, "tip", True) + field_bytes(9, tip),
-            _entity_head(WORLD, "wall", False) + field_bytes(8, wall),
         )
-        self._static_pieces: dict[int, list[bytes]] = {}
+        self._static_pieces: dict[tuple[int, float], list[bytes]] = {}
         self._ref_head = _entity_head(WORLD, "reference", False)
         self._ref_orientation = field_bytes(2, message_doubles(IDENTITY))
         self._ref_rest = field_bytes(2, message_doubles((dia, dia, dia))) + field_bytes(
@@ -237,24 +244,31 @@ class SceneEncoder:
         self._arrow_orientation = field_bytes(2, message_doubles(MINUS_X))
         self._arrow_color = field_bytes(6, message_doubles(FORCE_RGBA))
 
-    def _pieces(self, n_ts: int) -> list[bytes]:
-        """[p0, b0 + p1, ..., b3]: the fixed entities joined by a timestamp of n_ts bytes."""
+    def _pieces(self, n_ts: int, wall_offset: float) -> list[bytes]:
+        """[p0, b0 + p1, ..., b3]: the fixed entities (links, tip, the wall moved by
+        wall_offset [m]) joined by a timestamp of n_ts bytes."""
+        pose = _pose((self._wall_x + wall_offset, 0.0, self._wall_z), IDENTITY)
+        wall = field_bytes(1, pose) + self._wall_rest
         pieces, tail = [], b""
-        for body in self._static:
+        for body in (*self._static, self._wall_head + field_bytes(8, wall)):
             pieces.append(tail + length_prefix(2, n_ts + len(body)))
             tail = body
         return [*pieces, tail]
 
-    def encode(self, t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float) -> bytes:
-        """The SceneUpdate at t_ns [ns] as bytes: tip (x1, x2) [m], reference (x1, x2) [m], force [N]."""
+    def encode(
+        self, t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float,
+        wall_offset: float = 0.0,
+    ) -> bytes:
+        """The SceneUpdate at t_ns [ns] as bytes: tip (x1, x2) [m], reference (x1, x2) [m], force
+        [N], wall_offset [m] (see :meth:`SceneBuilder.update`)."""
         ts = timestamp_field(1, t_ns)
         n_ts = len(ts)
         # SceneUpdate.entities (field 2), each a SceneEntity: timestamp, then its body; the
         # fixed entities are prefix_k + ts + body_k, i.e. ts.join of pieces that depend on
-        # the timestamp's length only (a few lengths per episode)
-        pieces = self._static_pieces.get(n_ts)
+        # the timestamp's length and the wall's place only (a few of each per episode)
+        pieces = self._static_pieces.get((n_ts, wall_offset))
         if pieces is None:
-            pieces = self._static_pieces[n_ts] = self._pieces(n_ts)
+            pieces = self._static_pieces[(n_ts, wall_offset)] = self._pieces(n_ts, wall_offset)
         parts = [ts.join(pieces)]
         # the reference sphere: pose (position, orientation), size, color
         pose = _position_xz(ref[0], ref[1]) + self._ref_orientation

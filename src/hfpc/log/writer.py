@@ -179,6 +179,13 @@ class EpisodeLog:
         self._steps += len(rows)
         self._channels.write_rows(rows)
 
+    def wall_moved(self, t: float, offset: float) -> None:
+        """From t [s] on, /scene draws the wall ``offset`` [m] beyond its place (+x1): a
+        retraction fault. Steps logged before or after this call are drawn by their time."""
+        if self._closed:
+            raise HfpcError(f"wall_moved called after close() of '{self.path}'")
+        self._channels.wall_moved(round(t * 1e9), float(offset))
+
     def event(self, t: float, level: str, message: str) -> None:
         """Log a message on /events at simulation time t [s]; level: "info" | "warning" | "error"."""
         if self._closed:

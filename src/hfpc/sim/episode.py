@@ -174,6 +174,8 @@ def _plain_loop(
             if log is not None:
                 log.event(rec.t, *singular_event(rec.cmd.diagnostics))
         if faults is not None and faults.notes and log is not None:
+            for t_move, offset in faults.pop_wall_moves():
+                log.wall_moved(t_move, offset)
             for t_note, note in faults.pop_notes():
                 log.event(t_note, "warning", note)
         for w in sim.warnings():
@@ -279,6 +281,8 @@ def _lean_loop(
                 singular = st.singular
                 event(t, *singular_event(fast.diagnostics(st)))
             if faults.notes and log is not None:
+                for t_move, offset in faults.pop_wall_moves():
+                    log.wall_moved(t_move, offset)
                 for t_note, note in faults.pop_notes():
                     event(t_note, "warning", note)
             for w in warnings():  # the first new warning ends the episode

@@ -107,12 +107,16 @@ class Faults:
     """The faults' state during one episode; each sim calls the hooks once per step.
 
     ``notes`` collects (t [s], message) at every transition (a window opening or
-    closing, a spike, the stiffness step) for the runner to log on /events.
+    closing, a spike, the stiffness step) for the runner to log on /events;
+    ``wall_moves`` the (t [s], offset [m]) of each wall retraction and return, which
+    the runner hands to the log so that /scene draws the wall where it is. Every
+    wall move also adds a note.
     """
 
     def __init__(self, params: FaultParams | None = None) -> None:
         self.params = params or FaultParams()
         self.notes: list[tuple[float, str]] = []
+        self.wall_moves: list[tuple[float, float]] = []
         self._next_spike = self.params.spike_period
         self._in_dropout = False
         self._in_retract = False
@@ -150,6 +154,7 @@ class Faults:
             self._in_retract = on
             what = f"retracts by {p.retract_distance:g} m" if on else "returns"
             self.notes.append((t, f"fault: wall {what}"))
+            self.wall_moves.append((t, p.retract_distance if on else 0.0))
         return p.retract_distance if on else 0.0
 
     def stiffness(self, t: float) -> float | None:
@@ -165,6 +170,11 @@ class Faults:
     def pop_notes(self) -> list[tuple[float, str]]:
         """The transitions since the last call, oldest first."""
         out, self.notes = self.notes, []
+        return out
+
+    def pop_wall_moves(self) -> list[tuple[float, float]]:
+        """The wall moves (t [s], offset [m] from its place) since the last call, oldest first."""
+        out, self.wall_moves = self.wall_moves, []
         return out
 
 
