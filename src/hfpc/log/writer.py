@@ -5,7 +5,10 @@ Topics and messages: see :mod:`hfpc.log.channels`. The file is written as
 killed run leaves a readable prefix), and renamed to ``path`` by
 :meth:`EpisodeLog.close`. One foxglove Context per episode, so episodes in one
 process or in parallel threads never mix. Memory is flat: nothing is kept
-beyond the last STATE_BATCH samples.
+beyond the last STATE_BATCH samples (or the rows a caller hands over at once
+with :meth:`EpisodeLog.log_rows`: the episode's lean loop, 200 at a time).
+An event (:meth:`EpisodeLog.event`) first writes the steps waiting before it,
+so the file, not only its index, is in time order.
 """
 
 from __future__ import annotations
