@@ -118,3 +118,14 @@ def test_decoded_arrow_matches_the_force() -> None:
     o = arrow.pose.orientation
     assert np.allclose([o.x, o.y, o.z, o.w], [0.0, 0.0, 1.0, 0.0])
     assert m.entities[0].timestamp.seconds == 12 and m.entities[0].timestamp.nanos == 345_000_000
+
+
+def test_scene_encoder_cache_stays_bounded() -> None:
+    """A wall moved to many places (a caller of EpisodeLog.wall_moved) does not grow the
+    cache of fixed pieces without bound, and every message still matches the SDK's."""
+    g = GEOMETRIES[0]
+    enc, ref = SceneEncoder(g), SceneBuilder(g)
+    for k in range(500):
+        args = (10**9 + k * 10**6, (0.61, 0.0), (0.61, 0.01), 20.0, k * 1e-4)
+        assert SCENE.FromString(enc.encode(*args)) == SCENE.FromString(ref.update(*args).encode())
+    assert len(enc._static_pieces) <= 64

@@ -268,6 +268,8 @@ class SceneEncoder:
         # the timestamp's length and the wall's place only (a few of each per episode)
         pieces = self._static_pieces.get((n_ts, wall_offset))
         if pieces is None:
+            if len(self._static_pieces) >= 64:  # a wall moved to many places: stay bounded
+                self._static_pieces.clear()
             pieces = self._static_pieces[(n_ts, wall_offset)] = self._pieces(n_ts, wall_offset)
         parts = [ts.join(pieces)]
         # the reference sphere: pose (position, orientation), size, color
