@@ -328,3 +328,30 @@ def test_value_stepper_checks_once_and_steps_like_step_values() -> None:
     with b.running():
         vb = [b.step_values()[:12] for _ in range(30)]
     assert va == vb
+
+
+def test_lean_loop_log_failure_ends_episode_without_duplicates(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A write that fails half-way through a batch of rows ends the episode with status
+    "error"; the log is still closed, and no row is handed over twice."""
+    from hfpc.errors import HfpcError
+    from hfpc.log.writer import EpisodeLog
+
+    original = EpisodeLog.log_rows
+    calls = 0
+
+    def failing(self: EpisodeLog, rows) -> None:  # type: ignore[no-untyped-def]
+        nonlocal calls
+        calls += 1
+        if calls == 2:  # the second batch: half of it is written, then the disk "fails"
+            original(self, rows[: len(rows) // 2])
+            raise HfpcError("disk full")
+        original(self, rows)
+
+    monkeypatch.setattr(EpisodeLog, "log_rows", failing)
+    res = run_episode(Scenario(duration=1.0), record=False, log_path=tmp_path / "fail.mcap")
+    assert res.metrics.status == "error" and "disk full" in res.metrics.reason
+    assert res.log_path is not None and res.log_path.exists()
+    times = [t for topic, t, _ in _messages(res.log_path) if topic == "/hfpc/state"]
+    assert len(times) == len(set(times)) == 300  # 200 + 100, none twice

@@ -210,13 +210,19 @@ def _lean_loop(
     log_rows = log.log_rows if log is not None else None
     rows_left = LEAN_LOG_BATCH
 
+    def hand_over() -> None:
+        """Give the log the rows gathered so far; a new batch starts first, so a failing
+        write cannot hand the same rows over twice."""
+        nonlocal rows, add_row, rows_left
+        full, rows = rows, []
+        add_row, rows_left = rows.append, LEAN_LOG_BATCH
+        if full and log_rows is not None:
+            log_rows(full)
+
     def event(t: float, level: str, message: str) -> None:
         """log.event after the rows gathered so far (the file stays in time order)."""
-        nonlocal rows_left
         if log is not None:
-            log.log_rows(rows)
-            rows.clear()
-            rows_left = LEAN_LOG_BATCH
+            hand_over()
             log.event(t, level, message)
     late_start = acc.late_start - 1e-12
     n, n_late, n_contact = acc.n, acc.n_late, acc.n_contact
@@ -264,9 +270,7 @@ def _lean_loop(
                 ))  # fmt: skip
                 rows_left -= 1
                 if not rows_left:
-                    log_rows(rows)
-                    rows.clear()
-                    rows_left = LEAN_LOG_BATCH
+                    hand_over()
             # divergence() is None whenever these hold (q, dq are finite: step_values
             # raised otherwise; NaN fails every comparison): ask it only when one fails
             if not (tau_abs <= DIVERGED_TORQUE and abs(force) <= DIVERGED_FORCE
@@ -293,8 +297,7 @@ def _lean_loop(
             if why is not None:
                 break
     finally:
-        if rows and log_rows is not None:  # the steps done, whatever ended the loop
-            log_rows(rows)
+        hand_over()  # the steps done, whatever ended the loop
         acc.n, acc.n_late, acc.n_contact = n, n_late, n_contact
         acc.sf, acc.sx, acc.sf_late, acc.sx_late = sf, sx, sf_late, sx_late
         acc.mf, acc.mx, acc.mf_late, acc.mx_late = mf, mx, mf_late, mx_late
