@@ -218,7 +218,6 @@ def controller_in_episode(s: Scenario, repeat: int = 5) -> dict[str, float]:
         step = sim.value_stepper()
         for _ in range(s.n_steps):
             step()
-    evaluated = 0
     best_c = best_ca = float("inf")
     for _ in range(repeat):
         fresh = make_sim(s)

@@ -34,9 +34,13 @@ def test_bench_quick_reports_every_case(
         assert math.isfinite(r["us_per_step"]) and r["us_per_step"] > 0
         assert "status" not in r["note"]  # every episode completed
     assert res["rows"][0]["ratio_to_floor"] == 1.0
-    parts = res["breakdown_us"]
-    total = sum(parts.values())
-    assert total == pytest.approx(res["rows"][3]["us_per_step"])  # the parts add up to (c)
+    # the breakdown is wired to the table and to the replay (its sum equals (c) by
+    # construction, so that is not what is checked here)
+    parts = list(res["breakdown_us"].values())
+    inside = res["controller_in_episode"]
+    by_case = {r["case"][:4]: r["us_per_step"] for r in res["rows"]}
+    assert parts[0] == by_case["(a')"] and parts[1] == inside["compute_us"] > 0.0
+    assert parts[2] == inside["advance_us"] and parts[4] == by_case["(c) "] - by_case["(b) "]
     assert 0.0 < res["controller_in_episode"]["rbf_evaluated_fraction"] < 1.0
     printed = capsys.readouterr().out
     assert "| (c) paper episode, full MCAP logging |" in printed and "where a logged step's" in printed

@@ -1,8 +1,9 @@
 """The episode's four channels in one foxglove Context, and what a step becomes on them.
 
 /hfpc/state: hfpc.State protobuf, every step. /tf: foxglove.FrameTransforms at
-tf_rate_hz. /scene: foxglove.SceneUpdate at scene_rate_hz. /events: foxglove Log (contact made or
-lost, runner warnings, the episode's end). log_time is simulation time [ns];
+tf_rate_hz. /scene: foxglove.SceneUpdate at scene_rate_hz. /events: foxglove
+Log (contact made or lost, runner warnings, the episode's end). log_time is
+simulation time [ns];
 /tf and /scene are emitted on a fixed grid of simulation time.
 """
 
@@ -15,18 +16,10 @@ import foxglove
 from foxglove.channels import LogChannel
 from foxglove.messages import FrameTransforms, Log, LogLevel, SceneUpdate
 
-from hfpc.errors import ConfigError
 from hfpc.log.frames import TransformsEncoder, timestamp
 from hfpc.log.scene import SceneEncoder
-from hfpc.log.state_schema import (
-    SCHEMA_NAME,
-    STATE_MESSAGE_SIZE,
-    StateRow,
-    encode_row,
-    encode_state,
-    state_file_descriptor_set,
-)
-from hfpc.log.types import ArmGeometry, StepSample, check_sample_shapes
+from hfpc.log.state_schema import SCHEMA_NAME, StateRow, encode_row, sample_row, state_file_descriptor_set
+from hfpc.log.types import ArmGeometry, StepSample
 
 STATE_TOPIC: Final = "/hfpc/state"
 TF_TOPIC: Final = "/tf"
@@ -49,7 +42,7 @@ class EpisodeChannels:
             STATE_TOPIC, schema=schema, message_encoding="protobuf", context=context
         )
         # /tf and /scene carry the SDK's schemas, but the messages are encoded here
-        # (TransformsEncoder, SceneEncoder: the same messages, a fifth of the cost)
+        # (TransformsEncoder, SceneEncoder: the same messages, less than half the cost)
         self._tf = foxglove.Channel(
             TF_TOPIC, schema=FrameTransforms.get_schema(), message_encoding="protobuf", context=context
         )
@@ -70,38 +63,13 @@ class EpisodeChannels:
         """log_time of the last step written [ns]."""
 
     def write_steps(self, samples: Iterable[StepSample]) -> None:
-        """Write each sample's state, the /tf and /scene due, and contact transitions."""
-        log_state = self._state.log
-        log_tf, log_scene = self._tf.base.log, self._scene.base.log
-        tf_period, scene_period = self._tf_period, self._scene_period
-        for s in samples:
-            t_ns = round(s.t * 1e9)
-            data = encode_state(s)
-            if len(data) != STATE_MESSAGE_SIZE:
-                check_sample_shapes(s)
-                raise ConfigError(
-                    f"StepSample arrays must be float64, got a {len(data)}-byte state "
-                    f"(expected {STATE_MESSAGE_SIZE})"
-                )
-            log_state(data, log_time=t_ns)
-            self.t_ns = t_ns
-            contact = bool(s.contact)
-            if contact is not self._contact:
-                self._contact = contact
-                word = "made" if contact else "lost"
-                self.event(t_ns, "info", f"contact {word} at t={s.t:.4f} s, F={s.force:.4g} N")
-            if t_ns >= self._next_tf:
-                self._next_tf = (t_ns // tf_period + 1) * tf_period
-                log_tf(self._tf_bytes(t_ns, float(s.q[0]), float(s.q[1])), t_ns)
-            if t_ns >= self._next_scene:
-                self._next_scene = (t_ns // scene_period + 1) * scene_period
-                x, xd = s.x, s.x_des
-                tip, ref = (float(x[0]), float(x[1])), (float(xd[0]), float(xd[1]))
-                wall = self._wall_at(t_ns) if self._wall_moves or self._wall_offset else 0.0
-                log_scene(self._scene_bytes(t_ns, tip, ref, float(s.force), wall), t_ns)
+        """Write each sample's state, the /tf and /scene due, and contact transitions: each
+        sample as its StateRow (checked one by one, so the samples before a bad one are
+        written, then ConfigError names its field)."""
+        self.write_rows(sample_row(s) for s in samples)
 
     def write_rows(self, rows: Iterable[StateRow]) -> None:
-        """:meth:`write_steps` for :data:`StateRow` values (the episode loop's fast path)."""
+        """Write each row's state, the /tf and /scene due, and contact transitions."""
         # the raw channel: Channel.log only dispatches on the message type (JSON or bytes),
         # and these are always bytes (~0.2 us a message)
         log_state = self._state.base.log
@@ -123,7 +91,7 @@ class EpisodeChannels:
                     log_tf(self._tf_bytes(t_ns, row[1], row[2]), t_ns)
                 if t_ns >= next_scene:
                     next_scene = self._next_scene = (t_ns // scene_period + 1) * scene_period
-                    wall = self._wall_at(t_ns) if self._wall_moves or self._wall_offset else 0.0
+                    wall = self._wall_at(t_ns)
                     scene = self._scene_bytes(t_ns, (row[5], row[6]), (row[7], row[8]), row[9], wall)
                     log_scene(scene, t_ns)
         finally:

@@ -77,7 +77,7 @@ def _rotation_field(angle: float) -> bytes:
 class TransformsEncoder:
     """:func:`arm_transforms` as protobuf bytes, without building SDK objects (the
     episode logs /tf through a raw channel with the SDK's foxglove.FrameTransforms
-    schema). tests/test_log.py checks that the bytes decode to the same message as
+    schema). tests/test_wire.py checks that the bytes decode to the same message as
     the SDK's encoding of arm_transforms."""
 
     def __init__(self, lengths: tuple[float, float]) -> None:

@@ -198,10 +198,11 @@ def _position_xz(x: float, z: float) -> bytes:
 
 class SceneEncoder:
     """:meth:`SceneBuilder.update` as protobuf bytes, without building SDK objects
-    (~5x cheaper; the episode logs /scene through a raw channel with the SDK's
-    foxglove.SceneUpdate schema). Everything but the timestamps, the reference
-    point and the force arrow is encoded once. tests/test_log.py checks that the
-    bytes decode to the same message as the SDK's encoding of SceneBuilder's."""
+    (4.6 us a message against 9.2 us to build the SDK's and 3.7 us to log it; the
+    episode logs /scene through a raw channel with the SDK's foxglove.SceneUpdate
+    schema). Everything but the timestamps, the reference point, the force arrow
+    and a moved wall is encoded once. tests/test_wire.py checks that the bytes
+    decode to the same message as the SDK's encoding of SceneBuilder's."""
 
     def __init__(self, geometry: ArmGeometry) -> None:
         l1, l2 = geometry.lengths

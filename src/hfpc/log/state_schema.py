@@ -15,7 +15,7 @@ from typing import Final
 
 from google.protobuf import descriptor_pb2
 
-from hfpc.log.types import StepSample
+from hfpc.log.types import StepSample, check_sample_shapes
 
 SCHEMA_NAME: Final = "hfpc.State"
 """Full protobuf name of the state message (package ``hfpc``)."""
@@ -69,37 +69,19 @@ _ARRAYS: Final = tuple(name for name, kind, _u in STATE_FIELDS if kind == "2d")
 assert max(_NUMBER.values()) <= 15, "one-byte tags only"  # noqa: S101
 
 # Tag byte = (field_number << 3) | wire_type; wire type 1 = 64-bit, 2 = length-delimited,
-# 0 = varint. Packed (2,) double arrays come first on the wire, then the scalars in one
-# struct: protobuf decoders accept fields in any order.
-_H_Q, _H_QD, _H_X, _H_XD, _H_TAU, _H_R = (bytes((_NUMBER[n] << 3 | 2, 16)) for n in _ARRAYS)
-_TAIL = struct.Struct("<" + "".join("B?" if k == "?" else "Bd" for n, k, _u in STATE_FIELDS if k != "2d"))
-_PACK_TAIL = _TAIL.pack
+# 0 = varint. Packed (2,) double arrays come first on the wire, then the scalars, all in
+# one struct: protobuf decoders accept fields in any order.
+_ROW: Final = struct.Struct(
+    "<" + "BB2d" * len(_ARRAYS)
+    + "".join("B?" if k == "?" else "Bd" for n, k, _u in STATE_FIELDS if k != "2d")
+)
+_PACK_ROW = _ROW.pack
+_A_Q, _A_QD, _A_X, _A_XD, _A_TAU, _A_R = (_NUMBER[n] << 3 | 2 for n in _ARRAYS)
 _T_T, _T_F, _T_FD, _T_FE, _T_B, _T_W, _T_Z = (_NUMBER[n] << 3 | 1 for n in _SCALARS[:-1])
 _T_C = _NUMBER["contact"] << 3 | 0
-_JOIN = b"".join
 
-STATE_MESSAGE_SIZE: Final = _TAIL.size + len(_ARRAYS) * 18
+STATE_MESSAGE_SIZE: Final = _ROW.size
 """Bytes in one encoded hfpc.State message."""
-
-
-def encode_state(s: StepSample) -> bytes:
-    """Encode ``s`` as one hfpc.State protobuf message (fixed layout, float64 exact).
-
-    Array fields are copied with ``ndarray.tobytes``: they must be little-endian
-    float64 of shape (2,) (:func:`hfpc.log.types.check_sample_shapes` checks that;
-    the caller checks the result's length against STATE_MESSAGE_SIZE).
-    """
-    f = s.force
-    fd = s.force_des
-    return _JOIN((
-        _H_Q, s.q.tobytes(), _H_QD, s.qd.tobytes(), _H_X, s.x.tobytes(),
-        _H_XD, s.x_des.tobytes(), _H_TAU, s.tau.tobytes(), _H_R, s.r.tobytes(),
-        _PACK_TAIL(
-            _T_T, s.t, _T_F, f, _T_FD, fd, _T_FE, f - fd,
-            _T_B, s.beta_hat, _T_W, s.w_norm, _T_Z, s.zeta_max, _T_C, bool(s.contact),
-        ),
-    ))  # fmt: skip
-
 
 StateRow = tuple[
     float, float, float, float, float, float, float, float, float, float,
@@ -109,17 +91,26 @@ StateRow = tuple[
 qd1, qd2 [rad/s], x1, x2, x_des1, x_des2 [m], force, force_des [N], tau1, tau2
 [N m], r1, r2 [rad/s], beta_hat [N m], w_norm, zeta_max, contact."""
 
-_ROW: Final = struct.Struct(
-    "<" + "BB2d" * len(_ARRAYS)
-    + "".join("B?" if k == "?" else "Bd" for n, k, _u in STATE_FIELDS if k != "2d")
-)
-assert _ROW.size == STATE_MESSAGE_SIZE  # noqa: S101 - same bytes as encode_state
-_PACK_ROW = _ROW.pack
-_A_Q, _A_QD, _A_X, _A_XD, _A_TAU, _A_R = (_NUMBER[n] << 3 | 2 for n in _ARRAYS)
+
+def sample_row(s: StepSample) -> StateRow:
+    """The :data:`StateRow` of a StepSample; ConfigError, naming the field, unless every
+    array of ``s`` is a float64 ndarray of shape (2,)."""
+    check_sample_shapes(s)
+    q1, q2 = s.q.tolist()
+    v1, v2 = s.qd.tolist()
+    x1, x2 = s.x.tolist()
+    xd1, xd2 = s.x_des.tolist()
+    u1, u2 = s.tau.tolist()
+    r1, r2 = s.r.tolist()
+    return (
+        float(s.t), q1, q2, v1, v2, x1, x2, xd1, xd2, float(s.force), float(s.force_des),
+        u1, u2, r1, r2, float(s.beta_hat), float(s.w_norm), float(s.zeta_max), bool(s.contact),
+    )  # fmt: skip
 
 
 def encode_row(row: StateRow) -> bytes:
-    """:func:`encode_state` of the same values given as a :data:`StateRow` (one pack, no arrays)."""
+    """One hfpc.State protobuf message (fixed layout, float64 exact) of a :data:`StateRow`:
+    one ``struct.pack``, STATE_MESSAGE_SIZE bytes."""
     t, q1, q2, v1, v2, x1, x2, xd1, xd2, f, fd, u1, u2, r1, r2, b, w, z, c = row
     return _PACK_ROW(
         _A_Q, 16, q1, q2, _A_QD, 16, v1, v2, _A_X, 16, x1, x2,
