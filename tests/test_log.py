@@ -18,10 +18,10 @@ import pytest
 from mcap.reader import make_reader
 from mcap.records import Footer
 
+from helpers import GEOM, synthetic_samples
 from hfpc.errors import ConfigError, HfpcError
 from hfpc.log import (
     TOPICS,
-    ArmGeometry,
     EpisodeLog,
     StepSample,
     iter_decoded,
@@ -37,8 +37,6 @@ from hfpc.log.frames import joint_quaternion
 from hfpc.log.scene import FORCE_ARROW_SCALE
 from hfpc.log.state_schema import STATE_FIELDS
 
-GEOM = ArmGeometry()
-L1, L2 = GEOM.lengths
 N_STEPS = 400
 DT = 1e-3
 LAYOUT = Path(__file__).resolve().parents[1] / "layouts" / "hfpc.json"
@@ -47,34 +45,6 @@ META = {
     "run": {"seed": "7", "command": "pytest"},
 }
 ATTACH = {"model.xml": b"<mujoco model='arm'>\n  <worldbody/>\n</mujoco>\n"}
-
-
-def fk(q: np.ndarray) -> np.ndarray:
-    """Tip (x1, x2) [m] of the paper's arm at joint angles q [rad]."""
-    return np.array(
-        [L1 * np.cos(q[0]) + L2 * np.cos(q[0] + q[1]), L1 * np.sin(q[0]) + L2 * np.sin(q[0] + q[1])]
-    )
-
-
-def synthetic_samples(n: int = N_STEPS, seed: int = 0) -> list[StepSample]:
-    """n steps of a made-up episode: smooth q, tip x from q, random other fields."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(n):
-        t = k * DT
-        q = np.array([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)])
-        contact = not (100 <= k < 150 or 300 <= k < 320)
-        out.append(
-            StepSample(
-                t=t, q=q, qd=rng.standard_normal(2), x=fk(q), x_des=rng.standard_normal(2),
-                force=float(20.0 + rng.standard_normal()) if contact else 0.0,
-                force_des=20.0 * (1.0 - 0.5 * np.sin(t)), tau=rng.standard_normal(2) * 50,
-                r=rng.standard_normal(2), beta_hat=float(rng.random()),
-                w_norm=float(rng.random()), zeta_max=float(rng.random() * 1e-300),
-                contact=contact,
-            )
-        )  # fmt: skip
-    return out
 
 
 def write_episode(path: Path, samples: list[StepSample], **kw: object) -> Path:
@@ -87,7 +57,7 @@ def write_episode(path: Path, samples: list[StepSample], **kw: object) -> Path:
 
 @pytest.fixture(scope="module")
 def samples() -> list[StepSample]:
-    return synthetic_samples()
+    return synthetic_samples(N_STEPS)
 
 
 @pytest.fixture(scope="module")

@@ -3,21 +3,26 @@
 Uses the ``mcap`` reader with CRC validation and ``mcap-protobuf-support`` to
 decode protobuf messages. ``recover=True`` reads a file that was never closed
 (a ``.part`` left by a killed run) record by record up to its last complete
-chunk, instead of through the summary section it lacks.
+chunk, instead of through the summary section it lacks. That file may still be
+being written: the foxglove SDK writes a chunk's header first with u64::MAX
+placeholder lengths, size and CRC, streams the data, then goes back and fills
+them in, so the last chunk of a live ``.part`` can be in any of those states.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
+import zstandard
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from hfpc.errors import HfpcError
@@ -35,17 +40,46 @@ class LoggedEvent:
     message: str
 
 
+_UNFINISHED = (EndOfFile, EOFError, McapError, CRCValidationError, OverflowError, zstandard.ZstdError)
+"""What reading an unfinished record raises: a short read, a length or size still at
+its u64::MAX placeholder (mcap's record limit, or Python's OverflowError), a chunk
+whose CRC is not written yet, zstd data cut short."""
+
+
+class _OnDisk:
+    """A binary file that refuses a read longer than the bytes on disk at open.
+
+    A placeholder length then ends the reading with EndOfFile instead of asking
+    Python for 2^64 - 1 bytes; bytes appended after the open are not read.
+    """
+
+    def __init__(self, f: BinaryIO) -> None:
+        self._f = f
+        self._left = os.fstat(f.fileno()).st_size
+
+    def read(self, n: int = -1) -> bytes:
+        if n < 0:
+            n = self._left
+        elif n > self._left:
+            raise EndOfFile()
+        data = self._f.read(n)
+        self._left -= len(data)
+        return data
+
+
 def iter_records(path: Path, *, recover: bool = False) -> Iterator[Any]:
     """Every record of the file in order, chunks opened, CRCs validated.
 
-    With recover=True a truncated tail (an unfinished chunk or record) ends the
-    iteration instead of raising.
+    With recover=True an unfinished tail (a chunk still being written or cut
+    short, a partial record) ends the iteration instead of raising. A chunk's
+    records come out only once the whole chunk has been read and checked, so the
+    result is always a prefix of whole chunks.
     """
     with open(path, "rb") as f:
-        reader = StreamReader(f, validate_crcs=True)
+        reader = StreamReader(_OnDisk(f), validate_crcs=True)  # type: ignore[arg-type]
         try:
             yield from reader.records
-        except (EndOfFile, McapError, EOFError) as exc:
+        except _UNFINISHED as exc:
             if not recover:
                 raise HfpcError(f"'{path}' is not a complete MCAP file: {exc!r}") from exc
 
