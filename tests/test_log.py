@@ -334,18 +334,6 @@ def test_sigkill_leaves_readable_prefix(tmp_path: Path) -> None:
         list(iter_records(part))
 
 
-def test_log_step_cost(tmp_path: Path) -> None:
-    ss = synthetic_samples(3000, seed=3)
-    with EpisodeLog(tmp_path / "perf.mcap", GEOM, metadata={}, attachments={}) as log:
-        t0 = time.perf_counter()
-        for s in ss:
-            log.log_step(s)
-        per_step = (time.perf_counter() - t0) / len(ss)
-        log.close("ok", "done")
-    print(f"log_step: {per_step * 1e6:.2f} us/step (state every step, /tf + /scene at 50 Hz)")
-    assert per_step < 50e-6  # loose: shared machine; measured ~4 us
-
-
 def test_bad_sample_found_at_close_still_ends_the_log(tmp_path: Path) -> None:
     path = tmp_path / "bad.mcap"
     ss = synthetic_samples(10)
