@@ -41,9 +41,10 @@ class LoggedEvent:
 
 
 _UNFINISHED = (EndOfFile, EOFError, McapError, CRCValidationError, OverflowError, zstandard.ZstdError)
-"""What reading an unfinished record raises: a short read, a length or size still at
-its u64::MAX placeholder (mcap's record limit, or Python's OverflowError), a chunk
-whose CRC is not written yet, zstd data cut short."""
+"""What reading an unfinished record raises: a read past the end (EndOfFile, from
+_OnDisk also for a data length still at its u64::MAX placeholder), a record length
+at its placeholder (mcap's record size limit, an McapError), an uncompressed size at
+its placeholder (OverflowError in zstd), a chunk whose CRC is not written yet."""
 
 
 class _OnDisk:
@@ -57,10 +58,8 @@ class _OnDisk:
         self._f = f
         self._left = os.fstat(f.fileno()).st_size
 
-    def read(self, n: int = -1) -> bytes:
-        if n < 0:
-            n = self._left
-        elif n > self._left:
+    def read(self, n: int) -> bytes:
+        if n > self._left:
             raise EndOfFile()
         data = self._f.read(n)
         self._left -= len(data)
