@@ -8,42 +8,22 @@ The notebook API::
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
-
-from hfpc.errors import ConfigError, EpisodeError, HfpcError, ModelError
-
 __version__ = "0.1.0"
 
+from hfpc.errors import ConfigError, EpisodeError, HfpcError, ModelError  # noqa: E402
+from hfpc.presets import PRESETS, preset  # noqa: E402
+from hfpc.scenario import Scenario  # noqa: E402
+from hfpc.sim.episode import EpisodeResult, run_episode  # noqa: E402
+
 __all__ = [
+    "PRESETS",
     "ConfigError",
     "EpisodeError",
     "EpisodeResult",
     "HfpcError",
     "ModelError",
-    "PRESETS",
     "Scenario",
     "__version__",
     "preset",
     "run_episode",
 ]
-
-if TYPE_CHECKING:
-    from hfpc.scenario import PRESETS, Scenario, preset
-    from hfpc.sim.episode import EpisodeResult, run_episode
-
-_LAZY = {
-    "PRESETS": "hfpc.scenario",
-    "Scenario": "hfpc.scenario",
-    "preset": "hfpc.scenario",
-    "EpisodeResult": "hfpc.sim.episode",
-    "run_episode": "hfpc.sim.episode",
-}
-
-
-def __getattr__(name: str) -> Any:
-    """Import the simulation stack (MuJoCo, Pinocchio) only when it is used."""
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'hfpc' has no attribute {name!r}")

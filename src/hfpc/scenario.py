@@ -1,266 +1,229 @@
-"""Scenarios: every parameter of an episode in one flat, frozen, validated record.
+"""Scenarios: every parameter of an episode, each declared once, in one flat frozen record.
 
 A scenario is flat on purpose: each field is one thing a user may change from
 the command line (``--wall-stiffness 2e4``), a TOML file (``wall_stiffness =
-2e4``) or a sweep grid, and each is written to the episode's log metadata.
-Presets are named scenarios; ``paper`` holds the paper's Section 5 values
-literally.
+2e4``) or a sweep grid, and each is written to the episode's log metadata. A
+field's help text, unit and bounds sit beside it (:class:`Param`); the CLI
+flags, the TOML loader, the sweep's axis labels and the README's parameter
+table (:func:`markdown_table`) are all made from them, and
+:meth:`Scenario.__post_init__` validates every field from them. Named
+scenarios are in :mod:`hfpc.presets`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import Field, asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
-from hfpc.control.raibert_craig import RaibertCraigParams
-from hfpc.errors import ConfigError, check_finite, check_nonnegative, check_positive
-from hfpc.plant.model import DEFAULT_MODEL, INTEGRATORS
+from hfpc.errors import ConfigError
+from hfpc.model.files import SCENE
 
-PLANTS = ("mujoco", "ideal")
-_RC = RaibertCraigParams()
-CONTROLLERS = ("paper", "model", "model+nn", "model+bound", "raibert-craig")
+PLANTS: Final = ("mujoco", "ideal")
+CONTROLLERS: Final = ("paper", "model", "model+nn", "model+bound", "raibert-craig")
+INTEGRATORS: Final = ("Euler", "RK4", "implicit", "implicitfast")
+LIGHTEST_TIP_MASS: Final = 11.36
+"""The arm's lightest effective mass along the wall normal [kg], for the contact's stability bound."""
+ARM_REACH: Final = 0.864
+"""l1 + l2 of the project's arm [m], for the workspace check."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """What a scenario field means: help text, unit, and its allowed values.
+
+    lo, hi: inclusive bounds of a number (lo exclusive with ``gt``); choices:
+    the allowed strings.
+    """
+
+    help: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    gt: bool = False
+    choices: tuple[str, ...] | None = None
+
+    def allowed(self) -> str:
+        """The allowed values, as a message fragment."""
+        if self.choices is not None:
+            return "one of " + ", ".join(self.choices)
+        lo = "" if self.lo is None else f"{'>' if self.gt else '>='} {self.lo:g}"
+        hi = "" if self.hi is None else f"<= {self.hi:g}"
+        unit = f" [{self.unit}]" if self.unit else ""
+        bounds = " and ".join(b for b in (lo, hi) if b)
+        return f"a finite number {bounds}{unit}" if bounds else f"a finite number{unit}"
+
+
+def _p(default: Any, help: str, unit: str = "", lo: float | None = None, hi: float | None = None,
+       gt: bool = False, choices: tuple[str, ...] | None = None) -> Any:
+    return field(default=default, metadata={"param": Param(help, unit, lo, hi, gt, choices)})
+
+
+BIG: Final = 1e9
+"""Upper bound of gains and amplitudes: far beyond anything a stable episode uses."""
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """One episode, fully specified. Units in brackets; paper values as defaults.
+    """One episode, fully specified; defaults are the paper's Section 5 values.
 
-    Plant (the physical arm; unknown to the controller):
-      wall_stiffness [N/m], wall_damping [N s/m], wall_x: x1e [m];
-      payload: point mass at the tip [kg]; friction1, friction2: viscous joint
-      friction [N m s/rad]; disturbance: amplitude A of T_d = A [cos wt, sin wt]
-      [N m], disturbance_freq: w [rad/s]; sensor_noise: std of additive force
-      noise [N] (seeded), sensor_bias [N].
-    Controller's belief: nominal_stiffness: the kappa in P and P+ [N/m];
-      mass_scale: nominal link masses and inertias relative to the plant's.
-    Controller: controller (one of CONTROLLERS); lam [1/s]; kd [N m s/rad];
-      gamma_w, gamma_phi; n_centres, centre_range, sigma; seed (RBF centres and
-      sensor noise).
-    Deviations from the paper (0 / False = literal paper): input_norm: divide the
-      RBF input y = [r, F, q, dq] by [1 rad/s, 1 rad/s, |force_mean| N, 1 rad,
-      1 rad, 1 rad/s, 1 rad/s] so every entry is O(1); boundary_layer: eps of the
-      robust term -beta r / (|r| + eps) [rad/s]; phi_leakage: sigma_phi of
-      dphi = Gamma_phi (Q |r| - sigma_phi phi) [1/s-like].
-    Raibert-Craig baseline (controller "raibert-craig", see
-      hfpc.control.raibert_craig): rc_kp_force [-], rc_ki_force [1/s],
-      rc_kv_force [N s/m], rc_integral_limit [N], rc_kp_pos [N/m], rc_kd_pos [N s/m].
-    Reference: force_mean [N], force_amp (relative), force_freq [rad/s];
-      x2_final [m], x2_tau [s].
-    Singularity: singular_sigma [m/rad] (0 = off): below this sigma_min(H) the
-      controller uses a damped least-squares inverse (HfpcParams.singular_sigma).
-    Faults (hfpc.sim.faults; all off by default): dropout_start, dropout_end [s]
-      (the force reading is 0 N in [start, end)); spike_amplitude [N] added to the
-      reading for one step every spike_period [s]; retract_distance [m]: the wall
-      moves away for retract_start <= t < retract_end [s]; tau_limit [N m]: applied
-      torque clipped to +-limit (0 = none); stiffness_step [N/m]: the true wall
-      stiffness from stiffness_step_time [s] on (0 = none).
-    Run: plant (one of PLANTS), duration [s], dt [s], integrator (MuJoCo),
-      x2_start: initial tip height on the wall [m] (at rest, touching with zero
-      force), model: the MJCF path.
+    Each field's unit, bounds and meaning: :data:`PARAMS` (``hfpc params`` prints them).
     """
 
-    name: str = "paper"
-    plant: str = "mujoco"
-    controller: str = "paper"
-    duration: float = 15.0
-    dt: float = 0.001
-    integrator: str = "Euler"
-    seed: int = 0
-    model: str = str(DEFAULT_MODEL)
-    # plant
-    wall_stiffness: float = 1.0e4
-    wall_damping: float = 0.0
-    wall_x: float = 0.61
-    payload: float = 0.0
-    friction1: float = 5.3
-    friction2: float = 2.4
-    disturbance: float = 80.0
-    disturbance_freq: float = 2.0
-    sensor_noise: float = 0.0
-    sensor_bias: float = 0.0
-    # controller's belief
-    nominal_stiffness: float = 1.0e4
-    mass_scale: float = 1.0
-    # controller
-    lam: float = 100.0
-    kd: float = 200.0
-    gamma_w: float = 10.0
-    gamma_phi: float = 5.0
-    n_centres: int = 10
-    centre_range: float = 2.0
-    sigma: float = 0.2
-    # deviations from the paper (defaults: literal paper)
-    input_norm: bool = False
-    boundary_layer: float = 0.0
-    phi_leakage: float = 0.0
-    # Raibert-Craig baseline gains
-    rc_kp_force: float = _RC.kp_force
-    rc_ki_force: float = _RC.ki_force
-    rc_kv_force: float = _RC.kv_force
-    rc_integral_limit: float = _RC.integral_limit
-    rc_kp_pos: float = _RC.kp_pos
-    rc_kd_pos: float = _RC.kd_pos
+    name: str = _p("paper", "name of the scenario (the preset it came from)")
+    plant: str = _p("mujoco", "plant: the MuJoCo model or the paper's analytic arm", choices=PLANTS)
+    controller: str = _p("paper", "controller: the paper's law, its ablations or the baseline",
+                         choices=CONTROLLERS)
+    duration: float = _p(15.0, "episode length", "s", 0.0, 3600.0, gt=True)
+    dt: float = _p(0.001, "physics step", "s", 0.0, 0.01, gt=True)
+    integrator: str = _p("Euler", "MuJoCo integrator", choices=INTEGRATORS)
+    seed: int = _p(0, "seed of the RBF centres and the sensor noise", "", 0, 2**32 - 1)
+    model: str = _p(str(SCENE), "MJCF scene file (its first <include> is the arm Pinocchio reads)")
+    # plant (the physical arm; unknown to the controller)
+    wall_stiffness: float = _p(1.0e4, "true wall stiffness kappa (paper 1e4)", "N/m", 0.0, 1e7, gt=True)
+    wall_damping: float = _p(0.0, "true wall damping (paper 0)", "N s/m", 0.0, 1e5)
+    wall_x: float = _p(0.61, "x1e, where the tip touches the wall (paper 0.61)", "m", -1.0, 1.0)
+    payload: float = _p(0.0, "point mass at the tip, plant only", "kg", 0.0, 1000.0)
+    friction1: float = _p(5.3, "viscous friction of joint 1 (paper 5.3)", "N m s/rad", 0.0, 1e4)
+    friction2: float = _p(2.4, "viscous friction of joint 2 (paper 2.4)", "N m s/rad", 0.0, 1e4)
+    disturbance: float = _p(80.0, "amplitude A of T_d = A [cos wt, sin wt] (paper 80)", "N m", 0.0, 1e5)
+    disturbance_freq: float = _p(2.0, "w of T_d (paper 2)", "rad/s", 0.0, 1e4)
+    sensor_noise: float = _p(0.0, "std of additive force-sensor noise (seeded)", "N", 0.0, 1e4)
+    sensor_bias: float = _p(0.0, "force-sensor bias", "N", -1e4, 1e4)
+    # the controller's belief
+    nominal_stiffness: float = _p(1.0e4, "the controller's kappa in P, P+ (paper 1e4)", "N/m", 0.0, 1e7,
+                                  gt=True)
+    mass_scale: float = _p(1.0, "controller's link masses and inertias / true ones (1 = exact)", "",
+                           0.0, 100.0, gt=True)
+    # the paper's controller
+    lam: float = _p(100.0, "lambda (paper 100)", "1/s", 0.0, 1e5, gt=True)
+    kd: float = _p(200.0, "K_d = kd I (paper 200)", "N m s/rad", 0.0, 1e6)
+    gamma_w: float = _p(10.0, "Gamma_W = gamma_w I (paper 10)", "", 0.0, BIG, gt=True)
+    gamma_phi: float = _p(5.0, "Gamma_phi = gamma_phi I (paper 5)", "", 0.0, BIG, gt=True)
+    n_centres: int = _p(10, "RBF centres N (paper 10)", "", 1, 10_000)
+    centre_range: float = _p(2.0, "centres uniform in [-c, c]^7 (paper 2)", "", 0.0, 1e6, gt=True)
+    sigma: float = _p(0.2, "RBF width sigma in exp(-|y - c|^2 / sigma) (paper 0.2)", "", 0.0, 1e12, gt=True)
+    # deviations from the paper (defaults: the literal paper)
+    input_norm: bool = _p(False, "deviation: scale the RBF input y by [1 rad/s, 1 rad/s, F_mean N, "
+                          "1 rad, 1 rad, 1 rad/s, 1 rad/s] (paper false)")
+    boundary_layer: float = _p(0.0, "deviation: robust term -beta r/(|r| + eps), eps (paper 0)", "rad/s",
+                               0.0, 1e3)
+    phi_leakage: float = _p(0.0, "deviation: dphi = Gamma_phi (Q|r| - leak phi), leak (paper 0)", "1/s",
+                            0.0, 1e3)
+    # Raibert-Craig baseline
+    rc_kp_force: float = _p(3.0, "raibert-craig: proportional force gain", "N/N", 0.0, 1e4)
+    rc_ki_force: float = _p(300.0, "raibert-craig: integral force gain", "1/s", 0.0, 1e6)
+    rc_kv_force: float = _p(3000.0, "raibert-craig: damping along the wall normal", "N s/m", 0.0, 1e7)
+    rc_integral_limit: float = _p(400.0, "raibert-craig: anti-windup bound on ki * integral", "N", 0.0, 1e6)
+    rc_kp_pos: float = _p(1.0e5, "raibert-craig: x2 position gain", "N/m", 0.0, 1e8, gt=True)
+    rc_kd_pos: float = _p(2500.0, "raibert-craig: x2 velocity gain", "N s/m", 0.0, 1e7)
     # reference
-    force_mean: float = 20.0
-    force_amp: float = 0.5
-    force_freq: float = 1.0
-    x2_final: float = 0.5
-    x2_tau: float = 1.0
-    # initial state
-    x2_start: float = 0.0
-    # near-singular H: damped least-squares inverse below this sigma_min [m/rad] (0 = off)
-    singular_sigma: float = 0.02
+    force_mean: float = _p(20.0, "F_s mean (paper 20)", "N", -1e4, 1e4)
+    force_amp: float = _p(0.5, "F_s = mean (1 - amp sin(freq t)) (paper 0.5)", "", 0.0, 100.0)
+    force_freq: float = _p(1.0, "F_s frequency (paper 1)", "rad/s", 0.0, 1e4)
+    x2_final: float = _p(0.5, "x2s = final (1 - exp(-t / tau)) (paper 0.5)", "m", -1.0, 1.0)
+    x2_tau: float = _p(1.0, "x2s time constant (paper 1)", "s", 0.0, 1e4, gt=True)
+    x2_start: float = _p(0.0, "initial tip height on the wall, at rest, touching with zero force", "m",
+                         -1.0, 1.0)
+    singular_sigma: float = _p(0.02, "below this sigma_min(H) use the damped least-squares inverse "
+                               "(0 = off)", "m/rad", 0.0, 1.0)
     # injected faults (hfpc.sim.faults; all off by default)
-    dropout_start: float = 0.0
-    dropout_end: float = 0.0
-    spike_amplitude: float = 0.0
-    spike_period: float = 0.0
-    retract_distance: float = 0.0
-    retract_start: float = 0.0
-    retract_end: float = 0.0
-    tau_limit: float = 0.0
-    stiffness_step: float = 0.0
-    stiffness_step_time: float = 0.0
+    dropout_start: float = _p(0.0, "fault: the force sensor reads 0 N from this time", "s", 0.0, 1e6)
+    dropout_end: float = _p(0.0, "fault: ... until this time (window [start, end); end = start: off)", "s",
+                            0.0, 1e6)
+    spike_amplitude: float = _p(0.0, "fault: force spike added to the reading for one step (0 = off)", "N",
+                                -1e6, 1e6)
+    spike_period: float = _p(0.0, "fault: a spike every this many seconds, first at t = period", "s",
+                             0.0, 1e6)
+    retract_distance: float = _p(0.0, "fault: the wall moves away from the arm by this much (0 = off)", "m",
+                                 0.0, 10.0)
+    retract_start: float = _p(0.0, "fault: wall retraction starts", "s", 0.0, 1e6)
+    retract_end: float = _p(0.0, "fault: wall retraction ends, the wall returns", "s", 0.0, 1e6)
+    tau_limit: float = _p(0.0, "fault: clip each applied joint torque to +-limit (0 = unlimited)", "N m",
+                          0.0, 1e8)
+    stiffness_step: float = _p(0.0, "fault: true wall stiffness after the step (0 = no step)", "N/m",
+                               0.0, 1e7)
+    stiffness_step_time: float = _p(0.0, "fault: time of the wall stiffness step", "s", 0.0, 1e6)
 
     def __post_init__(self) -> None:
-        _choice("plant", self.plant, PLANTS)
-        _choice("controller", self.controller, CONTROLLERS)
-        _choice("integrator", self.integrator, tuple(INTEGRATORS))
         for f in fields(self):
-            v = getattr(self, f.name)
-            if f.type == "float":
-                object.__setattr__(self, f.name, check_finite(f.name, v))
-            elif f.type == "int" and (isinstance(v, bool) or not isinstance(v, int)):
-                raise ConfigError(f"{f.name} must be an integer, got {v!r}")
-            elif f.type == "bool" and not isinstance(v, bool):
-                raise ConfigError(f"{f.name} must be true or false, got {v!r}")
-        for name in (
-            "duration",
-            "dt",
-            "wall_stiffness",
-            "nominal_stiffness",
-            "mass_scale",
-            "lam",
-            "gamma_w",
-            "gamma_phi",
-            "centre_range",
-            "sigma",
-            "x2_tau",
-            "rc_kp_pos",
-        ):
-            check_positive(name, getattr(self, name))
-        for name in (
-            "wall_damping",
-            "payload",
-            "friction1",
-            "friction2",
-            "disturbance",
-            "sensor_noise",
-            "kd",
-            "force_amp",
-            "force_freq",
-            "disturbance_freq",
-            "boundary_layer",
-            "phi_leakage",
-            "rc_kp_force",
-            "rc_ki_force",
-            "rc_kv_force",
-            "rc_integral_limit",
-            "rc_kd_pos",
-        ):
-            check_nonnegative(name, getattr(self, name))
-        if self.n_centres < 1:
-            raise ConfigError(f"n_centres must be an integer >= 1, got {self.n_centres!r}")
-        if self.seed < 0:
-            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
-        if self.dt > MAX_DT:
-            raise ConfigError(f"dt must be in (0, {MAX_DT}] s for a stable contact, got {self.dt!r}")
+            object.__setattr__(self, f.name, check_value(f, getattr(self, f.name)))
         if self.duration < self.dt:
             raise ConfigError(f"duration must be >= dt = {self.dt} s, got {self.duration!r}")
-        # the stiffest wall a step can integrate: omega dt <= 0.5 with the arm's lightest
-        # effective mass along the normal (about 11 kg at the tip)
-        omega = math.sqrt(self.wall_stiffness / 11.36)
-        if omega * self.dt > 0.5:
+        for name, k in (("wall_stiffness", self.wall_stiffness), ("stiffness_step", self.stiffness_step)):
+            # the stiffest wall a step can integrate: omega dt <= 0.5 with the lightest tip mass
+            if k > 0.0 and math.sqrt(k / LIGHTEST_TIP_MASS) * self.dt > 0.5:
+                limit = 0.25 * LIGHTEST_TIP_MASS / self.dt**2
+                raise ConfigError(
+                    f"{name} must be <= {limit:.4g} N/m at dt = {self.dt:g} s (omega dt <= 0.5), got {k!r}"
+                )
+        for a, b in (("dropout_start", "dropout_end"), ("retract_start", "retract_end")):
+            if getattr(self, b) < getattr(self, a):
+                raise ConfigError(
+                    f"{b} must be >= {a} = {getattr(self, a):g} s (window [start, end)), "
+                    f"got {getattr(self, b)!r}"
+                )
+        if self.spike_amplitude != 0.0 and self.spike_period < self.dt:
             raise ConfigError(
-                f"dt must be <= {0.5 / omega:.3g} s for wall_stiffness {self.wall_stiffness:g} N/m "
-                f"(omega dt <= 0.5), got {self.dt!r}"
+                f"spike_period must be >= dt = {self.dt:g} s when spike_amplitude is set, "
+                f"got {self.spike_period!r}"
             )
         if not Path(self.model).is_file():
             raise ConfigError(f"model must be an existing MJCF file, got {self.model!r}")
-        self._check_reachable()
-        self._check_faults()
-
-    def _check_faults(self) -> None:
-        """The fault fields (hfpc.sim.faults.FaultParams) and the singularity threshold."""
-        from hfpc.sim.faults import FAULT_FIELDS, FaultParams
-
-        check_nonnegative("singular_sigma", self.singular_sigma)
-        FaultParams(**{k: getattr(self, k) for k in FAULT_FIELDS})
-        if self.stiffness_step > 0.0:
-            omega = math.sqrt(self.stiffness_step / 11.36)
-            if omega * self.dt > 0.5:
-                raise ConfigError(
-                    f"stiffness_step must be <= {0.25 * 11.36 / self.dt**2:.4g} N/m at dt = {self.dt:g} s "
-                    f"(omega dt <= 0.5), got {self.stiffness_step!r}"
-                )
-
-    def _check_reachable(self) -> None:
-        """x2s runs monotonically from 0 to x2_final along the wall: both ends and the
-        start must be inside the two-link workspace (the paper arm: |x| <= 0.864 m)."""
-        from hfpc.dynamics import two_link_ik
-
         for label, x2 in (("x2_start", self.x2_start), ("x2_final", self.x2_final), ("x2s(0)", 0.0)):
-            try:
-                two_link_ik((self.wall_x, x2), ARM_LENGTHS)
-            except ConfigError:
-                reach = ARM_LENGTHS[0] + ARM_LENGTHS[1]
+            if math.hypot(self.wall_x, x2) > ARM_REACH:
                 raise ConfigError(
                     f"{label} must keep the tip (wall_x = {self.wall_x:g} m, x2) within the reachable "
-                    f"workspace |x| <= {reach:g} m, got x2 = {x2:g} m"
-                ) from None
+                    f"workspace |x| <= {ARM_REACH:g} m, got x2 = {x2:g} m"
+                )
 
     @property
     def n_steps(self) -> int:
         """Physics steps in the episode."""
         return int(round(self.duration / self.dt))
 
+    @property
+    def faults_on(self) -> bool:
+        """Whether any injected fault is switched on."""
+        return (
+            self.dropout_end > self.dropout_start
+            or self.spike_amplitude != 0.0
+            or (self.retract_distance > 0.0 and self.retract_end > self.retract_start)
+            or self.tau_limit > 0.0
+            or self.stiffness_step > 0.0
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Every parameter, by name (what a log's metadata records)."""
         return asdict(self)
 
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
-        """A copy with ``overrides`` (field name -> value); unknown names are refused."""
-        known = {f.name: f for f in fields(self)}
+        """A copy with ``overrides`` (field name -> value, text or typed); unknown names refused."""
         for key in overrides:
-            if key not in known:
-                raise ConfigError(f"unknown scenario parameter {key!r}; allowed: {', '.join(sorted(known))}")
-        coerced = {k: coerce(known[k].type, k, v) for k, v in overrides.items()}
-        return replace(self, **coerced)
+            if key not in PARAMS:
+                raise ConfigError(f"unknown scenario parameter {key!r}; allowed: {', '.join(sorted(PARAMS))}")
+        return replace(self, **{k: coerce(FIELDS[k], v) for k, v in overrides.items()})
 
 
-ARM_LENGTHS = (0.432, 0.432)
-"""Link lengths of the project's arm [m], for the workspace check."""
+FIELDS: Final[dict[str, Field[Any]]] = {f.name: f for f in fields(Scenario)}
+PARAMS: Final[dict[str, Param]] = {name: f.metadata["param"] for name, f in FIELDS.items()}
+"""Every scenario field's :class:`Param`, by name, in declaration order."""
 
-MAX_DT = 0.01
-"""Largest physics step accepted [s]."""
-
-
-def _choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
+_TRUE = ("true", "1", "yes", "on")
+_FALSE = ("false", "0", "no", "off")
 
 
-def coerce(kind: object, name: str, value: Any) -> Any:
-    """Convert a CLI string or TOML value to a field's type, with a one-line error."""
+def coerce(f: Field[Any], value: Any) -> Any:
+    """A CLI string or TOML value as the field's type, with a one-line error naming the field."""
+    name, kind = f.name, f.type
     if kind == "float":
         if isinstance(value, bool):
-            raise ConfigError(f"{name} must be a finite number, got {value!r}")
+            raise ConfigError(f"{name} must be {PARAMS[name].allowed()}, got {value!r}")
         try:
             return float(value)
         except (TypeError, ValueError):
-            raise ConfigError(f"{name} must be a finite number, got {value!r}") from None
+            raise ConfigError(f"{name} must be {PARAMS[name].allowed()}, got {value!r}") from None
     if kind == "int":
         if isinstance(value, bool):
             raise ConfigError(f"{name} must be an integer, got {value!r}")
@@ -284,50 +247,59 @@ def coerce(kind: object, name: str, value: Any) -> Any:
     return value
 
 
-_TRUE = ("true", "1", "yes", "on")
-_FALSE = ("false", "0", "no", "off")
+def check_value(f: Field[Any], value: Any) -> Any:
+    """``value`` checked against the field's type and :class:`Param` (ConfigError naming it)."""
+    p: Param = f.metadata["param"]
+    name = f.name
+    if f.type == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{name} must be {p.allowed()}, got {value!r}")
+        v = float(value)
+        if (p.lo is not None and (v <= p.lo if p.gt else v < p.lo)) or (p.hi is not None and v > p.hi):
+            raise ConfigError(f"{name} must be {p.allowed()}, got {value!r}")
+        return v
+    if f.type == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name} must be an integer, got {value!r}")
+        if (p.lo is not None and value < p.lo) or (p.hi is not None and value > p.hi):
+            raise ConfigError(f"{name} must be an integer in [{p.lo:g}, {p.hi:g}], got {value!r}")
+        return value
+    if f.type == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name} must be true or false, got {value!r}")
+        return value
+    if not isinstance(value, str):
+        raise ConfigError(f"{name} must be a string, got {value!r}")
+    if p.choices is not None and value not in p.choices:
+        raise ConfigError(f"{name} must be {p.allowed()}, got {value!r}")
+    return value
 
 
-IMPROVED: dict[str, Any] = {
-    "gamma_phi": 50.0,
-    "lam": 200.0,
-    "boundary_layer": 0.1,
-    "phi_leakage": 0.001,
-}
-"""The ``improved`` preset's deviations from ``paper`` (each measured on its own, see README)."""
-
-PRESETS: dict[str, Scenario] = {
-    "paper": Scenario(),
-    "improved": Scenario(name="improved", **IMPROVED),
-}
-"""Named scenarios. ``paper``: Section 5 literally (15 s, kappa = 1e4 N/m,
-lambda = 100, K_d = 200 I, Gamma_W = 10 I, Gamma_phi = 5 I, N = 10, sigma = 0.2,
-T_d amplitude 80 N m, friction 5.3 / 2.4 N m s/rad), starting at rest with
-the tip touching the wall at x2 = 0 with zero force (the paper does not give
-an initial state)."""
+def label(name: str) -> str:
+    """``wall_stiffness [N/m]``: a field's name and unit, for axes and tables."""
+    unit = PARAMS[name].unit
+    return f"{name} [{unit or '-'}]"
 
 
-def preset(name: str) -> Scenario:
-    """The named preset, or a ConfigError listing the names."""
-    if name not in PRESETS:
-        raise ConfigError(f"preset must be one of {', '.join(sorted(PRESETS))}, got {name!r}")
-    return PRESETS[name]
-
-
-def load_toml(path: Path, base: Scenario | None = None) -> Scenario:
-    """A scenario from a TOML file of ``key = value`` lines; ``preset = "name"`` picks the base."""
-    import tomllib
-
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"scenario file not found: {path}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"scenario file {path} is not valid TOML: {exc}") from None
-    base_name = data.pop("preset", None)
-    scenario = preset(str(base_name)) if base_name is not None else (base or Scenario())
-    for key, value in data.items():
-        if isinstance(value, dict):
-            raise ConfigError(f"scenario file {path}: tables are not allowed, got [{key}]")
-    return scenario.with_overrides(data)
+def markdown_table() -> str:
+    """Every parameter as a Markdown table: name, default, unit, allowed values, meaning."""
+    defaults = Scenario()
+    lines = ["| parameter | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
+    for name, p in PARAMS.items():
+        if name in ("name", "model"):
+            continue
+        f = FIELDS[name]
+        default = getattr(defaults, name)
+        if f.type == "float":
+            allowed = (f"{'(' if p.gt else '['}{p.lo:g}, {p.hi:g}]" if p.lo is not None and p.hi is not None
+                       else p.allowed())
+        elif f.type == "int":
+            allowed = f"integer in [{p.lo:g}, {p.hi:g}]"
+        elif f.type == "bool":
+            allowed = "true, false"
+        else:
+            allowed = ", ".join(p.choices or ())
+        shown = str(default).lower() if isinstance(default, bool) else f"{default:g}" if isinstance(
+            default, float) else str(default)
+        lines.append(f"| `{name}` | {shown} | {p.unit or '-'} | {allowed} | {p.help} |")
+    return "\n".join(lines) + "\n"

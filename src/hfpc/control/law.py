@@ -1,273 +1,269 @@
-"""The hybrid force/position control law (19)-(32) with RBF and adaptive bound.
+"""The paper's control law (19)-(32): model term, RBF network and adaptive bound, in plain floats.
 
 Sign conventions: the plant is ``M ddq + C dq + F_e + G + T_d = tau - tau_e``
-(1), ``tau_e = H^T Fbar`` being the joint torque of the contact force
-(F > 0 pushes into the wall). No simulator is imported here: the controller
-sees the plant only through :class:`hfpc.dynamics.Dynamics`.
+(1), ``tau_e = H^T [F, 0]^T`` the joint torque of the contact force (F > 0
+pushes into the wall). The case is the paper's: n = m = 2, s = 1, ``P =
+[kappa, 0]`` with the controller's NOMINAL kappa, so ``P+ = [1/kappa, 0]^T``
+and ``P- = diag(0, 1)``; H is square, ``H+ = H^-1`` and ``H- = 0``, except
+below ``singular_sigma`` where H+ is the damped least-squares inverse
+(:mod:`hfpc.control.singular`).
 
-dF estimate, ``dforce = "model"``: the paper does not say how dF in (19) and
-in dv_f is obtained. We use the model value ``dF = P dx = P H dq`` with the
-controller's NOMINAL stiffness in P. Then r of (19) equals ``dq - dq_r``, and
-``ddq_r`` is the exact time derivative of ``dq_r`` whenever the force obeys
-``F = P (x - x_c)`` with that P; ``h_hat = M^ ddq_r + C^ dq_r + G^`` is then
-the paper's h^ (its Z term is what d(H+), d(H-) contribute to ddq_r).
+dF: the paper does not say how dF in (19) and in dv_f is obtained; the law
+uses the model value ``dF = P dx = P H dq``. Then r of (19) equals
+``dq - dq_r``, ``ddq_r`` is the exact time derivative of ``dq_r`` whenever the
+force obeys ``F = P (x - x_c)``, and ``h_hat = M^ ddq_r + C^ dq_r + G^`` is
+the paper's h^ (its Z term is what d(H+) contributes to ddq_r).
+
+:func:`command` and :func:`adapt` are pure functions of floats and arrays,
+with the adaptive state (:class:`LawState`) passed in and out;
+:class:`PaperController` holds that state for the simulation loop.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, fields
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from hfpc.control.bound import K_BOUND, AdaptiveBound
-from hfpc.control.params import DFORCE_MODES, HfpcParams
-from hfpc.control.projections import (
-    check_full_row_rank,
-    force_projections,
-    jacobian_projections,
-    sigma_min_from_gram,
-    singular_damping,
-)
-from hfpc.control.rbf import RbfNetwork
-from hfpc.control.references import Reference, check_reference_sizes
-from hfpc.dynamics import Array, Dynamics
-from hfpc.errors import ConfigError, check_finite, check_positive
+from hfpc.control.command import Array, Command
+from hfpc.control.rbf import RbfLayer, random_centres, rbf_layer
+from hfpc.control.reference import PaperReference
+from hfpc.control.singular import damped_errors
+from hfpc.model.arm import TwoLinkArm
+from hfpc.scenario import Scenario
 
-__all__ = [
-    "DFORCE_MODES",
-    "Command",
-    "Diagnostics",
-    "HfpcParams",
-    "HybridForcePositionController",
-    "Observation",
-]
+SWITCHES = {
+    "paper": (True, True, True),
+    "model": (True, False, False),
+    "model+nn": (True, True, False),
+    "model+bound": (True, False, True),
+}
+"""The ablations: (use_model, use_network, use_bound). tau_e = H^T [F, 0] stays in all."""
 
 
-def _ro(a: ArrayLike, copy: bool = False) -> Array:
-    out = np.array(a, dtype=float, copy=True) if copy else np.asarray(a, dtype=float)
-    out.setflags(write=False)
-    return out
+_new = tuple.__new__  # a NamedTuple without its generated (Python-level) __new__
 
 
-@dataclass(frozen=True, eq=False)
-class Observation:
-    """What the controller measures at time t [s]: q [rad], dq [rad/s] (n,),
-    force (s,) contact force [N], positive pushing into the wall. Copied and
-    stored read-only (so simulator buffers can be passed in directly)."""
+class Gains(NamedTuple):
+    """The law's constants: lam [1/s]; switches; eps: boundary layer [rad/s]; g_phi:
+    Gamma_phi; leak: phi leakage [1/s]; gamma_w: Gamma_W; kappa: nominal stiffness
+    [N/m] and pp its P+ = 1/kappa [m/N]; singular_sigma [m/rad]; kd [N m s/rad]."""
 
-    t: float
-    q: Array
-    dq: Array
-    force: Array
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "t", check_finite("t", self.t, "s"))
-        for name in ("q", "dq", "force"):
-            a = _ro(getattr(self, name), copy=True)
-            if a.ndim != 1 or not np.all(np.isfinite(a)):
-                raise ConfigError(f"{name} must be a 1-D finite array, got {a.tolist()}")
-            object.__setattr__(self, name, a)
-        if self.q.shape != self.dq.shape:
-            raise ConfigError(f"dq must have shape {self.q.shape} like q, got {self.dq.shape}")
+    lam: float
+    use_model: bool
+    use_network: bool
+    use_bound: bool
+    eps: float
+    g_phi: float
+    leak: float
+    gamma_w: float
+    kappa: float
+    pp: float
+    singular_sigma: float
+    kd: float
 
 
-@dataclass(frozen=True, eq=False)
-class Diagnostics:
-    """Internals of one command (arrays read-only).
+@dataclass(slots=True)
+class LawState:
+    """The adaptive state: W^ (N, 2) RBF weights, w_sq = |W^|^2, phi^ (4,) bound parameters.
+    :func:`adapt` moves it in place, so a step builds no new state object."""
 
-    r, dq_r [rad/s], ddq_r [rad/s^2] (n,); h_hat, nn_out, robust, tau_e
-    [N m] (n,): the applied terms (zero when switched off); beta_hat [N m];
-    zeta_max: largest RBF activation; w_norm: Frobenius |W^|; lyapunov:
-    candidate (33) evaluated with W* = 0 and phi* = 0, i.e.
-    ``r^T M^ r / 2 + |W^|^2 / (2 gamma_w) + |phi^|^2 / (2 gamma_phi)``; those
-    are the true values only for the exact-model, disturbance-free plant, so
-    this is that case's Lyapunov function [J]. force_error F~ (s,) [N],
-    x_error x~ (m,) [m], x (m,) [m], dforce (s,) estimated dF [N/s],
-    sigma_min: smallest singular value of H [m/rad]; singular: sigma_min <
-    singular_sigma, so H+ was the damped least-squares inverse with damping
-    ``damping`` [m/rad] (see :func:`hfpc.control.projections.singular_damping`).
-    """
-
-    r: Array
-    dq_r: Array
-    ddq_r: Array
-    h_hat: Array
-    nn_out: Array
-    robust: Array
-    tau_e: Array
-    beta_hat: float
-    zeta_max: float
-    w_norm: float
-    lyapunov: float
-    force_error: Array
-    x_error: Array
-    x: Array
-    dforce: Array
-    sigma_min: float
-    singular: bool = False
-    damping: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in _DIAG_ARRAYS:
-            object.__setattr__(self, name, _ro(getattr(self, name)))
+    W: Array
+    w_sq: float
+    phi: tuple[float, float, float, float]
 
 
-_DIAG_ARRAYS = tuple(f.name for f in fields(Diagnostics) if f.type == "Array")
+class Law(NamedTuple):
+    """Everything fixed over an episode: gains, RBF layer, nominal arm, reference."""
+
+    gains: Gains
+    rbf: RbfLayer
+    arm: TwoLinkArm
+    reference: PaperReference
 
 
-@dataclass(frozen=True, eq=False)
-class Command:
-    """Joint torque tau (n,) [N m], diagnostics, and the adaptive-state rates
-    dW (N, n) and dphi (4,) that :meth:`HybridForcePositionController.advance`
-    integrates."""
-
-    tau: Array
-    diagnostics: Diagnostics
-    dW: Array
-    dphi: Array
-
-    def __post_init__(self) -> None:
-        for name in ("tau", "dW", "dphi"):
-            object.__setattr__(self, name, _ro(getattr(self, name)))
+def rbf_input_scale(s: Scenario) -> tuple[float, ...] | None:
+    """Divisors of y = [r, F, q, dq] with ``input_norm``: 1 rad/s, |F_mean| N, 1 rad, 1 rad/s."""
+    if not s.input_norm:
+        return None
+    return (1.0, 1.0, max(abs(s.force_mean), 1.0), 1.0, 1.0, 1.0, 1.0)
 
 
-class HybridForcePositionController:
-    """Control law (29) with updates (31)-(32) for any Dynamics and Reference.
+def make_law(s: Scenario, arm: TwoLinkArm) -> Law:
+    """The law of scenario ``s`` (its controller must be one of SWITCHES) on the nominal ``arm``."""
+    use_model, use_network, use_bound = SWITCHES[s.controller]
+    kappa = s.nominal_stiffness
+    # P+ = P^T (P P^T)^-1 evaluated as a 1 x 1 solve would: kappa / (kappa kappa)
+    pp = float(np.linalg.solve(np.array([[kappa * kappa]]), np.array([[kappa]]))[0, 0])
+    gains = Gains(s.lam, use_model, use_network, use_bound, s.boundary_layer, s.gamma_phi, s.phi_leakage,
+                  s.gamma_w, kappa, pp, s.singular_sigma, s.kd)  # fmt: skip
+    layer = rbf_layer(random_centres(s.n_centres, s.centre_range, s.seed), s.sigma, rbf_input_scale(s))
+    return Law(gains, layer, arm, PaperReference.of(s))
 
-    P: (s, m) force-selection/stiffness matrix with full row rank; default
-    ``[[stiffness, 0, ..., 0]]`` (s = 1, force along x1). :meth:`command` is
-    pure; :meth:`advance` is the only method that moves the adaptive state.
-    """
 
-    def __init__(
-        self,
-        params: HfpcParams,
-        dynamics: Dynamics,
-        reference: Callable[[float], Reference],
-        P: ArrayLike | None = None,
-    ) -> None:
-        n, m = int(dynamics.n), int(dynamics.m)
-        if not 1 <= m <= n:
-            raise ConfigError(f"dynamics must have 1 <= m <= n, got m={m}, n={n}")
-        if P is None:
-            P = np.zeros((1, m))
-            P[0, 0] = params.stiffness
-        self.params = params
-        self.dynamics = dynamics
-        self.reference = reference
-        self.P = check_full_row_rank("P", P, cols=m)
-        s = self.P.shape[0]
-        self.n, self.m, self.s = n, m, s
-        self.P_pinv, self.P_null = force_projections(self.P)
-        self.P_unit = _ro(self.P / np.linalg.norm(self.P, axis=1, keepdims=True))
-        kd = params.kd
-        if isinstance(kd, np.ndarray) and kd.shape != (n, n):
-            raise ConfigError(f"kd must be a number or a ({n}, {n}) matrix, got shape {kd.shape}")
-        self.Kd = _ro(kd if isinstance(kd, np.ndarray) else kd * np.eye(n))
-        scale = params.input_scale
-        if scale is not None and scale.shape != (3 * n + s,):
-            raise ConfigError(
-                f"input_scale must be None or {3 * n + s} numbers (3n+s), got {scale.size}"
-            )
-        self.network = RbfNetwork.random(
-            params.n_centres, 3 * n + s, params.centre_range, params.sigma,
-            np.random.default_rng(params.seed), scale,
-        )
-        self.bound = AdaptiveBound(params.gamma_phi, params.boundary_layer, params.phi_leakage)
-        check_reference_sizes(reference, m, s, n)
-        self._W = np.zeros((params.n_centres, n))
-        self._phi = np.array(params.phi0, dtype=float)
+def initial_state(law: Law) -> LawState:
+    """W^ = 0, phi^ = 0."""
+    return LawState(np.zeros((law.rbf.exponent_rows.shape[0], 2)), 0.0, (0.0, 0.0, 0.0, 0.0))
+
+
+def reset_state(law: Law, state: LawState) -> None:
+    """Back to W^ = 0, phi^ = 0, in place."""
+    state.W[:] = 0.0
+    state.w_sq = 0.0
+    state.phi = (0.0, 0.0, 0.0, 0.0)
+
+
+def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: float, dq2: float,
+            F: float) -> Command:
+    """Torque (29) at time t [s], q [rad], dq [rad/s], measured force F [N]; no state change."""
+    (lam, use_model, use_network, use_bound, eps, g_phi, leak, gamma_w,
+     kappa, pp, singular_sigma, kd) = law.gains  # fmt: skip
+    x1s, x2s, dx2s, ddx2s, Fs, dFs, ddFs = law.reference(t)
+    (m11, m12, m22, hc, g1, g2, x1, x2,
+     h11, h12, h21, h22, dh11, dh12, dh21, dh22) = law.arm.eval(q1, q2, dq1, dq2)  # fmt: skip
+    dx1 = h11 * dq1 + h12 * dq2
+    dx2 = h21 * dq1 + h22 * dq2
+    det = h11 * h22 - h12 * h21
+    # sigma_min(H) = |det H| / sigma_max(H), sigma_max^2 the larger eigenvalue of H H^T
+    a_, b_, c_ = h11 * h11 + h12 * h12, h11 * h21 + h12 * h22, h21 * h21 + h22 * h22
+    big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
+    smin = abs(det) / math.sqrt(big) if big > 0.0 else 0.0
+    # (21) errors; (20) v_f = dF_s - lam F~, v_x = dx_s - lam x~ (P- keeps only x2)
+    f_err = F - Fs
+    xe1, xe2 = x1 - x1s, x2 - x2s
+    v_f = dFs - lam * f_err
+    v_x2 = dx2s - lam * xe2
+    u1, u2 = pp * v_f, v_x2  # u = P+ v_f + P- v_x
+    dF = kappa * dx1  # the model's dF = P dx
+    e1, e2 = pp * (dF - v_f), dx2 - v_x2  # P+ (dF - v_f) + P- (dx - v_x)
+    du1 = pp * (ddFs - lam * (dF - dFs))  # du = P+ dv_f + P- dv_x
+    du2 = ddx2s - lam * (dx2 - dx2s)
+    singular = smin < singular_sigma
+    if singular:
+        H = ((h11, h12), (h21, h22))
+        dH = ((dh11, dh12), (dh21, dh22))
+        dqr1, dqr2, r1, r2, ddqr1, ddqr2, mu = damped_errors(
+            H, dH, smin, singular_sigma, (u1, u2), (e1, e2), (du1, du2), (dq1, dq2))
+    else:
+        mu = 0.0
+        if det == 0.0:
+            raise np.linalg.LinAlgError(f"Singular matrix: H is singular at q = ({q1!r}, {q2!r})")
+        i11, i12, i21, i22 = h22 / det, -h12 / det, -h21 / det, h11 / det  # H+ = H^-1
+        dqr1 = i11 * u1 + i12 * u2  # dq_r = H+ u (H- = 0)
+        dqr2 = i21 * u1 + i22 * u2
+        r1 = i11 * e1 + i12 * e2  # (19)
+        r2 = i21 * e1 + i22 * e2
+        # ddq_r = d(H+) u + H+ du = H^-1 (du - dH dq_r)
+        w1 = du1 - (dh11 * dqr1 + dh12 * dqr2)
+        w2 = du2 - (dh21 * dqr1 + dh22 * dqr2)
+        ddqr1 = i11 * w1 + i12 * w2
+        ddqr2 = i21 * w1 + i22 * w2
+    # (23) h^ = M^ ddq_r + C^ dq_r + G^, C^ = hc [[dq2, dq1 + dq2], [-dq1, 0]]
+    if use_model:
+        hh1 = m11 * ddqr1 + m12 * ddqr2 + (hc * dq2 * dqr1 + hc * (dq1 + dq2) * dqr2) + g1
+        hh2 = m12 * ddqr1 + m22 * ddqr2 + (-hc * dq1 * dqr1) + g2
+    else:
+        hh1 = hh2 = 0.0
+    # (24)-(25) RBF on y = [r, F, q, dq]. |y - c_i| >= |y| - max|c|: past the underflow
+    # threshold every zeta_i is exactly 0 (the literal paper, F ~ 20 N in y against centres
+    # in [-2, 2]^7, on most steps) and the distances are not computed. Otherwise all N
+    # exponents come from one product, |y - c_i|^2 = |y|^2 - 2 c_i.y + |c_i|^2.
+    rows, c_max, underflow_gap_sq, scale, _c = law.rbf
+    if scale is None:
+        y0, y1, y2, y3, y4, y5, y6 = r1, r2, F, q1, q2, dq1, dq2
+    else:
+        s0, s1, s2, s3, s4, s5, s6 = scale
+        y0, y1, y2, y3, y4, y5, y6 = r1 / s0, r2 / s1, F / s2, q1 / s3, q2 / s4, dq1 / s5, dq2 / s6
+    yy = y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3 + y4 * y4 + y5 * y5 + y6 * y6
+    gap = math.sqrt(yy) - c_max
+    zeta: Array | None
+    if gap > 0.0 and gap * gap > underflow_gap_sq:
+        zeta = None
+        zeta_max = 0.0
+    else:
+        zeta = np.exp(rows @ np.array((y0, y1, y2, y3, y4, y5, y6, 1.0, yy)))
+        # max over a list is exact like zeta.max(); zeta is all NaN or NaN-free (a NaN
+        # can only come from y), so NaN propagates the same way
+        zeta_max = max(zeta.tolist())
+    W, w_sq, (f0, f1, f2, f3) = state.W, state.w_sq, state.phi
+    if zeta is None or zeta_max == 0.0:  # all exactly 0: W^T zeta = 0, dW = 0
+        zeta = None
+        nn1 = nn2 = 0.0
+    elif use_network:
+        nn1, nn2 = (zeta @ W).tolist()  # W^T zeta
+    else:
+        nn1 = nn2 = 0.0
+    # (28) beta^ = Q^T phi^ with Q = [1, |dq|, 1, 1]
+    ndq = math.sqrt(dq1 * dq1 + dq2 * dq2)
+    beta = f0 + ndq * f1 + f2 + f3
+    nr = math.sqrt(r1 * r1 + r2 * r2)
+    rob1 = rob2 = 0.0
+    if use_bound:
+        den = nr + eps  # robust term of (29): -beta r / (|r| + eps), 0 at r = 0
+        if den != 0.0:
+            k = -beta / den
+            rob1, rob2 = k * r1, k * r2
+        # (32) dphi = Gamma_phi (Q |r| - sigma_phi phi)
+        dphi = (g_phi * (nr - leak * f0), g_phi * (ndq * nr - leak * f1),
+                g_phi * (nr - leak * f2), g_phi * (nr - leak * f3))  # fmt: skip
+    else:
+        dphi = (0.0, 0.0, 0.0, 0.0)
+    te1, te2 = h11 * F, h12 * F  # tau_e = H^T [F, 0]^T
+    # (29) tau = tau_e + h^ - K_d r + W^T zeta - beta r / |r|
+    tau1 = te1 + hh1 - kd * r1 + nn1 + rob1
+    tau2 = te2 + hh2 - kd * r2 + nn2 + rob2
+    # (33) with W* = 0, phi* = 0: r^T M^ r / 2 + |W^|^2 / (2 g_W) + |phi^|^2 / (2 g_phi)
+    lyap = 0.5 * (r1 * (m11 * r1 + m12 * r2) + r2 * (m12 * r1 + m22 * r2))
+    lyap += 0.5 * w_sq / gamma_w
+    lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / g_phi
+    return _new(Command, (
+        tau1, tau2, r1, r2, dqr1, dqr2, ddqr1, ddqr2, hh1, hh2, nn1, nn2, rob1, rob2, te1, te2,
+        beta, zeta_max, math.sqrt(w_sq), lyap, f_err, xe1, xe2, x1, x2, dF, smin, singular, mu,
+        x1s, x2s, Fs, dphi, zeta,
+    ))  # fmt: skip
+
+
+def adapt(law: Law, state: LawState, cmd: Command, dt: float) -> None:
+    """One explicit Euler step of (31)-(32) over dt [s] with ``cmd``'s rates, in place:
+    W^ += dt dW with dW = -Gamma_W zeta r^T, and phi^ += dt dphi."""
+    g = law.gains
+    zeta = cmd.zeta
+    if zeta is not None and g.use_network:
+        k = -g.gamma_w * dt
+        W = state.W
+        W += np.multiply.outer(zeta, (k * cmd.r1, k * cmd.r2))
+        state.w_sq = float(np.vdot(W, W))
+    if g.use_bound:
+        d0, d1, d2, d3 = cmd.dphi
+        f0, f1, f2, f3 = state.phi
+        state.phi = (f0 + dt * d0, f1 + dt * d1, f2 + dt * d2, f3 + dt * d3)
+
+
+class PaperController:
+    """The paper's law as a :class:`~hfpc.control.command.Controller`: :func:`command` and
+    :func:`adapt` bound to the law and its adaptive state."""
+
+    def __init__(self, law: Law) -> None:
+        self.law = law
+        self.state = initial_state(law)
+        # partial objects are called from C, without a Python frame of their own
+        self.command: Callable[[float, float, float, float, float, float], Command] = partial(
+            command, law, self.state)
+        self.advance: Callable[[Command, float], None] = partial(adapt, law, self.state)
 
     @property
     def W(self) -> Array:
-        """Copy of the RBF weights W^ (N, n)."""
-        return self._W.copy()
+        """Copy of the RBF weights W^ (N, 2)."""
+        return self.state.W.copy()
 
     @property
-    def phi(self) -> Array:
-        """Copy of the bound parameters phi^ (4,)."""
-        return self._phi.copy()
+    def phi(self) -> tuple[float, float, float, float]:
+        """The bound parameters phi^ (4,)."""
+        return self.state.phi
 
     def reset(self) -> None:
-        """W^ = 0, phi^ = phi0."""
-        self._W = np.zeros_like(self._W)
-        self._phi = np.array(self.params.phi0, dtype=float)
-
-    def state_dict(self) -> dict[str, Array]:
-        """The adaptive state, as copies: {"W": (N, n), "phi": (4,)}."""
-        return {"W": self.W, "phi": self.phi}
-
-    def load_state(self, state: Mapping[str, ArrayLike]) -> None:
-        """Restore a :meth:`state_dict`."""
-        W = np.array(state["W"], dtype=float)
-        phi = np.array(state["phi"], dtype=float)
-        for name, a, shape in (("W", W, self._W.shape), ("phi", phi, self._phi.shape)):
-            if a.shape != shape or not np.all(np.isfinite(a)):
-                raise ConfigError(f"{name} must be a finite array of shape {shape}, got {a.shape}")
-        self._W, self._phi = W, phi
-
-    def advance(self, cmd: Command, dt: float) -> None:
-        """One explicit Euler step of (31)-(32): W^ += dt dW, phi^ += dt dphi."""
-        dt = check_positive("dt", dt, "s")
-        self._W = self._W + dt * cmd.dW
-        self._phi = self._phi + dt * cmd.dphi
-
-    def command(self, obs: Observation) -> Command:
-        """Torque (29) for one observation; does not change the adaptive state."""
-        p = self.params
-        lam = p.lam
-        q, dq, F = obs.q, obs.dq, obs.force
-        if q.shape != (self.n,) or F.shape != (self.s,):
-            raise ConfigError(
-                f"obs must have q, dq of shape ({self.n},) and force of shape "
-                f"({self.s},), got {q.shape} and {F.shape}"
-            )
-        ref = self.reference(obs.t)
-        T = self.dynamics.terms(q, dq)
-        H = T.H
-        smin = sigma_min_from_gram(H @ H.T)
-        mu, dmu2 = singular_damping(H, T.dH, smin, p.singular_sigma, p.damping_mu)
-        Hp, Hm, dHp, dHm = jacobian_projections(H, T.dH, mu, dmu2)
-        Pp, Pm = self.P_pinv, self.P_null
-        dx = H @ dq
-        F_err = F - ref.F_s
-        x_err = T.x - ref.x_s
-        v_f = ref.dF_s - lam * F_err
-        v_x = ref.dx_s - lam * x_err
-        u = Pp @ v_f + Pm @ v_x
-        dq_r = Hp @ u + Hm @ ref.dq_s
-        dF = self.P @ dx  # dforce == "model"
-        r = Hp @ (Pp @ (dF - v_f) + Pm @ (dx - v_x)) + Hm @ (dq - ref.dq_s)
-        dv_f = ref.ddF_s - lam * (dF - ref.dF_s)
-        dv_x = ref.ddx_s - lam * (dx - ref.dx_s)
-        du = Pp @ dv_f + Pm @ dv_x
-        ddq_r = dHp @ u + Hp @ du + dHm @ ref.dq_s + Hm @ ref.ddq_s
-        zero = np.zeros(self.n)
-        h_hat = T.M @ ddq_r + T.C @ dq_r + T.G if p.use_model else zero
-        y = np.concatenate((r, F, q, dq))
-        zeta = self.network.activations(y)
-        nn_out = self.network.output(self._W, zeta) if p.use_network else zero
-        Q = self.bound.regressor(dq)
-        beta = self.bound.beta(self._phi, Q)
-        robust = self.bound.robust_term(beta, r) if p.use_bound else zero
-        tau_e = H.T @ (self.P_unit.T @ F) if p.use_force_feedforward else zero
-        tau = tau_e + h_hat - self.Kd @ r + nn_out + robust
-        if p.use_network:
-            dW = RbfNetwork.weight_rate(zeta, r, p.gamma_w)
-        else:
-            dW = np.zeros_like(self._W)
-        dphi = self.bound.rate(self._phi, Q, r) if p.use_bound else np.zeros(K_BOUND)
-        w_sq = float(np.sum(self._W * self._W))
-        lyap = 0.5 * float(r @ T.M @ r) + 0.5 * w_sq / p.gamma_w
-        lyap += 0.5 * float(self._phi @ self._phi) / p.gamma_phi
-        diag = Diagnostics(
-            r=r, dq_r=dq_r, ddq_r=ddq_r, h_hat=h_hat, nn_out=nn_out, robust=robust,
-            tau_e=tau_e, beta_hat=beta, zeta_max=float(zeta.max()),
-            w_norm=math.sqrt(w_sq), lyapunov=lyap, force_error=F_err, x_error=x_err,
-            x=T.x.copy(), dforce=dF, sigma_min=smin,
-            singular=smin < p.singular_sigma, damping=mu,
-        )
-        return Command(tau=tau, diagnostics=diag, dW=dW, dphi=dphi)
+        reset_state(self.law, self.state)

@@ -10,16 +10,18 @@ simulation time [ns];
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import foxglove
 from foxglove.channels import LogChannel
-from foxglove.messages import FrameTransforms, Log, LogLevel, SceneUpdate
+from foxglove.messages import FrameTransforms, Log, LogLevel, SceneUpdate, Timestamp
 
-from hfpc.log.frames import TransformsEncoder, timestamp
-from hfpc.log.scene import SceneEncoder
-from hfpc.log.state_schema import SCHEMA_NAME, StateRow, encode_row, sample_row, state_file_descriptor_set
-from hfpc.log.types import ArmGeometry, StepSample
+from hfpc.log.scene import ArmGeometry, SceneEncoder
+from hfpc.log.schema import SCHEMA_NAME, encode_state, state_file_descriptor_set
+from hfpc.log.tf import TransformsEncoder
+
+if TYPE_CHECKING:
+    from hfpc.sim.step import Step
 
 STATE_TOPIC: Final = "/hfpc/state"
 TF_TOPIC: Final = "/tf"
@@ -41,8 +43,7 @@ class EpisodeChannels:
         self._state = foxglove.Channel(
             STATE_TOPIC, schema=schema, message_encoding="protobuf", context=context
         )
-        # /tf and /scene carry the SDK's schemas, but the messages are encoded here
-        # (TransformsEncoder, SceneEncoder: the same messages, less than half the cost)
+        # /tf and /scene carry the SDK's schemas; the messages are encoded here
         self._tf = foxglove.Channel(
             TF_TOPIC, schema=FrameTransforms.get_schema(), message_encoding="protobuf", context=context
         )
@@ -62,37 +63,31 @@ class EpisodeChannels:
         self.t_ns = 0
         """log_time of the last step written [ns]."""
 
-    def write_steps(self, samples: Iterable[StepSample]) -> None:
-        """Write each sample's state, the /tf and /scene due, and contact transitions: each
-        sample as its StateRow (checked one by one, so the samples before a bad one are
-        written, then ConfigError names its field)."""
-        self.write_rows(sample_row(s) for s in samples)
-
-    def write_rows(self, rows: Iterable[StateRow]) -> None:
-        """Write each row's state, the /tf and /scene due, and contact transitions."""
-        # the raw channel: Channel.log only dispatches on the message type (JSON or bytes),
-        # and these are always bytes (~0.2 us a message)
+    def write(self, steps: Iterable[Step]) -> None:
+        """Write each step's state, the /tf and /scene due, and contact transitions."""
+        # the raw channel: Channel.log only dispatches on the message type, and these are bytes
         log_state = self._state.base.log
         log_tf, log_scene = self._tf.base.log, self._scene.base.log
         tf_period, scene_period = self._tf_period, self._scene_period
         next_tf, next_scene, was_contact = self._next_tf, self._next_scene, self._contact
         t_ns = self.t_ns
         try:
-            for row in rows:
-                t = row[0]
+            for st in steps:
+                t = st.t
                 t_ns = round(t * 1e9)
-                log_state(encode_row(row), t_ns)
-                if row[18] != was_contact:
-                    was_contact = self._contact = bool(row[18])
+                log_state(encode_state(st), t_ns)
+                if st.contact != was_contact:
+                    was_contact = self._contact = bool(st.contact)
                     word = "made" if was_contact else "lost"
-                    self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={row[9]:.4g} N")
+                    self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={st.force:.4g} N")
                 if t_ns >= next_tf:
                     next_tf = self._next_tf = (t_ns // tf_period + 1) * tf_period
-                    log_tf(self._tf_bytes(t_ns, row[1], row[2]), t_ns)
+                    log_tf(self._tf_bytes(t_ns, st.q1, st.q2), t_ns)
                 if t_ns >= next_scene:
                     next_scene = self._next_scene = (t_ns // scene_period + 1) * scene_period
+                    c = st.cmd
                     wall = self._wall_at(t_ns)
-                    scene = self._scene_bytes(t_ns, (row[5], row[6]), (row[7], row[8]), row[9], wall)
+                    scene = self._scene_bytes(t_ns, (st.x1, st.x2), (c.x_s1, c.x_s2), st.force, wall)
                     log_scene(scene, t_ns)
         finally:
             self.t_ns = t_ns  # log_time of the last state written
@@ -110,5 +105,6 @@ class EpisodeChannels:
 
     def event(self, t_ns: int, level: str, message: str) -> None:
         """One /events message at t_ns [ns]; level is a key of LEVELS."""
-        msg = Log(timestamp=timestamp(t_ns), level=LEVELS[level], message=message, name="hfpc")
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        msg = Log(timestamp=Timestamp(sec=sec, nsec=nsec), level=LEVELS[level], message=message, name="hfpc")
         self._events.log(msg, log_time=t_ns)

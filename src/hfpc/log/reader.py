@@ -26,7 +26,7 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from hfpc.errors import HfpcError
-from hfpc.log.state_schema import STATE_FIELDS
+from hfpc.log.schema import STATE_FIELDS
 
 _LEVEL_NAMES = {0: "unknown", 1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
 

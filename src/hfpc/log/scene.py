@@ -11,23 +11,11 @@ from __future__ import annotations
 
 import math
 import struct
+from dataclasses import dataclass
 from typing import Final
 
-from foxglove.messages import (
-    ArrowPrimitive,
-    Color,
-    CubePrimitive,
-    CylinderPrimitive,
-    Pose,
-    Quaternion,
-    SceneEntity,
-    SceneUpdate,
-    SpherePrimitive,
-    Vector3,
-)
-
-from hfpc.log.frames import LINK1, LINK2, TIP, WORLD, timestamp
-from hfpc.log.types import ArmGeometry
+from hfpc.errors import ConfigError, check_finite, check_positive
+from hfpc.log.tf import LINK1, LINK2, TIP, WORLD
 from hfpc.log.wire import (
     field_bool,
     field_bytes,
@@ -72,24 +60,34 @@ ENTITY_IDS: Final = ("link1", "link2", "tip", "wall", "reference", "contact_forc
 """The SceneEntity ids of every /scene message, in order."""
 
 
-def _q(xyzw: tuple[float, float, float, float]) -> Quaternion:
-    x, y, z, w = xyzw
-    return Quaternion(x=x, y=y, z=z, w=w)
+@dataclass(frozen=True)
+class ArmGeometry:
+    """What the 3-D scene needs to draw the arm and the wall.
 
+    lengths: link lengths (l1, l2) [m]. tip_radius: radius of the drawn tip sphere [m].
+    wall_x: x1e, the face of the wall seen by the tip point [m].
+    wall_height: (bottom, top) z range of the drawn wall [m].
+    """
 
-def _c(rgba: tuple[float, float, float, float]) -> Color:
-    r, g, b, a = rgba
-    return Color(r=r, g=g, b=b, a=a)
+    lengths: tuple[float, float] = (0.432, 0.432)
+    tip_radius: float = 0.01
+    wall_x: float = 0.61
+    wall_height: tuple[float, float] = (-0.9, 0.9)
 
+    def __post_init__(self) -> None:
+        if len(self.lengths) != 2:
+            raise ConfigError(f"lengths must be 2 link lengths [m], got {self.lengths!r}")
+        for i, v in enumerate(self.lengths):
+            check_positive(f"lengths[{i}]", v, "m")
+        check_positive("tip_radius", self.tip_radius, "m")
+        check_finite("wall_x", self.wall_x, "m")
+        if len(self.wall_height) != 2:
+            raise ConfigError(f"wall_height must be (bottom, top) [m], got {self.wall_height!r}")
+        lo = check_finite("wall_height[0]", self.wall_height[0], "m")
+        hi = check_finite("wall_height[1]", self.wall_height[1], "m")
+        if not hi > lo:
+            raise ConfigError(f"wall_height must have bottom < top [m], got {self.wall_height!r}")
 
-_Z_TO_X = _q(Z_TO_X)
-_IDENTITY = _q(IDENTITY)
-_MINUS_X = _q(MINUS_X)
-_LINK_COLOR = _c(LINK_RGBA)
-_TIP_COLOR = _c(TIP_RGBA)
-_WALL_COLOR = _c(WALL_RGBA)
-_REF_COLOR = _c(REF_RGBA)
-_FORCE_COLOR = _c(FORCE_RGBA)
 
 
 def arrow_lengths(force: float) -> tuple[float, float]:
@@ -97,82 +95,6 @@ def arrow_lengths(force: float) -> tuple[float, float]:
     length = FORCE_ARROW_SCALE * force
     head = min(ARROW_HEAD_MAX, 0.5 * length)
     return length - head, head
-
-
-def _v(x: float, y: float, z: float) -> Vector3:
-    return Vector3(x=x, y=y, z=z)
-
-
-class SceneBuilder:
-    """Builds the SceneUpdate for one instant; the static shapes are made once."""
-
-    def __init__(self, geometry: ArmGeometry) -> None:
-        self._g = geometry
-        l1, l2 = geometry.lengths
-        d = LINK_DIAMETER
-        self._link1 = CylinderPrimitive(
-            pose=Pose(position=_v(0.5 * l1, 0.0, 0.0), orientation=_Z_TO_X),
-            size=_v(d, d, l1), bottom_scale=1.0, top_scale=1.0, color=_LINK_COLOR,
-        )  # fmt: skip
-        self._link2 = CylinderPrimitive(
-            pose=Pose(position=_v(0.5 * l2, 0.0, 0.0), orientation=_Z_TO_X),
-            size=_v(d, d, l2), bottom_scale=1.0, top_scale=1.0, color=_LINK_COLOR,
-        )  # fmt: skip
-        dia = 2.0 * geometry.tip_radius
-        self._tip = SpherePrimitive(
-            pose=Pose(position=_v(0.0, 0.0, 0.0), orientation=_IDENTITY),
-            size=_v(dia, dia, dia), color=_TIP_COLOR,
-        )  # fmt: skip
-        self._wall = self._wall_cube(0.0)
-        self._ref_size = _v(dia, dia, dia)
-
-    def _wall_cube(self, offset: float) -> CubePrimitive:
-        g = self._g
-        lo, hi = g.wall_height
-        return CubePrimitive(
-            pose=Pose(
-                position=_v(g.wall_x + 0.5 * WALL_THICKNESS + offset, 0.0, 0.5 * (lo + hi)),
-                orientation=_IDENTITY,
-            ),
-            size=_v(WALL_THICKNESS, WALL_WIDTH, hi - lo),
-            color=_WALL_COLOR,
-        )
-
-    def update(
-        self, t_ns: int, tip: tuple[float, float], ref: tuple[float, float], force: float,
-        wall_offset: float = 0.0,
-    ) -> SceneUpdate:
-        """The scene at t_ns [ns]: tip (x1, x2) [m], reference (x1, x2) [m], force [N];
-        wall_offset [m]: how far the wall has moved beyond its place (+x1), a retraction fault."""
-        ts = timestamp(t_ns)
-        wall = self._wall if wall_offset == 0.0 else self._wall_cube(wall_offset)
-        arrows = []
-        if force > 0.0:
-            shaft, head = arrow_lengths(force)
-            arrows.append(
-                ArrowPrimitive(
-                    pose=Pose(position=_v(tip[0], 0.0, tip[1]), orientation=_MINUS_X),
-                    shaft_length=shaft, shaft_diameter=ARROW_SHAFT_DIAMETER,
-                    head_length=head, head_diameter=ARROW_HEAD_DIAMETER, color=_FORCE_COLOR,
-                )
-            )  # fmt: skip
-        ref_sphere = SpherePrimitive(
-            pose=Pose(position=_v(ref[0], 0.0, ref[1]), orientation=_IDENTITY),
-            size=self._ref_size, color=_REF_COLOR,
-        )  # fmt: skip
-        return SceneUpdate(
-            entities=[
-                SceneEntity(timestamp=ts, frame_id=LINK1, id="link1", frame_locked=True,
-                            cylinders=[self._link1]),
-                SceneEntity(timestamp=ts, frame_id=LINK2, id="link2", frame_locked=True,
-                            cylinders=[self._link2]),
-                SceneEntity(timestamp=ts, frame_id=TIP, id="tip", frame_locked=True,
-                            spheres=[self._tip]),
-                SceneEntity(timestamp=ts, frame_id=WORLD, id="wall", cubes=[wall]),
-                SceneEntity(timestamp=ts, frame_id=WORLD, id="reference", spheres=[ref_sphere]),
-                SceneEntity(timestamp=ts, frame_id=WORLD, id="contact_force", arrows=arrows),
-            ]
-        )  # fmt: skip
 
 
 def _pose(position: tuple[float, float, float], orientation: tuple[float, float, float, float]) -> bytes:
@@ -197,12 +119,10 @@ def _position_xz(x: float, z: float) -> bytes:
 
 
 class SceneEncoder:
-    """:meth:`SceneBuilder.update` as protobuf bytes, without building SDK objects
-    (4.6 us a message against 9.2 us to build the SDK's and 3.7 us to log it; the
-    episode logs /scene through a raw channel with the SDK's foxglove.SceneUpdate
-    schema). Everything but the timestamps, the reference point, the force arrow
-    and a moved wall is encoded once. tests/test_wire.py checks that the bytes
-    decode to the same message as the SDK's encoding of SceneBuilder's."""
+    """The foxglove.SceneUpdate of one instant as protobuf bytes, without building SDK
+    objects (the episode logs /scene through a raw channel with the SDK's schema).
+    Everything but the timestamps, the reference point, the force arrow and a moved
+    wall is encoded once."""
 
     def __init__(self, geometry: ArmGeometry) -> None:
         l1, l2 = geometry.lengths
@@ -261,7 +181,7 @@ class SceneEncoder:
         wall_offset: float = 0.0,
     ) -> bytes:
         """The SceneUpdate at t_ns [ns] as bytes: tip (x1, x2) [m], reference (x1, x2) [m], force
-        [N], wall_offset [m] (see :meth:`SceneBuilder.update`)."""
+        [N]; wall_offset [m]: how far the wall has moved beyond its place (+x1), a retraction fault."""
         ts = timestamp_field(1, t_ns)
         n_ts = len(ts)
         # SceneUpdate.entities (field 2), each a SceneEntity: timestamp, then its body; the

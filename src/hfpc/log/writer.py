@@ -4,11 +4,8 @@ Topics and messages: see :mod:`hfpc.log.channels`. The file is written as
 ``<name>.part`` beside ``path``, in zstd chunks of CHUNK_SIZE bytes (so a
 killed run leaves a readable prefix), and renamed to ``path`` by
 :meth:`EpisodeLog.close`. One foxglove Context per episode, so episodes in one
-process or in parallel threads never mix. Memory is flat: nothing is kept
-beyond the last STATE_BATCH samples (or the rows a caller hands over at once
-with :meth:`EpisodeLog.log_rows`: the episode's lean loop, 200 at a time).
-An event (:meth:`EpisodeLog.event`) first writes the steps waiting before it,
-so the file, not only its index, is in time order.
+process or in parallel threads never mix. Memory is flat: steps are written as
+they are handed over (:meth:`EpisodeLog.write`), nothing is kept.
 """
 
 from __future__ import annotations
@@ -18,28 +15,25 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import foxglove
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from hfpc.errors import ConfigError, HfpcError, check_positive
 from hfpc.log.channels import LEVELS, EpisodeChannels
-from hfpc.log.scene import FORCE_ARROW_SCALE
-from hfpc.log.state_schema import SCHEMA_NAME, StateRow
-from hfpc.log.types import ArmGeometry, StepSample, check_attachments, check_metadata, check_sample_shapes
+from hfpc.log.scene import FORCE_ARROW_SCALE, ArmGeometry
+from hfpc.log.schema import SCHEMA_NAME
+
+if TYPE_CHECKING:
+    from hfpc.sim.step import Step
 
 CHUNK_SIZE: Final = 128 * 1024
 """Target uncompressed chunk size [bytes]: about 700 steps of state; what a kill can lose."""
 
 ZSTD_LEVEL: Final = 1
 """zstd level of the chunks: the fastest; float64 state compresses little at any level
-(a 15 s paper episode: 2.48 MB against 2.41 MB at zstd's default 3), and compressing
-is about 0.5 us of every logged step at level 3."""
-
-STATE_BATCH: Final = 50
-"""Samples are written this many at a time: one tight loop is about twice as fast as one
-call per physics step (caches stay warm). A kill loses at most these plus the open chunk."""
+(a 15 s paper episode: 2.48 MB against 2.41 MB at zstd's default 3)."""
 
 PART_SUFFIX: Final = ".part"
 RESERVED_METADATA: Final = ("log", "result")
@@ -107,9 +101,6 @@ class EpisodeLog:
         self._overwrite = overwrite
         self._steps = 0
         self._closed = False
-        self._pending: list[StepSample] = []
-        self._append = self._pending.append
-        self._rows: list[StateRow] = []
         ctx = context if context is not None else foxglove.Context()
         self._ctx = ctx  # keep it alive: dropping the Context closes its channels
         options = MCAPWriteOptions(
@@ -148,39 +139,13 @@ class EpisodeLog:
         else:
             self.close("unknown", "the with block ended without close(status, reason)")
 
-    def log_step(self, s: StepSample) -> None:
-        """Log one physics step: /hfpc/state always, /tf and /scene when due, contact events.
-
-        Samples are written STATE_BATCH at a time (and at close): ``s`` and its arrays
-        must not be modified after this call. The first sample's shapes are checked at once.
-        """
+    def write(self, steps: Sequence[Step]) -> None:
+        """Log physics steps, in time order: /hfpc/state each, /tf and /scene when due,
+        contact events."""
         if self._closed:
-            raise HfpcError(f"log_step called after close() of '{self.path}'")
-        if self._steps == 0:
-            check_sample_shapes(s)
-        self._steps += 1
-        self._append(s)
-        if len(self._pending) >= STATE_BATCH:
-            self._flush()
-
-    def log_row(self, row: StateRow) -> None:
-        """:meth:`log_step` for the same values as a plain tuple (see StateRow): no arrays,
-        no StepSample, one struct.pack per message. Use one of the two per log, not both."""
-        if self._closed:
-            raise HfpcError(f"log_row called after close() of '{self.path}'")
-        rows = self._rows
-        rows.append(row)
-        if len(rows) >= STATE_BATCH:
-            self._flush()
-
-    def log_rows(self, rows: Sequence[StateRow]) -> None:
-        """:meth:`log_row` for many rows at once, written now, after any pending ones (a
-        caller that gathers its own batch: the episode loop's lean path)."""
-        if self._closed:
-            raise HfpcError(f"log_rows called after close() of '{self.path}'")
-        self._flush()
-        self._steps += len(rows)
-        self._channels.write_rows(rows)
+            raise HfpcError(f"write called after close() of '{self.path}'")
+        self._steps += len(steps)
+        self._channels.write(steps)
 
     def wall_moved(self, t: float, offset: float) -> None:
         """From t [s] on, /scene draws the wall ``offset`` [m] beyond its place (+x1): a
@@ -195,7 +160,6 @@ class EpisodeLog:
             raise HfpcError(f"event called after close() of '{self.path}'")
         if level not in LEVELS:
             raise ConfigError(f"level must be one of 'info', 'warning', 'error', got {level!r}")
-        self._flush()  # the steps before it first: the file stays in time order
         self._channels.event(round(t * 1e9), level, message)
 
     def close(self, status: str, reason: str) -> Path:
@@ -204,19 +168,11 @@ class EpisodeLog:
         The final /events message reads ``episode end: status=<status>: <reason>``, at the
         last step's time, with level :func:`end_level` (status); the "result" metadata record
         holds status, reason, steps and t_end_s. Calling close again returns the same path.
-        If the pending samples cannot be written, the log still ends and is renamed, with
-        status "error", and that error is raised.
         """
         if self._closed:
             return self.path
         status = " ".join(str(status).split()) or "unknown"
         reason = " ".join(str(reason).split())
-        failure: HfpcError | None = None
-        try:
-            self._flush()
-        except HfpcError as exc:
-            failure = exc
-            status, reason = "error", f"{one_line(exc)} (after: {status}: {reason})"
         t_ns = self._channels.t_ns
         self._channels.event(t_ns, end_level(status), f"episode end: status={status}: {reason}")
         result = {"status": status, "reason": reason, "steps": str(self._steps), "t_end_s": repr(t_ns / 1e9)}
@@ -226,8 +182,6 @@ class EpisodeLog:
         if self.path.exists() and not self._overwrite:
             raise HfpcError(f"path '{self.path}' appeared during the episode; the log stays at '{self.part}'")
         os.replace(self.part, self.path)
-        if failure is not None:
-            raise failure
         return self.path
 
     @property
@@ -235,13 +189,23 @@ class EpisodeLog:
         """Whether close() has run."""
         return self._closed
 
-    def _flush(self) -> None:
-        try:
-            if self._pending:
-                self._channels.write_steps(self._pending)
-            if self._rows:
-                self._steps += len(self._rows)  # log_step counts its own
-                self._channels.write_rows(self._rows)
-        finally:
-            self._pending.clear()
-            self._rows.clear()
+
+def check_metadata(metadata: dict[str, dict[str, str]], reserved: tuple[str, ...]) -> None:
+    """Raise ConfigError unless metadata maps names (not in ``reserved``) to str -> str maps."""
+    for name, record in metadata.items():
+        if not isinstance(name, str) or name in reserved:
+            raise ConfigError(f"metadata names must be str other than {reserved}, got {name!r}")
+        if not isinstance(record, dict):
+            raise ConfigError(f"metadata[{name!r}] must be a dict of str to str, got {type(record).__name__}")
+        for k, v in record.items():
+            if not isinstance(k, str) or not isinstance(v, str):
+                raise ConfigError(f"metadata[{name!r}] must map str to str, got {k!r}: {type(v).__name__}")
+
+
+def check_attachments(attachments: dict[str, bytes]) -> None:
+    """Raise ConfigError unless attachments maps non-empty names to bytes."""
+    for name, data in attachments.items():
+        if not isinstance(name, str) or not name:
+            raise ConfigError(f"attachment names must be non-empty str, got {name!r}")
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise ConfigError(f"attachments[{name!r}] must be bytes, got {type(data).__name__}")

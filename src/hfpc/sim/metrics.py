@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+
+from hfpc.sim.step import Step
 
 LATE_START = 2.0
 """Start of the 'late' window [s]: metrics after the initial transient."""
@@ -63,7 +66,7 @@ class Metrics:
 
 
 class MetricsAccumulator:
-    """Running sums for :class:`Metrics`; add one step at a time."""
+    """Running sums for :class:`Metrics` (memory flat in episode length); add steps in batches."""
 
     def __init__(self, late_start: float = LATE_START) -> None:
         self.late_start = late_start
@@ -76,34 +79,49 @@ class MetricsAccumulator:
         self.t_end = 0.0
         self.final = (0.0, 0.0, 0.0)
 
-    def add(
-        self,
-        t: float,
-        force_err: float,
-        x2_err: float,
-        contact: bool,
-        tau_abs: float,
-        beta_hat: float,
-        w_norm: float,
-        zeta_max: float,
-    ) -> None:
-        """One step at time t [s]: errors [N], [m], max |tau_i| [N m], adaptive state."""
-        self.n += 1
-        self.t_end = t
-        af, ax = abs(force_err), abs(x2_err)
-        self.sf += force_err * force_err
-        self.sx += x2_err * x2_err
-        self.mf = max(self.mf, af)
-        self.mx = max(self.mx, ax)
-        if t >= self.late_start - 1e-12:
-            self.n_late += 1
-            self.sf_late += force_err * force_err
-            self.sx_late += x2_err * x2_err
-            self.mf_late = max(self.mf_late, af)
-            self.mx_late = max(self.mx_late, ax)
-        self.n_contact += bool(contact)
-        self.tau_peak = max(self.tau_peak, tau_abs)
-        self.final = (beta_hat, w_norm, zeta_max)
+    def add(self, steps: Sequence[Step]) -> None:
+        """Steps in time order: force error F - F_s [N], x2 error [m], contact, max |tau_i|
+        [N m], and the last one's adaptive state (beta_hat [N m], |W^|, max zeta)."""
+        if not steps:
+            return
+        late_start = self.late_start - 1e-12
+        n, n_late, n_contact = self.n, self.n_late, self.n_contact
+        sf, sx, sf_late, sx_late = self.sf, self.sx, self.sf_late, self.sx_late
+        mf, mx, mf_late, mx_late = self.mf, self.mx, self.mf_late, self.mx_late
+        tau_peak = self.tau_peak
+        for st in steps:
+            c = st.cmd
+            f_err = st.force - c.F_s
+            x2_err = st.x2 - c.x_s2
+            af, ax = abs(f_err), abs(x2_err)
+            sf += f_err * f_err
+            sx += x2_err * x2_err
+            # "if b > a: a = b" is max(a, b), NaN included, without a call
+            if af > mf:
+                mf = af
+            if ax > mx:
+                mx = ax
+            if st.t >= late_start:
+                n_late += 1
+                sf_late += f_err * f_err
+                sx_late += x2_err * x2_err
+                if af > mf_late:
+                    mf_late = af
+                if ax > mx_late:
+                    mx_late = ax
+            n_contact += st.contact
+            a1, a2 = abs(st.tau1), abs(st.tau2)
+            if a1 > tau_peak:
+                tau_peak = a1
+            if a2 > tau_peak:
+                tau_peak = a2
+        n += len(steps)
+        last = steps[-1]
+        self.n, self.n_late, self.n_contact = n, n_late, n_contact
+        self.sf, self.sx, self.sf_late, self.sx_late = sf, sx, sf_late, sx_late
+        self.mf, self.mx, self.mf_late, self.mx_late = mf, mx, mf_late, mx_late
+        self.tau_peak, self.t_end = tau_peak, last.t
+        self.final = (last.cmd.beta_hat, last.cmd.w_norm, last.cmd.zeta_max)
 
     def result(self, status: str, reason: str) -> Metrics:
         def rms(s: float, n: int) -> float:

@@ -1,22 +1,22 @@
-"""What acts on the plant but is unknown to the controller: T_d and sensor errors."""
+"""What acts on the plant but is unknown to the controller: T_d and the sensor's errors."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class Disturbance:
+class Disturbance(NamedTuple):
     """T_d(t) = amplitude [cos(w t), sin(w t)] [N m], w = freq [rad/s] (the paper: 80, 2)."""
 
     amplitude: float = 80.0
     freq: float = 2.0
 
     def __call__(self, t: float) -> tuple[float, float]:
-        return (self.amplitude * math.cos(self.freq * t), self.amplitude * math.sin(self.freq * t))
+        amp, w = self
+        return (amp * math.cos(w * t), amp * math.sin(w * t))
 
 
 class ForceSensor:
@@ -31,8 +31,3 @@ class ForceSensor:
     def error(self) -> float:
         """This step's sensor error [N]."""
         return self.bias + (float(self._rng.normal(0.0, self.noise)) if self.noise > 0 else 0.0)
-
-    @property
-    def constant_error(self) -> float | None:
-        """What every :meth:`error` returns when there is no noise [N], else None."""
-        return None if self.noise > 0 else self.bias + 0.0

@@ -9,7 +9,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hfpc.log.types import ArmGeometry
+from hfpc.log.scene import ArmGeometry
 from hfpc.log.writer import EpisodeLog
 
 if TYPE_CHECKING:
@@ -28,8 +28,8 @@ def versions() -> dict[str, str]:
 
 @functools.cache
 def _versions() -> tuple[tuple[str, str], ...]:
-    # read once per process: importlib.metadata scans site-packages (~3 ms per episode
-    # otherwise), and what is installed does not change under a running interpreter
+    # read once per process: importlib.metadata scans site-packages, and what is
+    # installed does not change under a running interpreter
     import hfpc
 
     out = {"python": platform.python_version(), "hfpc": hfpc.__version__}

@@ -1,25 +1,19 @@
 <!--
-  Two-link planar arm of Section 5 of "Design of Intelligent Hybrid Force and
-  Position Control of Robot Manipulator", pushing on a compliant wall.
+  The two-link planar arm of Section 5 of "Design of Intelligent Hybrid Force
+  and Position Control of Robot Manipulator", on its own (Pinocchio reads this
+  file; scene.xml adds the world around it).
 
   Plane: world x is the paper's x1 (wall normal), world z is x2 (vertical);
   gravity acts along -z. Hinge axes point along -y so that a positive joint
   angle lifts the arm. Each link's mass is a point at its distal end (the
   model of the paper's reference [15]); the rotational inertia about that
   point is negligible (1e-6 kg m^2, needed by MuJoCo only to be non-zero).
-
-  The wall contact is the explicit pair "tip_wall". Its solref/solimp in this
-  file are placeholders: hfpc.plant.build_plant() sets them from the wall
-  stiffness [N/m] and damping [N s/m] through MjSpec.
+  Joint damping is the paper's viscous friction, unknown to the controller.
 -->
 <mujoco model="hfpc_two_link_arm">
   <compiler angle="radian" autolimits="true"/>
 
   <option timestep="0.001" gravity="0 0 -9.8" integrator="Euler"/>
-
-  <visual>
-    <global offwidth="640" offheight="480"/>
-  </visual>
 
   <default>
     <default class="arm">
@@ -34,28 +28,17 @@
   </default>
 
   <asset>
-    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
-      width="256" height="256"/>
-    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.1"/>
     <material name="link" rgba="0.85 0.55 0.15 1"/>
     <material name="joint" rgba="0.25 0.25 0.3 1"/>
-    <material name="wall" rgba="0.55 0.6 0.7 0.6"/>
     <material name="tip" rgba="0.8 0.1 0.1 1"/>
   </asset>
 
   <worldbody>
-    <light name="key" pos="0.3 -1.5 1.5" dir="0 1 -1" directional="false" diffuse="0.8 0.8 0.8"/>
-    <light name="fill" pos="0.3 1.5 1.0" dir="0 -1 -0.5" diffuse="0.3 0.3 0.3"/>
-    <camera name="side" pos="0.3 -2.0 0.15" xyaxes="1 0 0 0 0 1" fovy="45"/>
-    <geom name="floor" type="plane" pos="0 0 -0.9" size="2 2 0.05" material="floor"
-      contype="0" conaffinity="0" group="2"/>
-    <geom name="base" class="visual" type="cylinder" fromto="0 0.05 0 0 -0.05 0" size="0.04"
-      material="joint"/>
-
-
     <body name="link1" childclass="arm">
       <inertial pos="0.432 0 0" mass="15.61" diaginertia="1e-6 1e-6 1e-6"/>
       <joint name="joint1" damping="5.3"/>
+      <geom name="base" class="visual" type="cylinder" fromto="0 0.05 0 0 -0.05 0" size="0.04"
+        material="joint"/>
       <geom name="link1" class="visual" type="capsule" fromto="0 0 0 0.432 0 0" size="0.02"
         material="link"/>
       <body name="link2" pos="0.432 0 0">
@@ -72,19 +55,7 @@
         <site name="tip_touch" type="sphere" pos="0.432 0 0" size="0.03" rgba="0 1 0 0"/>
       </body>
     </body>
-    <!-- The wall is part of the world, after the arm (Pinocchio's MJCF reader
-         builds the model from the first body tree of worldbody only).
-         Face at x = x1e + tip radius = 0.61 + 0.01: the tip point (site "tip")
-         touches it at x1 = 0.61 m. -->
-    <geom name="wall" type="box" pos="0.645 0 0" size="0.025 0.15 0.9" material="wall"
-      contype="0" conaffinity="0" group="3"/>
-    <site name="wall_face" pos="0.62 0 0" size="0.005" rgba="0 0 1 0.3"/>
   </worldbody>
-
-  <contact>
-    <!-- Frictionless (condim 1), as in the paper. solref/solimp set in code. -->
-    <pair name="tip_wall" geom1="tip" geom2="wall" condim="1"/>
-  </contact>
 
   <actuator>
     <motor name="joint1" joint="joint1" gear="1" ctrllimited="false"/>

@@ -20,7 +20,6 @@ Connect the Foxglove app with "Open connection" -> Foxglove WebSocket ->
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
@@ -29,7 +28,7 @@ from pathlib import Path
 from typing import Any, Final
 
 from hfpc.errors import ConfigError, check_positive
-from hfpc.sim.step import StepRecord
+from hfpc.sim.step import Step
 
 HOST: Final = "127.0.0.1"
 """The server listens on loopback only."""
@@ -40,7 +39,7 @@ BROADCAST_PERIOD_S: Final = 0.01
 MIN_SLEEP_S: Final = 0.002
 """The pacer sleeps only when the simulation is this far ahead of the wall clock [s]."""
 
-Hook = Callable[[StepRecord], None]
+Hook = Callable[[Step], None]
 
 
 class Pacer:
@@ -59,7 +58,7 @@ class Pacer:
         self.slept_s = 0.0
         """Total time slept so far [s]."""
 
-    def __call__(self, rec: StepRecord) -> None:
+    def __call__(self, rec: Step) -> None:
         now = self._clock()
         if self._origin is None:
             self._origin = (now, rec.t)
@@ -80,7 +79,7 @@ class TimeBroadcaster:
         self._next_ns = 0
         self.count = 0
 
-    def __call__(self, rec: StepRecord) -> None:
+    def __call__(self, rec: Step) -> None:
         t_ns = round(rec.t * 1e9)
         if t_ns >= self._next_ns:
             self._next_ns = (t_ns // self._period_ns + 1) * self._period_ns
@@ -148,61 +147,6 @@ class OutputOptions:
         return self.live or self.viewer or self.video or self.rate is not None
 
 
-def add_output_flags(p: argparse.ArgumentParser) -> None:
-    """--live, --port, --rate, --viewer, --video, --video-fps, --mp4 on ``hfpc run``."""
-    g = p.add_argument_group("live view and video")
-    g.add_argument(
-        "--live",
-        action="store_true",
-        help=f"stream the channels to Foxglove (WebSocket on {HOST}) while the log is written; "
-        "paced at real time unless --rate",
-    )
-    g.add_argument("--port", default=None, metavar="P", help="--live port (default 8765; 0 = any free)")
-    g.add_argument(
-        "--rate",
-        default=None,
-        metavar="R",
-        help="simulation seconds per wall second (default 1 with --live / --viewer, else unpaced)",
-    )
-    g.add_argument(
-        "--viewer", action="store_true", help="show the episode in MuJoCo's passive viewer (needs a display)"
-    )
-    g.add_argument(
-        "--video",
-        action="store_true",
-        help="log the 'side' camera as /camera/side (JPEG 640x480) at --video-fps of simulation time",
-    )
-    g.add_argument("--video-fps", default=None, metavar="FPS", help="frames per simulated second (30)")
-    g.add_argument(
-        "--mp4", default=None, metavar="PATH", help="with --video: also write an MP4 (extra 'video')"
-    )
-
-
-def options_from_args(args: argparse.Namespace) -> OutputOptions:
-    """OutputOptions from parsed flags, each checked (one-line ConfigError)."""
-    live = bool(getattr(args, "live", False))
-    video = bool(getattr(args, "video", False))
-    mp4 = getattr(args, "mp4", None)
-    if mp4 is not None and not video:
-        raise ConfigError(f"--mp4 needs --video, got --mp4 {mp4!r} without it")
-    port = getattr(args, "port", None)
-    if port is not None and not live:
-        raise ConfigError(f"--port needs --live, got --port {port!r} without it")
-    fps = getattr(args, "video_fps", None)
-    if fps is not None and not video:
-        raise ConfigError(f"--video-fps needs --video, got --video-fps {fps!r} without it")
-    rate = getattr(args, "rate", None)
-    return OutputOptions(
-        live=live,
-        port=check_port(port) if port is not None else DEFAULT_PORT,
-        rate=check_positive("--rate", rate) if rate is not None else None,
-        viewer=bool(getattr(args, "viewer", False)),
-        video=video,
-        video_fps=check_positive("--video-fps", fps, "1/s") if fps is not None else 30.0,
-        mp4=Path(mp4) if mp4 is not None else None,
-    )
-
-
 class EpisodeOutputs:
     """The live server, pacer, viewer and video of one episode, and the Context they share.
 
@@ -228,11 +172,11 @@ class EpisodeOutputs:
         if not options.any:
             return out
         if options.viewer:
-            from hfpc.viewer import check_display
+            from hfpc.view.viewer import check_display
 
             check_display()
         if options.mp4 is not None:
-            from hfpc.video import check_mp4_path
+            from hfpc.view.video import check_mp4_path
 
             check_mp4_path(options.mp4, overwrite)
         try:
@@ -241,13 +185,13 @@ class EpisodeOutputs:
 
                 out.context = foxglove.Context()
             if options.video:
-                from hfpc.video import open_video
+                from hfpc.view.video import open_video
 
                 out.video = open_video(out.context, scenario, fps=options.video_fps, mp4=options.mp4)
                 out._stack.callback(out.video.close)
                 out.hooks.append(out.video)
             if options.viewer:
-                from hfpc.viewer import open_viewer
+                from hfpc.view.viewer import open_viewer
 
                 viewer = open_viewer(scenario)
                 out._stack.callback(viewer.close)
@@ -269,7 +213,7 @@ class EpisodeOutputs:
         """The live server's port, or None without --live."""
         return int(self.server.port) if self.server is not None else None
 
-    def on_step(self, rec: StepRecord) -> None:
+    def on_step(self, rec: Step) -> None:
         """Every hook, in order: video, viewer, time broadcast, pacing."""
         for hook in self.hooks:
             hook(rec)
@@ -292,42 +236,3 @@ class EpisodeOutputs:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def open_outputs(args: argparse.Namespace, scenario: Any) -> EpisodeOutputs:
-    """EpisodeOutputs of ``hfpc run``'s flags, with a one-line note of each on stdout."""
-    options = options_from_args(args)
-    out = EpisodeOutputs.open(options, scenario, overwrite=bool(getattr(args, "force", False)))
-    if out.server is not None:
-        url = f"ws://{HOST}:{out.port}"
-        print(f"live: {url} at {options.pace:g}x real time (Foxglove: Open connection -> {url})")
-    if out.video is not None:
-        backend = out.video.renderer.backend
-        mp4 = f", MP4 {options.mp4}" if options.mp4 is not None else ""
-        print(f"video: /camera/side at {options.video_fps:g} fps of simulation time ({backend}{mp4})")
-    return out
-
-
-def run_live(
-    scenario: Any,
-    log_path: Path,
-    *,
-    port: int = DEFAULT_PORT,
-    rate: float = 1.0,
-    video: bool = False,
-    overwrite: bool = False,
-    on_server: Callable[[int], None] | None = None,
-) -> Any:
-    """Python API of ``--live``: run ``scenario`` streamed on HOST:port, logged to ``log_path``.
-
-    on_server(port) is called once the server listens, before the episode starts.
-    Returns the EpisodeResult; the server is stopped when this returns or raises.
-    """
-    from hfpc.sim.episode import run_episode
-
-    options = OutputOptions(live=True, port=check_port(port), rate=rate, video=video)
-    with EpisodeOutputs.open(options, scenario, overwrite=overwrite) as out:
-        if on_server is not None and out.port is not None:
-            on_server(out.port)
-        kw = out.episode_kwargs()
-        return run_episode(scenario, log_path=log_path, overwrite=overwrite, record=False, **kw)

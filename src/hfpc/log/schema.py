@@ -1,4 +1,4 @@
-"""The /hfpc/state protobuf schema and a fixed-layout encoder for it.
+"""The /hfpc/state protobuf schema and a fixed-layout encoder of a :class:`~hfpc.sim.step.Step`.
 
 Every field is present in every message, so a message has a fixed layout and
 is encoded by one ``struct.pack`` call: scalars as ``double`` (wire type 1),
@@ -11,11 +11,12 @@ round-trip exactly. Field numbers never change; new fields get new numbers.
 from __future__ import annotations
 
 import struct
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 from google.protobuf import descriptor_pb2
 
-from hfpc.log.types import StepSample, check_sample_shapes
+if TYPE_CHECKING:
+    from hfpc.sim.step import Step
 
 SCHEMA_NAME: Final = "hfpc.State"
 """Full protobuf name of the state message (package ``hfpc``)."""
@@ -55,10 +56,7 @@ def state_file_descriptor_set() -> bytes:
         field.name = name
         field.number = number
         field.json_name = name
-        if kind == "?":
-            field.type = fdp.TYPE_BOOL
-        else:
-            field.type = fdp.TYPE_DOUBLE
+        field.type = fdp.TYPE_BOOL if kind == "?" else fdp.TYPE_DOUBLE
         field.label = fdp.LABEL_REPEATED if kind == "2d" else fdp.LABEL_OPTIONAL
     return fds.SerializeToString()
 
@@ -83,37 +81,16 @@ _T_C = _NUMBER["contact"] << 3 | 0
 STATE_MESSAGE_SIZE: Final = _ROW.size
 """Bytes in one encoded hfpc.State message."""
 
-StateRow = tuple[
-    float, float, float, float, float, float, float, float, float, float,
-    float, float, float, float, float, float, float, float, bool,
-]
-"""One /hfpc/state message as plain values, in this order: t [s], q1, q2 [rad],
-qd1, qd2 [rad/s], x1, x2, x_des1, x_des2 [m], force, force_des [N], tau1, tau2
-[N m], r1, r2 [rad/s], beta_hat [N m], w_norm, zeta_max, contact."""
 
-
-def sample_row(s: StepSample) -> StateRow:
-    """The :data:`StateRow` of a StepSample; ConfigError, naming the field, unless every
-    array of ``s`` is a float64 ndarray of shape (2,)."""
-    check_sample_shapes(s)
-    q1, q2 = s.q.tolist()
-    v1, v2 = s.qd.tolist()
-    x1, x2 = s.x.tolist()
-    xd1, xd2 = s.x_des.tolist()
-    u1, u2 = s.tau.tolist()
-    r1, r2 = s.r.tolist()
-    return (
-        float(s.t), q1, q2, v1, v2, x1, x2, xd1, xd2, float(s.force), float(s.force_des),
-        u1, u2, r1, r2, float(s.beta_hat), float(s.w_norm), float(s.zeta_max), bool(s.contact),
-    )  # fmt: skip
-
-
-def encode_row(row: StateRow) -> bytes:
-    """One hfpc.State protobuf message (fixed layout, float64 exact) of a :data:`StateRow`:
-    one ``struct.pack``, STATE_MESSAGE_SIZE bytes."""
-    t, q1, q2, v1, v2, x1, x2, xd1, xd2, f, fd, u1, u2, r1, r2, b, w, z, c = row
+def encode_state(st: Step) -> bytes:
+    """The hfpc.State message of one step (STATE_MESSAGE_SIZE bytes, float64 exact):
+    x_des and force_des are the command's reference, r, beta_hat, w_norm and zeta_max
+    its diagnostics."""
+    c = st.cmd
+    f, fd = st.force, c.F_s
     return _PACK_ROW(
-        _A_Q, 16, q1, q2, _A_QD, 16, v1, v2, _A_X, 16, x1, x2,
-        _A_XD, 16, xd1, xd2, _A_TAU, 16, u1, u2, _A_R, 16, r1, r2,
-        _T_T, t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, b, _T_W, w, _T_Z, z, _T_C, bool(c),
+        _A_Q, 16, st.q1, st.q2, _A_QD, 16, st.dq1, st.dq2, _A_X, 16, st.x1, st.x2,
+        _A_XD, 16, c.x_s1, c.x_s2, _A_TAU, 16, st.tau1, st.tau2, _A_R, 16, c.r1, c.r2,
+        _T_T, st.t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, c.beta_hat, _T_W, c.w_norm,
+        _T_Z, c.zeta_max, _T_C, bool(st.contact),
     )  # fmt: skip

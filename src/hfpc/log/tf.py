@@ -12,55 +12,16 @@ from __future__ import annotations
 import math
 import struct
 
-from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3
-
 from hfpc.log.wire import field_bytes, field_string, message_doubles, timestamp_field
 
 WORLD, LINK1, LINK2, TIP = "world", "link1", "link2", "tip"
 """Frame ids."""
 
 
-def timestamp(t_ns: int) -> Timestamp:
-    """Foxglove Timestamp for a time in integer nanoseconds (>= 0) [ns]."""
-    sec, nsec = divmod(t_ns, 1_000_000_000)
-    return Timestamp(sec=sec, nsec=nsec)
-
-
 def joint_quaternion(angle: float) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) of a rotation by ``angle`` [rad] about -y."""
     h = 0.5 * angle
     return (0.0, -math.sin(h), 0.0, math.cos(h))
-
-
-def _quat(angle: float) -> Quaternion:
-    x, y, z, w = joint_quaternion(angle)
-    return Quaternion(x=x, y=y, z=z, w=w)
-
-
-_ORIGIN = Vector3(x=0.0, y=0.0, z=0.0)
-_IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
-
-
-def arm_transforms(t_ns: int, q1: float, q2: float, lengths: tuple[float, float]) -> FrameTransforms:
-    """The three transforms of the arm at joint angles (q1, q2) [rad], each stamped t_ns [ns]."""
-    ts = timestamp(t_ns)
-    l1, l2 = lengths
-    return FrameTransforms(
-        transforms=[
-            FrameTransform(
-                timestamp=ts, parent_frame_id=WORLD, child_frame_id=LINK1,
-                translation=_ORIGIN, rotation=_quat(q1),
-            ),
-            FrameTransform(
-                timestamp=ts, parent_frame_id=LINK1, child_frame_id=LINK2,
-                translation=Vector3(x=l1, y=0.0, z=0.0), rotation=_quat(q2),
-            ),
-            FrameTransform(
-                timestamp=ts, parent_frame_id=LINK2, child_frame_id=TIP,
-                translation=Vector3(x=l2, y=0.0, z=0.0), rotation=_IDENTITY,
-            ),
-        ]
-    )  # fmt: skip
 
 
 _PACK_ROTATION = struct.Struct("<BBBdBd").pack  # FrameTransform.rotation with only y and w
@@ -75,10 +36,10 @@ def _rotation_field(angle: float) -> bytes:
 
 
 class TransformsEncoder:
-    """:func:`arm_transforms` as protobuf bytes, without building SDK objects (the
-    episode logs /tf through a raw channel with the SDK's foxglove.FrameTransforms
-    schema). tests/test_wire.py checks that the bytes decode to the same message as
-    the SDK's encoding of arm_transforms."""
+    """The foxglove.FrameTransforms of the arm as protobuf bytes: world -> link1 (q1),
+    link1 -> link2 (l1 along x, q2), link2 -> tip (l2 along x), each stamped. The
+    episode logs /tf through a raw channel with the SDK's schema; building the SDK's
+    message objects for every message would cost more than the rest of the step."""
 
     def __init__(self, lengths: tuple[float, float]) -> None:
         l1, l2 = lengths

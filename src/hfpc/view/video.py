@@ -44,7 +44,7 @@ import numpy as np
 
 from hfpc.errors import ConfigError, HfpcError, check_positive
 from hfpc.log.scene import FORCE_ARROW_SCALE  # [m/N], as /scene: 20 N draws 0.2 m
-from hfpc.sim.step import StepRecord
+from hfpc.sim.step import Step
 
 VIDEO_TOPIC: Final = "/camera/side"
 CAMERA: Final = "side"
@@ -137,7 +137,7 @@ class CameraRenderer:
         self._closed = False
 
     def render(
-        self, q: np.ndarray, force: float = 0.0, overlay: tuple[str, str] | None = None
+        self, q: tuple[float, float] | np.ndarray, force: float = 0.0, overlay: tuple[str, str] | None = None
     ) -> np.ndarray:
         """The frame at joint angles q [rad] with the wall's force [N] as an arrow at the tip.
 
@@ -288,23 +288,23 @@ class VideoRecorder:
             self.renderer.close()
             raise
 
-    def __call__(self, rec: StepRecord) -> None:
+    def __call__(self, rec: Step) -> None:
         t_ns = round(rec.t * 1e9)
         if t_ns < self._next_ns:
             return
         self._next_ns = (t_ns // self._period_ns + 1) * self._period_ns
-        self.log_frame(t_ns, rec.q, rec.force)
+        self.log_frame(t_ns, (rec.q1, rec.q2), rec.force)
 
-    def log_frame(self, t_ns: int, q: np.ndarray, force: float) -> None:
+    def log_frame(self, t_ns: int, q: tuple[float, float], force: float) -> None:
         """Render, encode and log one frame at simulation time t_ns [ns] (and append it to the MP4)."""
-        from foxglove.messages import CompressedImage
-
-        from hfpc.log.frames import timestamp
+        from foxglove.messages import CompressedImage, Timestamp
 
         start = time.perf_counter()
         frame = self.renderer.render(q, force, overlay_text(t_ns / 1e9, force))
         data = encode_jpeg(frame)
-        msg = CompressedImage(timestamp=timestamp(t_ns), frame_id=FRAME_ID, data=data, format="jpeg")
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        stamp = Timestamp(sec=sec, nsec=nsec)
+        msg = CompressedImage(timestamp=stamp, frame_id=FRAME_ID, data=data, format="jpeg")
         self._channel.log(msg, log_time=t_ns)
         if self._mp4 is not None:
             self._mp4.write(frame)
@@ -322,14 +322,10 @@ class VideoRecorder:
 
 def video_model(scenario: Any = None) -> mujoco.MjModel:
     """A fresh compiled plant model for rendering (the scenario's, default the paper's)."""
-    from hfpc.plant.model import build_plant
-    from hfpc.sim.factory import plant_params
+    from hfpc.model.plant import build_plant
+    from hfpc.presets import preset
 
-    if scenario is None:
-        from hfpc.scenario import preset
-
-        scenario = preset("paper")
-    return build_plant(plant_params(scenario)).model
+    return build_plant(scenario if scenario is not None else preset("paper")).model
 
 
 def video_frame_cost(n_frames: int = 60) -> dict[str, float | int | str]:

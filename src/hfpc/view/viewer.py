@@ -1,7 +1,7 @@
 """MuJoCo's passive viewer, synced from the episode's step hook (``hfpc run --viewer``).
 
 The viewer shows a private copy of the plant's model whose joint angles are set
-from each StepRecord (kinematics and collision only: ``mj_fwdPosition`` never
+from each Step (kinematics and collision only: ``mj_fwdPosition`` never
 runs the process-global control callback), so it works for the ideal plant
 too and never touches the simulation's own ``MjData``. Closing the window
 stops the syncing; the episode runs on. It needs a display: where neither
@@ -20,7 +20,7 @@ from typing import Any, Final
 import mujoco
 
 from hfpc.errors import ConfigError
-from hfpc.sim.step import StepRecord
+from hfpc.sim.step import Step
 
 SYNC_PERIOD_S: Final = 1.0 / 60.0
 """The viewer is synced at a step only when this much wall time [s] has passed since the
@@ -65,7 +65,7 @@ class PassiveViewer:
         self._last = -float("inf")
         self.syncs = 0
 
-    def __call__(self, rec: StepRecord) -> None:
+    def __call__(self, rec: Step) -> None:
         h = self._handle
         now = time.monotonic()
         if h is None or now - self._last < SYNC_PERIOD_S or not h.is_running():
@@ -73,8 +73,8 @@ class PassiveViewer:
         self._last = now
         self.syncs += 1
         with h.lock():
-            self.data.qpos[:] = rec.q
-            self.data.qvel[:] = rec.dq
+            self.data.qpos[:] = (rec.q1, rec.q2)
+            self.data.qvel[:] = (rec.dq1, rec.dq2)
             self.data.time = rec.t
             mujoco.mj_fwdPosition(self.model, self.data)
         h.sync()
@@ -89,6 +89,6 @@ class PassiveViewer:
 def open_viewer(scenario: Any) -> PassiveViewer:
     """The PassiveViewer of ``scenario`` (its own compiled model)."""
     check_display()
-    from hfpc.video import video_model
+    from hfpc.view.video import video_model
 
     return PassiveViewer(video_model(scenario))

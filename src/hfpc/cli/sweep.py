@@ -1,7 +1,7 @@
 """``hfpc sweep``: a grid of episodes, in parallel, to a CSV/Markdown table and heatmaps.
 
   hfpc sweep --grid wall_stiffness=5e3,1e4,2e4 --grid mass_scale=0.8,1.0,1.2 \\
-             --controllers paper,model,raibert-craig --duration 15 --out runs/sweeps/demo
+             --preset paper,improved --controllers paper,raibert-craig --out runs/sweeps/demo
 
 Exit codes: 0 every episode completed, 1 some did not (the table says why),
 2 bad input (nothing was run), 130 interrupted.
@@ -15,14 +15,14 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from hfpc.cli.common import check_out_dir
 from hfpc.errors import ConfigError
-from hfpc.scenario import PRESETS, preset
+from hfpc.presets import PRESETS
+from hfpc.scenario import CONTROLLERS
 
 
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Register ``sweep`` on the ``hfpc`` subparsers object."""
-    from hfpc.sweep import CONTROLLER_LABELS
-
     p: argparse.ArgumentParser = subparsers.add_parser(
         "sweep",
         help="run a grid of scenario parameters x controllers; table + heatmaps",
@@ -34,9 +34,10 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--controllers", default="paper", metavar="C1,C2,...",
-        help=f"controllers to compare: {' | '.join(CONTROLLER_LABELS)} (default paper)",
+        help=f"controllers to compare: {' | '.join(CONTROLLERS)} (default paper)",
     )
-    p.add_argument("--preset", default="paper", help=f"base scenario: {' | '.join(sorted(PRESETS))}")
+    p.add_argument("--preset", default="paper", metavar="P1,P2,...",
+                   help=f"presets to compare: {' | '.join(sorted(PRESETS))} (default paper)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a base scenario parameter (repeatable)")
     p.add_argument("--duration", default=None, metavar="S", help="episode length [s] (default: the preset's)")
@@ -64,22 +65,21 @@ def _workers(text: str | None) -> int | None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from hfpc.sweep import parse_controllers, parse_grid, parse_set, run_sweep
+    from hfpc.sim.sweep import parse_controllers, parse_grid, parse_presets, parse_set, run_sweep
 
-    base = preset(args.preset)
+    presets = parse_presets(args.preset)
     overrides: dict[str, Any] = dict(parse_set(s) for s in args.set)
     if args.duration is not None:
         overrides["duration"] = args.duration
-    base = base.with_overrides(overrides)
     grid = [parse_grid(g) for g in args.grid]
     controllers = parse_controllers(args.controllers)
     workers = _workers(args.workers)
     if args.serial and args.dask is not None:
         raise ConfigError("--serial and --dask exclude each other; give one")
     out = Path(args.out) if args.out else Path("runs") / "sweeps" / f"{datetime.now():%Y%m%d-%H%M%S}"
-    _check_writable(out)
+    check_out_dir(out)
     result = run_sweep(
-        base, grid, controllers, out=out, workers=workers, serial=args.serial,
+        overrides, grid, presets, controllers, out=out, workers=workers, serial=args.serial,
         dask_address=args.dask, mcap=args.mcap, quiet=args.quiet,
     )
     where = "serially" if args.serial else (f"on dask {args.dask}" if args.dask else
@@ -92,11 +92,3 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if n_logs:
         print(f"{n_logs} MCAP logs in {out / 'mcap'}/")
     return 1 if result.n_failed else 0
-
-
-def _check_writable(out: Path) -> None:
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
-        raise ConfigError(f"--out must be a writable folder, got {str(out)!r}")

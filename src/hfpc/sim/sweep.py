@@ -1,15 +1,14 @@
-"""Parameter sweeps: a cartesian grid over scenario fields x controllers.
+"""Parameter sweeps: a cartesian grid over scenario fields x presets x controllers.
 
 Every grid key and value is validated (and every grid point built as a
-:class:`~hfpc.scenario.Scenario`) before any episode runs. Episodes run
+:class:`~hfpc.scenario.Scenario`) before any episode runs. The grid's points
+are crossed with presets (:mod:`hfpc.presets`) and controllers. Episodes run
 serially, in a process pool (``spawn``/``forkserver``: MuJoCo's control
 callback is process-global, so one episode per process at a time) or on a
 dask.distributed cluster. Rows come back in grid order whatever the order of
 completion, so serial, parallel and dask sweeps give identical tables.
 
-Controller labels: every value of :data:`hfpc.scenario.CONTROLLERS`, plus
-``improved`` = controller ``paper`` with :data:`hfpc.scenario.IMPROVED`'s
-deviations. Precedence: grid value > controller label > ``--set`` > preset.
+Precedence: grid value > controller > ``--set`` > preset.
 """
 
 from __future__ import annotations
@@ -27,11 +26,10 @@ from pathlib import Path
 from typing import Any
 
 from hfpc.errors import ConfigError
-from hfpc.scenario import CONTROLLERS, IMPROVED, Scenario, coerce
+from hfpc.presets import PRESETS, preset
+from hfpc.scenario import CONTROLLERS, FIELDS, Scenario, coerce, label
 from hfpc.sim.metrics import Metrics
 
-CONTROLLER_LABELS = (*CONTROLLERS, "improved")
-"""What ``--controllers`` accepts."""
 RESERVED = ("name", "controller")
 """Scenario fields a grid may not set (``controller`` comes from --controllers)."""
 METRIC_FIELDS = tuple(f.name for f in fields(Metrics))
@@ -53,16 +51,13 @@ class EpisodeSpec:
 
     index: int
     point: tuple[Value, ...]
+    preset: str
     controller: str
     scenario: Scenario
     log_path: Path | None = None
 
 
 Row = dict[str, Value]
-
-
-def _field_types() -> dict[str, object]:
-    return {f.name: f.type for f in fields(Scenario)}
 
 
 def parse_grid(text: str) -> tuple[str, list[str]]:
@@ -88,8 +83,7 @@ def parse_set(text: str) -> tuple[str, str]:
 
 def make_axes(base: Scenario, grid: Sequence[tuple[str, Sequence[Any]]]) -> tuple[GridAxis, ...]:
     """Validate keys and values one by one against ``base``; unknown keys list the allowed ones."""
-    types = _field_types()
-    allowed = sorted(k for k in types if k not in RESERVED)
+    allowed = sorted(k for k in FIELDS if k not in RESERVED)
     seen: set[str] = set()
     axes = []
     for key, raw in grid:
@@ -98,41 +92,41 @@ def make_axes(base: Scenario, grid: Sequence[tuple[str, Sequence[Any]]]) -> tupl
                 f"--grid {key} is not allowed (use --controllers for controllers); "
                 f"allowed: {', '.join(allowed)}"
             )
-        if key not in types:
+        if key not in FIELDS:
             raise ConfigError(f"unknown sweep parameter {key!r}; allowed: {', '.join(allowed)}")
         if key in seen:
             raise ConfigError(f"--grid {key} is given twice; give each parameter once")
         seen.add(key)
         if len(raw) == 0:
             raise ConfigError(f"--grid {key} must list one or more values, got none")
-        values = tuple(coerce(types[key], key, v) for v in raw)
+        values = tuple(coerce(FIELDS[key], v) for v in raw)
         for v in values:
             base.with_overrides({key: v})  # range checks, one-line message naming the field
         axes.append(GridAxis(key, values))
     return tuple(axes)
 
 
-def controller_overrides(label: str) -> dict[str, Value]:
-    """Scenario overrides a controller label stands for."""
-    if label not in CONTROLLER_LABELS:
-        raise ConfigError(f"controller must be one of {', '.join(CONTROLLER_LABELS)}, got {label!r}")
-    if label == "improved":
-        return {"controller": "paper", **IMPROVED}
-    return {"controller": label}
+def parse_list(flag: str, text: str, allowed: Sequence[str]) -> tuple[str, ...]:
+    """``"paper,model"`` -> names checked against ``allowed`` (no duplicates, at least one)."""
+    names = tuple(c.strip() for c in text.split(","))
+    if text.strip() == "" or any(c == "" for c in names):
+        raise ConfigError(f"{flag} must list one or more of {', '.join(allowed)}, got {text!r}")
+    for c in names:
+        if c not in allowed:
+            raise ConfigError(f"{flag} must list names from {', '.join(allowed)}, got {c!r}")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{flag} lists a name twice, got {text!r}")
+    return names
 
 
 def parse_controllers(text: str) -> tuple[str, ...]:
-    """``"paper,model"`` -> validated labels (no duplicates, at least one)."""
-    labels = tuple(c.strip() for c in text.split(","))
-    if text.strip() == "" or any(c == "" for c in labels):
-        raise ConfigError(
-            f"--controllers must list one or more of {', '.join(CONTROLLER_LABELS)}, got {text!r}"
-        )
-    for c in labels:
-        controller_overrides(c)
-    if len(set(labels)) != len(labels):
-        raise ConfigError(f"--controllers lists a controller twice, got {text!r}")
-    return labels
+    """``--controllers`` as validated controller names."""
+    return parse_list("--controllers", text, CONTROLLERS)
+
+
+def parse_presets(text: str) -> tuple[str, ...]:
+    """``--preset`` as validated preset names."""
+    return parse_list("--preset", text, sorted(PRESETS))
 
 
 def _slug(text: str) -> str:
@@ -140,31 +134,35 @@ def _slug(text: str) -> str:
 
 
 def build_episodes(
-    base: Scenario,
+    overrides: dict[str, Value],
     axes: Sequence[GridAxis],
+    presets: Sequence[str],
     controllers: Sequence[str],
     mcap_dir: Path | None = None,
 ) -> list[EpisodeSpec]:
-    """The grid's episodes in a fixed order (grid points in row-major order, then controllers);
-    every scenario is built (and so validated) here."""
+    """The grid's episodes in a fixed order (grid points in row-major order, then presets,
+    then controllers); every scenario is built (and so validated) here. ``overrides``
+    (``--set``) apply to every preset before the controller and the grid point."""
     if not controllers:
         raise ConfigError("--controllers must list one or more controllers, got none")
+    bases = {p: preset(p).with_overrides(overrides) for p in presets}
     episodes: list[EpisodeSpec] = []
     for point in itertools.product(*(a.values for a in axes)):
-        for label in controllers:
-            over: dict[str, Value] = dict(controller_overrides(label))
-            over.update({a.name: v for a, v in zip(axes, point, strict=True)})
-            try:
-                scenario = base.with_overrides(over)
-            except ConfigError as exc:
-                where = ", ".join(f"{a.name}={v}" for a, v in zip(axes, point, strict=True))
-                raise ConfigError(f"grid point {where or '(base)'} with {label}: {exc}") from None
-            idx = len(episodes)
-            log = None
-            if mcap_dir is not None:
-                parts = [f"{a.name}={v}" for a, v in zip(axes, point, strict=True)]
-                log = mcap_dir / _slug(f"{idx:04d}-{label}-{'-'.join(parts)}.mcap")
-            episodes.append(EpisodeSpec(idx, tuple(point), label, scenario, log))
+        for p in presets:
+            for c in controllers:
+                over: dict[str, Value] = {"controller": c}
+                over.update({a.name: v for a, v in zip(axes, point, strict=True)})
+                try:
+                    scenario = bases[p].with_overrides(over)
+                except ConfigError as exc:
+                    where = ", ".join(f"{a.name}={v}" for a, v in zip(axes, point, strict=True))
+                    raise ConfigError(f"grid point {where or '(base)'} with {p}/{c}: {exc}") from None
+                idx = len(episodes)
+                log = None
+                if mcap_dir is not None:
+                    parts = [f"{a.name}={v}" for a, v in zip(axes, point, strict=True)]
+                    log = mcap_dir / _slug(f"{idx:04d}-{p}-{c}-{'-'.join(parts)}.mcap")
+                episodes.append(EpisodeSpec(idx, tuple(point), p, c, scenario, log))
     return episodes
 
 
@@ -264,6 +262,7 @@ def rows(
     out = []
     for ep, m in zip(episodes, metrics, strict=True):
         row: Row = {a.name: v for a, v in zip(axes, ep.point, strict=True)}
+        row["preset"] = ep.preset
         row["controller"] = ep.controller
         row.update({k: m[k] for k in METRIC_FIELDS})
         out.append(row)
@@ -271,7 +270,7 @@ def rows(
 
 
 def columns(axes: Sequence[GridAxis]) -> list[str]:
-    return [a.name for a in axes] + ["controller", *METRIC_FIELDS]
+    return [a.name for a in axes] + ["preset", "controller", *METRIC_FIELDS]
 
 
 def write_csv(path: Path, table: Sequence[Row], cols: Sequence[str]) -> None:
@@ -300,23 +299,16 @@ def markdown(table: Sequence[Row], cols: Sequence[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def axis_label(name: str) -> str:
-    """``wall_stiffness [N/m]``: the field's name and the unit from the CLI help."""
-    from hfpc.cli import FIELD_HELP
-
-    m = re.search(r"\[([^\]]+)\]", FIELD_HELP.get(name, ""))
-    return f"{name} [{m.group(1)}]" if m else f"{name} [-]"
-
-
 def heatmaps(
     path: Path,
     axes: Sequence[GridAxis],
-    controllers: Sequence[str],
+    labels: Sequence[str],
     table: Sequence[Row],
     metric: str = "force_rms_late",
     title: str = "late (t >= 2 s) RMS force error [N]",
 ) -> Path | None:
-    """One panel per controller: ``metric`` over the first two grid axes (the mean over any
+    """One panel per :func:`panel` label (controller, or preset/controller when the sweep
+    has several presets): ``metric`` over the first two grid axes (the mean over any
     further axes), log colour scale shared by all panels; cells of episodes that did not
     complete are marked x. None (no file) when the grid has no axis."""
     if not axes:
@@ -333,12 +325,14 @@ def heatmaps(
     ny = len(ax1.values) if ax1 is not None else 1
     grids: dict[str, Any] = {}
     failed: dict[str, Any] = {}
+    several = len({r["preset"] for r in table}) > 1
+    controllers = labels
     for c in controllers:
         acc = np.zeros((ny, len(ax0.values)))
         cnt = np.zeros_like(acc)
         bad = np.zeros(acc.shape, dtype=bool)
         for r in table:
-            if r["controller"] != c:
+            if panel(r, several) != c:
                 continue
             i = ax0.values.index(r[ax0.name])
             j = ax1.values.index(r[ax1.name]) if ax1 is not None else 0
@@ -370,12 +364,12 @@ def heatmaps(
                 ax.text(i, j, txt, ha="center", va="center", fontsize=7, color="w")
         ax.set_xticks(range(len(ax0.values)), [f"{v:g}" if isinstance(v, float) else str(v)
                                                for v in ax0.values], fontsize=7)
-        ax.set_xlabel(axis_label(ax0.name), fontsize=8)
+        ax.set_xlabel(label(ax0.name), fontsize=8)
         if ax1 is not None:
             ax.set_yticks(range(ny), [f"{v:g}" if isinstance(v, float) else str(v) for v in ax1.values],
                           fontsize=7)
             if k == 0:
-                ax.set_ylabel(axis_label(ax1.name), fontsize=8)
+                ax.set_ylabel(label(ax1.name), fontsize=8)
         else:
             ax.set_yticks([])
         ax.set_title(c, fontsize=9)
@@ -388,11 +382,17 @@ def heatmaps(
     return path
 
 
+def panel(row: Row, several_presets: bool) -> str:
+    """The heatmap panel of a row: its controller, prefixed by its preset when there are several."""
+    return f"{row['preset']}/{row['controller']}" if several_presets else str(row["controller"])
+
+
 @dataclass(frozen=True)
 class SweepResult:
     """A finished sweep: the table (grid order) and the files written."""
 
     axes: tuple[GridAxis, ...]
+    presets: tuple[str, ...]
     controllers: tuple[str, ...]
     table: list[Row]
     files: list[Path]
@@ -403,8 +403,9 @@ class SweepResult:
 
 
 def run_sweep(
-    base: Scenario,
+    overrides: dict[str, Value],
     grid: Sequence[tuple[str, Sequence[Any]]],
+    presets: Iterable[str],
     controllers: Iterable[str],
     *,
     out: Path | None = None,
@@ -417,18 +418,15 @@ def run_sweep(
     """Validate everything, run the episodes, write results.csv, results.md and heatmap.png
     to ``out`` (if given; MCAP logs to out/mcap/ with ``mcap``). Raises ConfigError before any
     episode runs when an input is wrong."""
-    labels = tuple(controllers)
-    for c in labels:
-        controller_overrides(c)
-    if not labels:
-        raise ConfigError("--controllers must list one or more controllers, got none")
+    labels = parse_controllers(",".join(controllers))
+    names = parse_presets(",".join(presets))
     if workers is not None and (isinstance(workers, bool) or workers < 1):
         raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
     if mcap and out is None:
         raise ConfigError("--mcap needs an output folder (--out)")
-    axes = make_axes(base, grid)
+    axes = make_axes(preset(names[0]).with_overrides(overrides), grid)
     mcap_dir = out / "mcap" if (mcap and out is not None) else None
-    episodes = build_episodes(base, axes, labels, mcap_dir)
+    episodes = build_episodes(overrides, axes, names, labels, mcap_dir)
     if mcap_dir is not None:
         existing = [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
         if existing:
@@ -448,8 +446,10 @@ def run_sweep(
         write_csv(out / "results.csv", table, cols)
         (out / "results.md").write_text(markdown(table, cols))
         files += [out / "results.csv", out / "results.md"]
-        png = heatmaps(out / "heatmap.png", axes, labels, table)
+        several = len(names) > 1
+        panels = [f"{p}/{c}" if several else c for p in names for c in labels] if several else list(labels)
+        png = heatmaps(out / "heatmap.png", axes, panels, table)
         if png is not None:
             files.append(png)
         files += [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
-    return SweepResult(axes, labels, table, files)
+    return SweepResult(axes, names, labels, table, files)

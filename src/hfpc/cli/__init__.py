@@ -1,0 +1,79 @@
+"""hfpc command line: run the paper's scenario and its variants, plot a log, sweep a grid.
+
+  hfpc run paper                         the paper scenario in MuJoCo, log + figures
+  hfpc run paper --plant ideal           on the paper's own analytic plant
+  hfpc run paper --wall-stiffness 2e4 --mass-scale 0.8
+  hfpc plot runs/paper/NAME.mcap         Figures 1-5 from a log
+  hfpc sweep --grid mass_scale=0.8,1,1.2 --controllers paper,raibert-craig
+  hfpc params                            every scenario parameter, its unit and bounds
+  hfpc info                              the compiled model
+
+Exit codes: 0 the episode completed, 1 it diverged or failed, 2 bad input,
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+import hfpc
+from hfpc.cli.plot import add_plot_parser
+from hfpc.cli.run import add_run_parser
+from hfpc.cli.sweep import add_sweep_parser
+from hfpc.errors import HfpcError
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def cmd_params(_: argparse.Namespace) -> int:
+    from hfpc.scenario import markdown_table
+
+    print(markdown_table(), end="")
+    return 0
+
+
+def cmd_info(_: argparse.Namespace) -> int:
+    from hfpc.model.plant import build_plant
+    from hfpc.presets import preset
+
+    s = preset("paper")
+    plant = build_plant(s)
+    m = plant.model
+    print(f"model: {s.model}")
+    print(f"nq={m.nq} nv={m.nv} nu={m.nu} bodies={m.nbody} dt={m.opt.timestep} s")
+    print(f"link masses [kg]: {list(m.body_mass[1:])}, joint damping [N m s/rad]: {list(m.dof_damping)}")
+    print(f"wall stiffness {s.wall_stiffness:g} N/m, solref {list(m.pair_solref[0])}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(prog="hfpc", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"hfpc {hfpc.__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    add_run_parser(sub)
+    add_plot_parser(sub)
+    add_sweep_parser(sub)
+    params = sub.add_parser("params", help="print every scenario parameter (Markdown table)")
+    params.set_defaults(func=cmd_params)
+    info = sub.add_parser("info", help="print the compiled model's summary")
+    info.set_defaults(func=cmd_info)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except HfpcError as exc:
+        print(f"hfpc: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hfpc: interrupted", file=sys.stderr)
+        return 130
