@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from hfpc.scenario import IMPROVED, PRESETS
-from hfpc.sweep import _mp_context
+from hfpc.presets import IMPROVED, PRESETS
+from hfpc.sim.sweep import _mp_context
 
 VARIANTS: list[tuple[str, dict[str, Any]]] = [
     ("paper (literal)", {}),

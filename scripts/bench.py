@@ -15,7 +15,15 @@ keeps its best run, so a slow spell of a shared machine hits the floor and the
 episodes alike; the 1- and 2-process sweeps take turns in the same way.
 Targets (checked here, never by timed tests): logged paper episode >= 40x
 real time and <= 10x the bare loop; RSS(10x longer) <= 1.2 RSS(short);
-2-process sweep >= 1.8x the 1-process throughput.
+2-process sweep >= 1.8x the 1-process throughput; the Raibert-Craig episode
+within 1.5x of the paper controller's.
+
+``--baseline OLD_SRC`` also times the logged and unlogged paper episodes of
+another checkout (its ``src`` folder, e.g. a git worktree of the previous
+main) in the same rounds, each in a fresh interpreter, so that a change's
+cost is measured against its parent on the same machine at the same time.
+Only ``hfpc.scenario.Scenario`` and ``hfpc.sim.episode.run_episode`` are
+used there, which every version has.
 """
 
 from __future__ import annotations
@@ -36,10 +44,11 @@ from typing import Any
 
 import mujoco
 
-from hfpc.plant.model import build_plant, no_control_callback
+from hfpc.model.plant import build_plant, no_control_callback
 from hfpc.scenario import Scenario
+from hfpc.sim.build import make_sim
 from hfpc.sim.episode import run_episode
-from hfpc.sim.factory import make_sim
+from hfpc.sim.mujoco_plant import MujocoSim
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -75,13 +84,20 @@ BLOCKS_REPLAY = 4
 def bare_loop(steps: int) -> Callable[[], Row]:
     """mj_step alone on the paper plant (no callback, zero torque, from the home pose):
     a function timing BLOCKS_FLOOR such runs of ``steps``, each from the home pose."""
-    plant = build_plant()
+    plant = build_plant(Scenario())
     m = plant.model
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+
+    def home() -> mujoco.MjData:
+        d = mujoco.MjData(m)
+        mujoco.mj_resetDataKeyframe(m, d, key)
+        mujoco.mj_forward(m, d)
+        return d
 
     def run() -> Row:
         with no_control_callback():
             step = mujoco.mj_step
-            data = [plant.new_data() for _ in range(BLOCKS_FLOOR)]
+            data = [home() for _ in range(BLOCKS_FLOOR)]
             for d in data:
                 step(m, d)
             t0 = time.perf_counter()
@@ -99,8 +115,6 @@ def replay_loop(steps: int) -> Callable[[], Row]:
     """mj_step alone, replaying open loop the torques and T_d of a paper episode: the floor
     with the tip on the wall (contact detection and the constraint solver run). The
     episode is recorded once; the function returned times one replay."""
-    from hfpc.sim.mujoco_sim import MujocoSim
-
     s = Scenario(duration=steps / 1000.0)
     sim, fresh = make_sim(s), make_sim(s)
     assert isinstance(sim, MujocoSim) and isinstance(fresh, MujocoSim)
@@ -149,96 +163,93 @@ def interleaved(cases: list[Callable[[], Row]], rounds: int) -> list[Row]:
     return out
 
 
+def _best(f: Any, n: int, rep: int = 20) -> float:
+    """us per call of f, best of ``rep`` batches of n calls."""
+    b = float("inf")
+    for _ in range(rep):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            f()
+        b = min(b, time.perf_counter() - t0)
+    return 1e6 * b / n
+
+
 def controller_costs() -> list[tuple[str, float]]:
-    """us per call of the general and the fast controller (best of many batches)."""
-    import numpy as np
+    """us per call of the law, its adaptation, the nominal arm and the baseline."""
+    from hfpc.control.law import PaperController, adapt, command
+    from hfpc.sim.build import make_controller
 
-    from hfpc.control.fast import FastPaperController
-    from hfpc.control.law import HybridForcePositionController, Observation
-    from hfpc.sim.factory import make_controller
-
-    def best(f: Any, n: int, rep: int = 20) -> float:
-        b = float("inf")
-        for _ in range(rep):
-            t0 = time.perf_counter()
-            for _ in range(n):
-                f()
-            b = min(b, time.perf_counter() - t0)
-        return 1e6 * b / n
-
-    oracle = make_controller(Scenario())
-    assert isinstance(oracle, HybridForcePositionController)
-    fast = FastPaperController.from_controller(oracle)
-    rbf = FastPaperController.from_controller(make_controller(Scenario(input_norm=True, sigma=20.0)))
-    obs = Observation(t=0.5, q=np.array([-0.78, 1.57]), dq=np.array([0.1, 0.1]), force=np.array([20.0]))
+    plant = build_plant(Scenario())
+    paper = make_controller(Scenario(), plant)
+    rbf = make_controller(Scenario(input_norm=True, sigma=20.0), plant)
+    rc = make_controller(Scenario(controller="raibert-craig"), plant)
+    assert isinstance(paper, PaperController) and isinstance(rbf, PaperController)
     args = (0.5, -0.78, 1.57, 0.1, 0.1, 20.0)
-    st = fast.compute(*args)
-    st_rbf = rbf.compute(*args)
-    fast_eval = fast.dynamics.eval
+    law, state = paper.law, paper.state
+    cmd, cmd_rbf = paper.command(*args), rbf.command(*args)
+    arm_eval = law.arm.eval
     q1, q2, v1, v2 = args[1:5]
     return [
-        ("HybridForcePositionController.command (general, Pinocchio)",
-         best(lambda: oracle.command(obs), 200)),
-        ("FastPaperController.command (same Command/Diagnostics objects)",
-         best(lambda: fast.command(obs), 1000)),
-        ("FastPaperController.compute, paper settings (RBF underflow shortcut)",
-         best(lambda: fast.compute(*args), 5000)),
-        ("FastPaperController.compute, RBF evaluated (input_norm, sigma 20)",
-         best(lambda: rbf.compute(*args), 5000)),
-        ("FastPaperController.advance_last, paper settings", best(lambda: fast.advance_last(1e-9, st), 5000)),
-        ("FastPaperController.advance_last, RBF evaluated (W moves)",
-         best(lambda: rbf.advance_last(1e-9, st_rbf), 5000)),
-        ("closed-form nominal terms (TwoLinkNominal.eval)", best(lambda: fast_eval(q1, q2, v1, v2), 5000)),
-        ("Pinocchio nominal terms (PinocchioArm.terms)",
-         best(lambda: oracle.dynamics.terms(obs.q, obs.dq), 500)),
+        ("law command, paper settings (RBF underflow shortcut)",
+         _best(lambda: command(law, state, *args), 5000)),
+        ("law command, RBF evaluated (input_norm, sigma 20)", _best(lambda: rbf.command(*args), 5000)),
+        ("adaptation, paper settings", _best(lambda: adapt(law, state, cmd, 1e-9), 5000)),
+        ("adaptation, RBF evaluated (W moves)", _best(lambda: rbf.advance(cmd_rbf, 1e-9), 5000)),
+        ("nominal arm terms (TwoLinkArm.eval)", _best(lambda: arm_eval(q1, q2, v1, v2), 5000)),
+        ("Raibert-Craig command", _best(lambda: rc.command(*args), 5000)),
     ]
 
 
-def controller_in_episode(s: Scenario, repeat: int = 5) -> dict[str, float]:
-    """The fast controller's average cost on a paper episode's own inputs [us per step].
+class _Recording:
+    """A controller that records the inputs of every command it is asked for."""
 
-    One episode records what the callback passes to ``compute`` each step; the inputs are
-    then replayed on a fresh controller: ``compute`` alone, and ``compute`` plus
-    ``advance_last`` (the adaptation), best of ``repeat``. Also the fraction of steps on
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.inputs: list[tuple[float, ...]] = []
+
+    def command(self, *args: float) -> Any:
+        self.inputs.append(args)
+        return self.inner.command(*args)
+
+    def advance(self, cmd: Any, dt: float) -> None:
+        self.inner.advance(cmd, dt)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+
+def controller_in_episode(s: Scenario, repeat: int = 5) -> dict[str, float]:
+    """The law's average cost on a paper episode's own inputs [us per step].
+
+    One episode records what the callback passes to ``command`` each step; the inputs
+    are then replayed on a fresh controller: ``command`` alone, and ``command`` plus
+    ``advance`` (the adaptation), best of ``repeat``. Also the fraction of steps on
     which the RBF activations had to be evaluated (not provably 0).
     """
-    from hfpc.sim.mujoco_sim import MujocoSim
+    from hfpc.sim.build import make_controller
 
-    sim = make_sim(s)
-    assert isinstance(sim, MujocoSim) and sim.fast
-    inputs: list[tuple[float, ...]] = []
-    compute = sim._compute  # the callback's entry point (a benchmark may look inside)
-
-    def recording(*args: float) -> Any:
-        inputs.append(args)
-        return compute(*args)
-
-    sim._compute = recording
+    plant = build_plant(s)
+    rec = _Recording(make_controller(s, plant))
+    sim = make_sim(s, controller=rec)
     with sim.running():
-        step = sim.value_stepper()
         for _ in range(s.n_steps):
-            step()
+            sim.step()
+    inputs = rec.inputs
     best_c = best_ca = float("inf")
     for _ in range(repeat):
-        fresh = make_sim(s)
-        assert isinstance(fresh, MujocoSim)
-        ctrl = fresh.controller
-        c = ctrl.compute
+        c = make_controller(s, plant).command
         t0 = time.perf_counter()
         for a in inputs:
             c(*a)
         best_c = min(best_c, time.perf_counter() - t0)
-        fresh = make_sim(s)
-        assert isinstance(fresh, MujocoSim)
-        ctrl = fresh.controller
-        c, adv, dt = ctrl.compute, ctrl.advance_last, s.dt
+        fresh = make_controller(s, plant)
+        c, adv, dt = fresh.command, fresh.advance, s.dt
         t0 = time.perf_counter()
         for a in inputs:
-            adv(dt, c(*a))
+            adv(c(*a), dt)
         best_ca = min(best_ca, time.perf_counter() - t0)
-    fresh = make_sim(s)
-    assert isinstance(fresh, MujocoSim)
-    evaluated = sum(fresh.controller.compute(*a).zeta is not None for a in inputs)
+    fresh = make_controller(s, plant)
+    evaluated = sum(fresh.command(*a).zeta is not None for a in inputs)
     n = len(inputs)
     return {"compute_us": 1e6 * best_c / n, "advance_us": 1e6 * (best_ca - best_c) / n,
             "rbf_evaluated_fraction": evaluated / n}
@@ -267,6 +278,38 @@ def episode(case: str, s: Scenario, log_dir: Path | None = None) -> Callable[[],
             note = (note + " " if note else "") + f"log {log_path.stat().st_size / 1e6:.2f} MB"
             log_path.unlink()
         return Row(case, s.n_steps, wall, s.dt, note)
+
+    return run
+
+
+_BASELINE_CHILD = """
+import sys, tempfile, time, pathlib
+sys.path.insert(0, sys.argv[1])
+from hfpc.scenario import Scenario
+from hfpc.sim.episode import run_episode
+s = Scenario(duration=float(sys.argv[2]))
+with tempfile.TemporaryDirectory() as tmp:
+    log = pathlib.Path(tmp) / "b.mcap" if sys.argv[3] == "1" else None
+    warm = None if log is None else log.with_name("w.mcap")
+    run_episode(Scenario(duration=0.05), record=False, log_path=warm)
+    t0 = time.perf_counter()
+    res = run_episode(s, record=False, log_path=log)
+    print(time.perf_counter() - t0, res.metrics.status)
+"""
+
+
+def baseline_episode(case: str, src: Path, s: Scenario, logged: bool) -> Callable[[], Row]:
+    """A function timing one paper episode of the checkout whose package is in ``src``, in a
+    fresh interpreter (imports and a warm-up episode excluded, as for the other cases)."""
+
+    def run() -> Row:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        out = subprocess.run(
+            [sys.executable, "-c", _BASELINE_CHILD, str(src), repr(s.duration), "1" if logged else "0"],
+            check=True, capture_output=True, text=True, env=env,
+        ).stdout.split()
+        note = "" if out[1] == "completed" else f"status {out[1]}"
+        return Row(case, s.n_steps, float(out[0]), s.dt, note)
 
     return run
 
@@ -360,7 +403,7 @@ def peak_rss_kb(duration: float, logged: bool) -> tuple[int, str]:
 def video_cost(n_frames: int) -> dict[str, Any]:
     """Mean cost of one --video frame (render + JPEG) [ms], or {"error": why}."""
     try:
-        from hfpc.video import RenderError, video_frame_cost
+        from hfpc.view.video import RenderError, video_frame_cost
     except ImportError as exc:  # pragma: no cover - the module ships with hfpc
         return {"error": str(exc)}
     try:
@@ -391,6 +434,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3,
                     help="rounds: each single-process case is timed this often, taking turns; best kept")
     ap.add_argument("--no-video", action="store_true", help="skip the offscreen video frame cost")
+    ap.add_argument("--baseline", type=Path, default=None, metavar="OLD_SRC",
+                    help="also time the paper episode of another checkout's src/ in the same rounds")
     args = ap.parse_args(argv)
     duration = 3.0 if args.quick else 15.0
     paper = Scenario(duration=duration)
@@ -402,13 +447,21 @@ def main(argv: list[str] | None = None) -> int:
     rep = args.repeat
     setup = setup_time(paper)
     with tempfile.TemporaryDirectory() as tmp:
-        rows = interleaved([
+        cases = [
             bare_loop(paper.n_steps),
             replay_loop(paper.n_steps),
             episode("(b) paper episode, no logging", paper),
             episode("(c) paper episode, full MCAP logging", paper, Path(tmp)),
             episode("(d) ideal plant, no logging", replace(paper, plant="ideal")),
-        ], rep)  # fmt: skip
+            episode("(f) raibert-craig episode, no logging", replace(paper, controller="raibert-craig")),
+        ]
+        if args.baseline is not None:
+            cases += [
+                baseline_episode("(b0) baseline: paper episode, no logging", args.baseline, paper, False),
+                baseline_episode("(c0) baseline: paper episode, full MCAP logging", args.baseline, paper,
+                                 True),
+            ]
+        rows = interleaved(cases, rep)
     floor = rows[0].us_per_step
     sweep_info: dict[str, float] = {}
     if not args.no_sweep:
@@ -423,7 +476,15 @@ def main(argv: list[str] | None = None) -> int:
           f"Python {sys.version.split()[0]}, MuJoCo {mujoco.__version__}; "
           f"load average {load_before:.2f} at start, {os.getloadavg()[0]:.2f} at end)\n")
     print(table(rows, floor))
-    print(f"\nsetup (make_sim: plant compile + Pinocchio nominal), included in (b)-(e): "
+    named = {r.case.split(")")[0] + ")": r for r in rows}
+    ratios: dict[str, float] = {"(f)/(b)": named["(f)"].wall / named["(b)"].wall}
+    if "(b0)" in named:
+        ratios["(b)/(b0)"] = named["(b)"].wall / named["(b0)"].wall
+        ratios["(c)/(c0)"] = named["(c)"].wall / named["(c0)"].wall
+    print()
+    for key, value in ratios.items():
+        print(f"{key}: {value:.3f}")
+    print(f"\nsetup (make_sim: plant compile + Pinocchio nominal), included in (b)-(f): "
           f"{1e3 * setup:.1f} ms per episode")
 
     costs = controller_costs()
@@ -439,7 +500,7 @@ def main(argv: list[str] | None = None) -> int:
         parts = {
             "MuJoCo with the tip on the wall, (a')": mj,
             "the controller's compute (its own inputs replayed)": inside["compute_us"],
-            "adaptation (advance_last)": inside["advance_us"],
+            "adaptation (advance)": inside["advance_us"],
             "callback hand-off, episode loop, metrics, setup: (b) - the above": (
                 b - mj - inside["compute_us"] - inside["advance_us"]),
             "logging: (c) - (b)": c - b,
@@ -489,6 +550,7 @@ def main(argv: list[str] | None = None) -> int:
             "controller_in_episode": inside,
             "breakdown_us": parts,
             "sweep": sweep_info,
+            "ratios": ratios,
             "video_frame": video,
         }
         args.json.write_text(json.dumps(out, indent=2))

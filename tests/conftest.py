@@ -5,20 +5,22 @@ from __future__ import annotations
 import mujoco
 import pytest
 
-from hfpc.nominal import PinocchioArm
-from hfpc.plant import Plant, build_plant
+from hfpc.model.arm import TwoLinkArm
+from hfpc.model.plant import Plant, build_plant
+from hfpc.presets import preset
+from hfpc.sim.build import nominal as nominal_of
 
 
 @pytest.fixture(scope="session")
 def plant() -> Plant:
     """The paper's plant: kappa = 1e4 N/m, no wall damping, 1 ms step."""
-    return build_plant()
+    return build_plant(preset("paper"))
 
 
 @pytest.fixture(scope="session")
-def nominal() -> PinocchioArm:
-    """Exact nominal model (mass scale 1)."""
-    return PinocchioArm()
+def nominal(plant: Plant) -> TwoLinkArm:
+    """The controller's exact nominal arm (mass scale 1), read from Pinocchio."""
+    return nominal_of(preset("paper"), plant)
 
 
 @pytest.fixture(autouse=True)

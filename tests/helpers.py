@@ -1,19 +1,42 @@
-"""Helpers shared by tests (not fixtures): the static press on the wall, a made-up episode."""
+"""Helpers shared by tests (not fixtures): the static press on the wall, made-up steps."""
 
 from __future__ import annotations
+
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from hfpc.dynamics import two_link_ik
-from hfpc.log import ArmGeometry, StepSample
-from hfpc.plant.model import Plant
+from hfpc.control.command import Command
+from hfpc.log.scene import ArmGeometry
+from hfpc.model.arm import TwoLinkArm
+from hfpc.model.plant import Plant, no_control_callback
+from hfpc.sim.step import Step
 
 X1E = 0.61
 """Where the tip point touches the wall [m]."""
 
 GEOM = ArmGeometry()
 """The paper's arm, as the log draws it."""
+
+PAPER_ARM = TwoLinkArm.point_masses(15.61, 11.36, 0.432, 0.432, 9.8)
+"""The paper's arm (ref. [15]) in closed form."""
+
+
+def ik(x1: float, x2: float) -> np.ndarray:
+    """Joint angles [rad] placing the paper arm's tip at (x1, x2) [m], elbow down."""
+    return np.array(PAPER_ARM.inverse_kinematics(x1, x2))
+
+
+def new_data(plant: Plant) -> mujoco.MjData:
+    """A fresh MjData of the plant at its ``home`` keyframe, kinematics computed."""
+    data = mujoco.MjData(plant.model)
+    key = mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(plant.model, data, key)
+    with no_control_callback():
+        mujoco.mj_forward(plant.model, data)
+    return data
 
 
 def press(plant: Plant, force: float, height: float, seconds: float = 2.0) -> tuple[float, float]:
@@ -23,8 +46,8 @@ def press(plant: Plant, force: float, height: float, seconds: float = 2.0) -> tu
     task-space force through qfrc_applied; gravity is compensated exactly.
     """
     m = plant.model
-    data = plant.new_data()
-    data.qpos[:] = two_link_ik((X1E, height))
+    data = new_data(plant)
+    data.qpos[:] = ik(X1E, height)
     mujoco.mj_forward(m, data)
     jac = np.zeros((3, m.nv))
     for _ in range(int(seconds / m.opt.timestep)):
@@ -46,7 +69,15 @@ def fk(q: np.ndarray) -> np.ndarray:
     return np.array([l1 * np.cos(a) + l2 * np.cos(b), l1 * np.sin(a) + l2 * np.sin(b)])
 
 
-def synthetic_samples(n: int, seed: int = 0) -> list[StepSample]:
+def make_command(**fields: Any) -> Command:
+    """A Command with the given fields and every other number 0 (zeta None, not singular)."""
+    values: dict[str, Any] = {name: 0.0 for name in Command._fields}
+    values.update(singular=False, dphi=(0.0, 0.0, 0.0, 0.0), zeta=None)
+    values.update(fields)
+    return Command(**values)
+
+
+def synthetic_steps(n: int, seed: int = 0) -> list[Step]:
     """n steps of a made-up episode: smooth q, tip x from q, random other fields."""
     rng = np.random.default_rng(seed)
     out = []
@@ -54,14 +85,14 @@ def synthetic_samples(n: int, seed: int = 0) -> list[StepSample]:
         t = k * 1e-3
         q = np.array([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)])
         contact = not (100 <= k < 150 or 300 <= k < 320)
-        out.append(
-            StepSample(
-                t=t, q=q, qd=rng.standard_normal(2), x=fk(q), x_des=rng.standard_normal(2),
-                force=float(20.0 + rng.standard_normal()) if contact else 0.0,
-                force_des=20.0 * (1.0 - 0.5 * np.sin(t)), tau=rng.standard_normal(2) * 50,
-                r=rng.standard_normal(2), beta_hat=float(rng.random()),
-                w_norm=float(rng.random()), zeta_max=float(rng.random() * 1e-300),
-                contact=contact,
-            )
+        x = fk(q)
+        qd, x_des, tau, r = (rng.standard_normal(2) for _ in range(4))
+        cmd = make_command(
+            x_s1=float(x_des[0]), x_s2=float(x_des[1]), F_s=20.0 * (1.0 - 0.5 * np.sin(t)),
+            r1=float(r[0]), r2=float(r[1]), beta_hat=float(rng.random()), w_norm=float(rng.random()),
+            zeta_max=float(rng.random() * 1e-300),
         )  # fmt: skip
+        force = float(20.0 + rng.standard_normal()) if contact else 0.0
+        out.append(Step(t, float(q[0]), float(q[1]), float(qd[0]), float(qd[1]), float(x[0]), float(x[1]),
+                        force, force, contact, float(tau[0]) * 50, float(tau[1]) * 50, cmd))  # fmt: skip
     return out
