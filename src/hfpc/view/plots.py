@@ -6,7 +6,7 @@ global figure registry: each figure is freed once saved).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +77,19 @@ FIGURES: tuple[tuple[str, str, Callable[[Figure, States], None]], ...] = (
 """(file name, title after the paper's caption, drawing function) per figure."""
 
 
+def draw_figures(states: States) -> Iterator[tuple[str, Figure]]:
+    """Each figure of FIGURES drawn from ``states`` (as :func:`hfpc.log.reader.read_states`
+    returns them): (file name, Figure), one at a time."""
+    for name, title, draw in FIGURES:
+        fig = Figure(figsize=(7.0, 4.5), layout="constrained")
+        FigureCanvasAgg(fig)
+        draw(fig, states)
+        fig.suptitle(title)
+        for ax in fig.axes:
+            ax.grid(True, alpha=0.3)
+        yield name, fig
+
+
 def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False) -> list[Path]:
     """Write Figures 1-5 as PNG into ``out_dir`` (created if missing); return their paths.
 
@@ -88,13 +101,7 @@ def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False) 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, title, draw in FIGURES:
-        fig = Figure(figsize=(7.0, 4.5), layout="constrained")
-        FigureCanvasAgg(fig)
-        draw(fig, states)
-        fig.suptitle(title)
-        for ax in fig.axes:
-            ax.grid(True, alpha=0.3)
+    for name, fig in draw_figures(states):
         path = out / name
         fig.savefig(path, dpi=DPI)
         fig.clear()
