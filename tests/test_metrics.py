@@ -98,3 +98,9 @@ def test_non_finite_torque_and_force_diverge() -> None:
     assert divergence(step(1.0, tau=(0.0, math.inf))) == "non-finite tau at t = 1.0000 s"
     why = divergence(step(1.0, force=math.nan))
     assert why is not None and why.startswith("contact force nan")
+
+
+def test_readme_parameter_table_is_the_generated_one() -> None:
+    from hfpc.scenario import markdown_table
+
+    assert markdown_table() in README.read_text()
