@@ -1,7 +1,7 @@
 """The `improved` preset's deviations, each measured on its own (paper preset + that change),
 all together, and the Raibert-Craig baseline; MuJoCo, full paper duration.
 
-    PYTHONPATH=src python scripts/ablation.py [--duration 15] [--workers 2] [--out docs/ablation.md]
+    PYTHONPATH=src python scripts/ablation.py [--duration 15] [--workers 2] [--out runs/ablation/ablation.md]
 
 Columns: late (t >= 2 s) RMS force error [N] and x2 error [m], contact fraction, peak |tau|
 [N m], chatter = RMS of the per-step torque change |tau_k - tau_k-1| over t >= 2 s [N m],
@@ -56,7 +56,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=15.0)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--out", type=Path, default=Path("runs/ablation/ablation.md"),
+                    help="where the table goes (default runs/ablation/ablation.md; docs/ablation.md "
+                    "is the copy the README links to)")
     a = ap.parse_args()
     with ProcessPoolExecutor(a.workers, mp_context=_mp_context()) as pool:
         results = list(pool.map(measure, [o for _, o in VARIANTS], [a.duration] * len(VARIANTS)))
