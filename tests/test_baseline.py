@@ -5,28 +5,31 @@ from __future__ import annotations
 import inspect
 import math
 
-import numpy as np
 import pytest
 
 import hfpc.control.raibert_craig as rc_module
-from hfpc.control.law import Diagnostics, Observation
-from hfpc.control.raibert_craig import RaibertCraigController, RaibertCraigParams
+from hfpc.control.command import Command
+from hfpc.control.raibert_craig import RaibertCraigController, RcGains, rc_command
+from hfpc.control.reference import PaperReference
 from hfpc.errors import ConfigError
-from hfpc.nominal import PinocchioArm
-from hfpc.scenario import CONTROLLERS, PRESETS, Scenario
+from hfpc.model.arm import TwoLinkArm
+from hfpc.model.plant import Plant
+from hfpc.presets import PRESETS
+from hfpc.scenario import CONTROLLERS, Scenario
+from hfpc.sim.build import make_controller
 from hfpc.sim.episode import run_episode
-from hfpc.sim.factory import make_controller, reference
-from hfpc.sweep import controller_overrides
+
+LABELS = [*(("paper", c) for c in CONTROLLERS), ("improved", "paper")]
 
 
-@pytest.mark.parametrize("label", [*CONTROLLERS, "improved"])
-def test_each_controller_runs_the_paper_scenario(label: str) -> None:
-    s = PRESETS["paper"].with_overrides({**controller_overrides(label), "duration": 1.0})
+@pytest.mark.parametrize(("name", "controller"), LABELS, ids=[f"{p}-{c}" for p, c in LABELS])
+def test_each_controller_runs_the_paper_scenario(name: str, controller: str) -> None:
+    s = PRESETS[name].with_overrides({"controller": controller, "duration": 1.0})
     m = run_episode(s, record=False).metrics
     assert m.status == "completed", m.reason
     assert m.steps == 1000
-    for name in ("force_rms", "force_max", "x2_rms", "x2_max", "tau_peak", "beta_hat", "w_norm", "zeta_max"):
-        assert math.isfinite(getattr(m, name)), name
+    for field in ("force_rms", "force_max", "x2_rms", "x2_max", "tau_peak", "beta_hat", "w_norm", "zeta_max"):
+        assert math.isfinite(getattr(m, field)), field
     assert m.contact_fraction > 0.2
 
 
@@ -45,68 +48,69 @@ def test_raibert_craig_keeps_contact_and_tracks_x2() -> None:
     assert run_episode(weak, record=False).metrics.contact_fraction < 0.8  # the test can fail
 
 
-@pytest.fixture(scope="module")
-def rc() -> RaibertCraigController:
-    c = make_controller(Scenario(controller="raibert-craig"))
+@pytest.fixture
+def rc(plant: Plant) -> RaibertCraigController:
+    c = make_controller(Scenario(controller="raibert-craig"), plant)
     assert isinstance(c, RaibertCraigController)
     return c
 
 
-def _obs(t: float = 0.5, force: float = 12.0) -> Observation:
-    return Observation(t=t, q=np.array([0.4, -1.2]), dq=np.array([0.3, -0.2]), force=np.array([force]))
+Q1, Q2, DQ1, DQ2 = 0.4, -1.2, 0.3, -0.2
+
+
+def _cmd(rc: RaibertCraigController, t: float = 0.5, force: float = 12.0) -> Command:
+    return rc.command(t, Q1, Q2, DQ1, DQ2, force)
 
 
 def test_torque_is_the_documented_law(rc: RaibertCraigController) -> None:
-    p = rc.params
-    rc.reset()
-    obs = _obs()
-    cmd = rc.command(obs)
-    T = rc.dynamics.terms(obs.q, obs.dq)
-    ref = rc.reference(obs.t)
-    dx = T.H @ obs.dq
-    f1 = ref.F_s[0] + p.kp_force * (ref.F_s[0] - 12.0) - p.kv_force * dx[0]
-    f2 = p.kp_pos * (ref.x_s[1] - T.x[1]) + p.kd_pos * (ref.dx_s[1] - dx[1])
-    assert cmd.tau == pytest.approx(T.H.T @ np.array([f1, f2]) + T.G, rel=1e-12)
-    d = cmd.diagnostics
-    assert isinstance(d, Diagnostics)
-    assert d.tau_e + d.robust + d.h_hat == pytest.approx(cmd.tau, rel=1e-12)
-    assert d.force_error[0] == pytest.approx(12.0 - ref.F_s[0])
-    assert d.beta_hat == d.w_norm == d.zeta_max == 0.0
-    assert not rc.W.any() and not rc.phi.any()
+    g = rc.gains
+    cmd = _cmd(rc)
+    e = rc.arm.eval(Q1, Q2, DQ1, DQ2)
+    ref = rc.reference(0.5)
+    dx1 = e.h11 * DQ1 + e.h12 * DQ2
+    dx2 = e.h21 * DQ1 + e.h22 * DQ2
+    f1 = ref.F_s + g.kp_force * (ref.F_s - 12.0) - g.kv_force * dx1
+    f2 = g.kp_pos * (ref.x2s - e.x2) + g.kd_pos * (ref.dx2s - dx2)
+    tau = (e.h11 * f1 + e.h21 * f2 + e.g1, e.h12 * f1 + e.h22 * f2 + e.g2)  # H^T [f1, f2] + G
+    assert (cmd.tau1, cmd.tau2) == pytest.approx(tau, rel=1e-12)
+    for i in "12":
+        parts = getattr(cmd, "tau_e" + i) + getattr(cmd, "robust" + i) + getattr(cmd, "h_hat" + i)
+        assert parts == pytest.approx(getattr(cmd, "tau" + i), rel=1e-12)
+    assert cmd.force_error == pytest.approx(12.0 - ref.F_s)
+    assert cmd.beta_hat == cmd.w_norm == cmd.zeta_max == 0.0
+    assert cmd.dphi == (0.0, 0.0, 0.0, 0.0) and cmd.zeta is None
+    assert cmd == rc_command(g, rc.arm, rc.reference, 0.0, 0.5, Q1, Q2, DQ1, DQ2, 12.0)
 
 
 def test_command_is_pure_and_advance_integrates_once(rc: RaibertCraigController) -> None:
-    rc.reset()
-    obs = _obs()
-    a, b = rc.command(obs), rc.command(obs)
-    assert np.array_equal(a.tau, b.tau) and rc.integral == 0.0
+    a, b = _cmd(rc), _cmd(rc)
+    assert (a.tau1, a.tau2) == (b.tau1, b.tau2) and rc.integral == 0.0
     rc.advance(a, 0.001)
-    e = float(a.diagnostics.force_error[0])
-    assert rc.integral == pytest.approx(-0.001 * e)
-    c = rc.command(obs)
-    assert c.tau - a.tau == pytest.approx(rc.dynamics.terms(obs.q, obs.dq).H.T @ np.array(
-        [rc.params.ki_force * rc.integral, 0.0]), rel=1e-9)
+    assert rc.integral == pytest.approx(-0.001 * a.force_error)
+    c = _cmd(rc)
+    e = rc.arm.eval(Q1, Q2, DQ1, DQ2)
+    extra = rc.gains.ki_force * rc.integral  # H^T [ki I, 0]
+    assert (c.tau1 - a.tau1, c.tau2 - a.tau2) == pytest.approx((e.h11 * extra, e.h12 * extra), rel=1e-9)
     for _ in range(3):  # anti-windup: |ki I| <= integral_limit (each step adds F_s * 1 s >> limit)
-        rc.advance(rc.command(_obs(force=0.0)), 1.0)
-    assert rc.params.ki_force * rc.integral == pytest.approx(rc.params.integral_limit)
-    state = rc.state_dict()
+        rc.advance(_cmd(rc, force=0.0), 1.0)
+    assert rc.gains.ki_force * rc.integral == pytest.approx(rc.gains.integral_limit)
+    saved = rc.integral
     rc.reset()
     assert rc.integral == 0.0
-    rc.load_state(state)
-    assert rc.integral * rc.params.ki_force == pytest.approx(rc.params.integral_limit)
-    rc.reset()
+    rc.integral = saved  # the state is the one float
+    assert rc.integral * rc.gains.ki_force == pytest.approx(rc.gains.integral_limit)
 
 
-def test_bad_rc_params_and_setup() -> None:
-    with pytest.raises(ConfigError, match=r"kv_force must be a finite number >= 0 \[N s/m\]"):
-        RaibertCraigParams(kv_force=-1.0)
-    with pytest.raises(ConfigError, match=r"kp_pos must be a finite number > 0 \[N/m\]"):
-        RaibertCraigParams(kp_pos=0.0)
-    c = RaibertCraigController(RaibertCraigParams(), PinocchioArm(), reference(Scenario()))
-    with pytest.raises(ConfigError, match="force of shape"):
-        c.command(Observation(t=0.0, q=np.zeros(2), dq=np.zeros(2), force=np.zeros(2)))
-    with pytest.raises(ConfigError, match="integral must be one finite number"):
-        c.load_state({"integral": [np.nan]})
+def test_bad_rc_params_and_setup(nominal: TwoLinkArm) -> None:
+    with pytest.raises(ConfigError, match=r"^rc_kv_force must be a finite number >= 0 .*\[N s/m\]"):
+        Scenario(rc_kv_force=-1.0)
+    with pytest.raises(ConfigError, match=r"^rc_kp_pos must be a finite number > 0 .*\[N/m\]"):
+        Scenario(rc_kp_pos=0.0)
+    # ki_force = 0: no integral action, the clamp keeps the integral at 0
+    s = Scenario(controller="raibert-craig", rc_ki_force=0.0)
+    c = RaibertCraigController(RcGains.of(s), nominal, PaperReference.of(s))
+    c.advance(c.command(0.0, Q1, Q2, DQ1, DQ2, 0.0), 0.001)
+    assert c.integral == 0.0
 
 
 def test_no_simulator_import_in_the_baseline() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,6 +10,10 @@ from pathlib import Path
 import pytest
 
 from hfpc.cli import main
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+"""Subprocesses run this checkout's code (``python -m hfpc``), never an ``hfpc`` from PATH."""
 
 CASES = [
     (["--wall-stiffness", "abc"], "wall_stiffness must be a finite number"),
@@ -18,33 +23,35 @@ CASES = [
     (["--wall-stiffness", "0"], "wall_stiffness must be a finite number > 0"),
     (["--duration", "0"], "duration must be a finite number > 0"),
     (["--duration", "1e-5"], "duration must be >= dt"),
-    (["--dt", "0.02"], "dt must be in (0, 0.01]"),
-    (["--dt", "0.005", "--wall-stiffness", "1e6"], "dt must be <="),
+    (["--dt", "0.02"], "dt must be a finite number > 0 and <= 0.01 [s], got 0.02"),
+    (["--dt", "0.005", "--wall-stiffness", "1e6"], "wall_stiffness must be <= 1.136e+05 N/m at dt = 0.005 s"),
     (["--dt", "-0.001"], "dt must be a finite number > 0"),
     (["--controller", "pid"], "controller must be one of"),
     (["--plant", "gazebo"], "plant must be one of"),
     (["--integrator", "euler"], "integrator must be one of"),
     (["--seed", "1.5"], "seed must be an integer"),
-    (["--seed", "-1"], "seed must be an integer >= 0"),
+    (["--seed", "-1"], "seed must be an integer in [0, 4294967295]"),
     (["--mass-scale", "0"], "mass_scale must be a finite number > 0"),
     (["--payload", "-1"], "payload must be a finite number >= 0"),
     (["--friction1", "-0.1"], "friction1 must be a finite number >= 0"),
-    (["--n-centres", "0"], "n_centres must be an integer >= 1"),
+    (["--n-centres", "0"], "n_centres must be an integer in [1, 10000]"),
     (["--x2-final", "0.9"], "reachable workspace"),
     (["--x2-start", "-0.7"], "reachable workspace"),
     (["--model", "no/such/model.xml"], "model must be an existing MJCF file"),
     (["--sensor-noise", "-1"], "sensor_noise must be a finite number >= 0"),
     (["--lam", "0"], "lam must be a finite number > 0"),
-    (["--wall-stiffness", "1e400"], "wall_stiffness must be a finite number, got inf"),
+    (["--wall-stiffness", "1e400"], "wall_stiffness must be a finite number > 0 and <= 1e+07 [N/m], got inf"),
     (["--nominal-stiffness=-1e4"], "nominal_stiffness must be a finite number > 0"),
     (["--kd=-inf"], "kd must be a finite number"),
     (["--singular-sigma", "-0.01"], "singular_sigma must be a finite number >= 0"),
     (["--dropout-start", "2", "--dropout-end", "1"], "dropout_end must be >= dropout_start = 2 s"),
-    (["--spike-amplitude", "50"], "spike_period must be > 0 [s] when spike_amplitude is set, got 0.0"),
+    (["--spike-amplitude", "50"],
+     "spike_period must be >= dt = 0.001 s when spike_amplitude is set, got 0.0"),
     (["--spike-amplitude", "nan", "--spike-period", "1"], "spike_amplitude must be a finite number"),
     (["--retract-distance", "-0.01"], "retract_distance must be a finite number >= 0"),
-    (["--tau-limit", "abc"], "tau_limit must be a finite number, got 'abc'"),
-    (["--stiffness-step", "1e8"], "stiffness_step must be <="),
+    (["--tau-limit", "abc"], "tau_limit must be a finite number >= 0 and <= 1e+08 [N m], got 'abc'"),
+    (["--stiffness-step", "1e8"], "stiffness_step must be a finite number >= 0 and <= 1e+07 [N/m]"),
+    (["--dt", "0.005", "--stiffness-step", "1e6"], "stiffness_step must be <= 1.136e+05 N/m at dt = 0.005 s"),
 ]
 
 
@@ -126,11 +133,12 @@ def test_existing_log_refused_without_force(tmp_path: Path, capsys: pytest.Captu
 
 def test_no_traceback_from_subprocess(tmp_path: Path) -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "hfpc.cli", "run", "paper", "--dt", "nan", "--out", str(tmp_path / "o")],
-        capture_output=True, text=True, timeout=120,
+        [sys.executable, "-m", "hfpc", "run", "paper", "--dt", "nan", "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, timeout=120, env=ENV,
     )
     assert proc.returncode == 2
-    assert proc.stderr.strip() == "hfpc: error: dt must be a finite number, got nan"
+    assert proc.stderr.strip() == "hfpc: error: dt must be a finite number > 0 and <= 0.01 [s], got nan"
+    assert not (tmp_path / "o").exists()
 
 
 def _nothing_left(out: Path) -> None:
@@ -152,7 +160,8 @@ def test_bad_input_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[
         (["--model", str(bad)], "cannot parse model file"),
         (["--model", str(nopair)], "does not exist in model file"),
         (["--scenario", str(toml)], "x2_final must keep the tip"),
-        (["--scenario", str(nan_toml)], "wall_stiffness must be a finite number, got nan"),
+        (["--scenario", str(nan_toml)],
+         "wall_stiffness must be a finite number > 0 and <= 1e+07 [N/m], got nan"),
         (["--wall-x", "0.9", "--x2-final", "0.5"], "reachable workspace"),
     ):
         code = main(["run", "paper", "--out", str(out), "--name", "r", "--no-plot", *argv])

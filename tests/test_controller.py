@@ -1,4 +1,5 @@
-"""The control law: (19)-(22) identities, purity, adaptation, switches, validation."""
+"""The control law: (19)-(22) identities, purity, adaptation, switches, validation; for the
+general n-joint law (the oracle, paper and redundant arms) and for the product's paper law."""
 
 from __future__ import annotations
 
@@ -12,18 +13,25 @@ import numpy as np
 import pytest
 
 import hfpc.control
-from hfpc.control import (
+import oracle
+from helpers import PAPER_ARM
+from hfpc.control import reference as product_reference
+from hfpc.control.law import SWITCHES, PaperController, make_law
+from hfpc.control.rbf import random_centres, rbf_layer
+from hfpc.errors import ConfigError
+from hfpc.scenario import Scenario
+from oracle import (
     AdaptiveBound,
     HfpcParams,
     HybridForcePositionController,
     Observation,
     PaperReference,
+    PlanarArm,
+    PointMassArm,
     RbfNetwork,
     Reference,
     jacobian_projections,
 )
-from hfpc.dynamics import PointMassArm
-from hfpc.errors import ConfigError
 
 KAPPA = 1e4
 X1E = 0.61
@@ -54,14 +62,14 @@ class WavyReference:
         )
 
 
-Case = tuple[PointMassArm, Callable[[float], Reference], np.ndarray]
+Case = tuple[PlanarArm, Callable[[float], Reference], np.ndarray]
 CASES = [
     pytest.param(ARM2, PaperReference(), Q2, id="paper-2link"),
     pytest.param(ARM3, WavyReference(3), Q3, id="redundant-3link"),
 ]
 
 
-def state(arm: PointMassArm, q0: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def state(arm: PlanarArm, q0: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A smooth joint trajectory with the force F = kappa (x1 - x1e) it implies."""
     k = np.arange(arm.n, dtype=float)
     w = 1.0 + 0.5 * k
@@ -71,17 +79,17 @@ def state(arm: PointMassArm, q0: np.ndarray, t: float) -> tuple[np.ndarray, np.n
     return q, dq, np.array([KAPPA * (x[0] - X1E)])
 
 
-def make(arm: PointMassArm, ref: Callable[[float], Reference], **kw: object) -> HybridForcePositionController:
+def make(arm: PlanarArm, ref: Callable[[float], Reference], **kw: object) -> HybridForcePositionController:
     return HybridForcePositionController(HfpcParams(stiffness=KAPPA, **kw), arm, ref)  # type: ignore[arg-type]
 
 
-def obs_at(arm: PointMassArm, q0: np.ndarray, t: float) -> Observation:
+def obs_at(arm: PlanarArm, q0: np.ndarray, t: float) -> Observation:
     q, dq, F = state(arm, q0, t)
     return Observation(t, q, dq, F)
 
 
 @pytest.mark.parametrize(("arm", "ref", "q0"), CASES)
-def test_r_equals_dq_minus_dq_r(arm: PointMassArm, ref: Callable[[float], Reference], q0: np.ndarray) -> None:
+def test_r_equals_dq_minus_dq_r(arm: PlanarArm, ref: Callable[[float], Reference], q0: np.ndarray) -> None:
     c = make(arm, ref)
     for t in (0.0, 0.7, 3.1):
         o = obs_at(arm, q0, t)
@@ -91,7 +99,7 @@ def test_r_equals_dq_minus_dq_r(arm: PointMassArm, ref: Callable[[float], Refere
 
 @pytest.mark.parametrize(("arm", "ref", "q0"), CASES)
 def test_ddq_r_is_time_derivative_of_dq_r(
-    arm: PointMassArm, ref: Callable[[float], Reference], q0: np.ndarray
+    arm: PlanarArm, ref: Callable[[float], Reference], q0: np.ndarray
 ) -> None:
     """ddq_r against the central difference of dq_r(t) along a consistent trajectory.
 
@@ -164,7 +172,7 @@ def test_h_hat_equals_paper_form_with_z_term() -> None:
     np.testing.assert_allclose(d.h_hat, h_paper, rtol=1e-9, atol=1e-9 * np.abs(h_paper).max())
 
 
-def _scaled(arm: PointMassArm) -> HybridForcePositionController:
+def _scaled(arm: PlanarArm) -> HybridForcePositionController:
     """A controller whose RBF activations are not all zero (scaled inputs)."""
     n = arm.n
     scale = np.concatenate([np.full(n, 50.0), [10.0], np.ones(n), np.ones(n)])
@@ -342,6 +350,199 @@ def test_params_equality_and_full_kd() -> None:
 
 
 def test_no_simulator_import() -> None:
-    root = pathlib.Path(hfpc.control.__file__).parent
-    for path in root.glob("*.py"):
-        assert "mujoco" not in path.read_text(), path
+    for package in (hfpc.control, oracle):
+        root = pathlib.Path(package.__file__).parent
+        for path in root.glob("*.py"):
+            assert "mujoco" not in path.read_text(), path
+
+
+# -- the product's paper law (n = m = 2, s = 1, floats) -------------------------------
+
+
+def product(controller: str = "paper", **kw: object) -> PaperController:
+    """The product law on the paper arm with the oracle tests' kappa."""
+    s = Scenario(controller=controller, nominal_stiffness=KAPPA, **kw)  # type: ignore[arg-type]
+    return PaperController(make_law(s, PAPER_ARM))
+
+
+def p_command(c: PaperController, t: float):  # type: ignore[no-untyped-def]
+    q, dq, F = state(ARM2, Q2, t)
+    return c.command(t, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), float(F[0]))
+
+
+def _active(controller: str = "paper") -> PaperController:
+    """A product controller whose RBF activations are not all zero (scaled inputs, wide
+    Gaussians: r1 is ~ -27 rad/s here) with random W^ and phi^ = (1, 2, 3, 4)."""
+    c = product(controller, input_norm=True, sigma=1000.0)
+    rng = np.random.default_rng(3)
+    c.state.W[:] = rng.normal(size=c.W.shape)
+    c.state.w_sq = float(np.vdot(c.state.W, c.state.W))
+    c.state.phi = (1.0, 2.0, 3.0, 4.0)
+    return c
+
+
+def test_product_r_equals_dq_minus_dq_r_and_ddq_r_is_its_derivative() -> None:
+    """As for the oracle above, on the product: r = dq - dq_r; ddq_r against the central
+    difference of dq_r(t) along the consistent trajectory (F = kappa (x1 - x1e))."""
+    c = product()
+    eps = 1e-5
+    for t in (0.0, 0.3, 0.7, 1.9, 3.1):
+        _q, dq, _F = state(ARM2, Q2, t)
+        cmd = p_command(c, t)
+        np.testing.assert_allclose([cmd.r1, cmd.r2], dq - [cmd.dq_r1, cmd.dq_r2], rtol=1e-10, atol=1e-10)
+        hi, lo = p_command(c, t + eps), p_command(c, t - eps)
+        fd = (np.array([hi.dq_r1, hi.dq_r2]) - [lo.dq_r1, lo.dq_r2]) / (2 * eps)
+        ddq_r = np.array([cmd.ddq_r1, cmd.ddq_r2])
+        np.testing.assert_allclose(ddq_r, fd, rtol=1e-6, atol=1e-6 * np.abs(ddq_r).max())
+
+
+def test_product_h_hat_paper_square_case_independent() -> None:
+    """dq_r = H^-1 u, ddq_r = H^-1 (du - dH H^-1 u), h = M ddq_r + C dq_r + G on the product."""
+    c = product()
+    lam, t = 100.0, 0.8
+    q, dq, F = state(ARM2, Q2, t)
+    T = ARM2.terms(q, dq)
+    Hi = np.linalg.inv(T.H)
+    dx = T.H @ dq
+    Fs, dFs, ddFs = 20 * (1 - 0.5 * math.sin(t)), -10 * math.cos(t), 10 * math.sin(t)
+    x2s, dx2s, ddx2s = 0.5 * (1 - math.exp(-t)), 0.5 * math.exp(-t), -0.5 * math.exp(-t)
+    u = np.array([(dFs - lam * (F[0] - Fs)) / KAPPA, dx2s - lam * (T.x[1] - x2s)])
+    dF = KAPPA * dx[0]
+    du = np.array([(ddFs - lam * (dF - dFs)) / KAPPA, ddx2s - lam * (dx[1] - dx2s)])
+    dq_r = Hi @ u
+    ddq_r = Hi @ (du - T.dH @ Hi @ u)
+    cmd = p_command(c, t)
+    np.testing.assert_allclose([cmd.dq_r1, cmd.dq_r2], dq_r, rtol=1e-10)
+    np.testing.assert_allclose([cmd.ddq_r1, cmd.ddq_r2], ddq_r, rtol=1e-10)
+    np.testing.assert_allclose([cmd.h_hat1, cmd.h_hat2], T.M @ ddq_r + T.C @ dq_r + T.G, rtol=1e-10)
+    np.testing.assert_allclose([cmd.tau_e1, cmd.tau_e2], T.H.T @ np.array([F[0], 0.0]), rtol=1e-12)
+    assert cmd.dforce == pytest.approx(dF, rel=1e-12) and not cmd.singular and cmd.damping == 0.0
+
+
+def test_product_command_is_pure_and_adapt_is_euler() -> None:
+    c = _active()
+    W0, phi0 = c.W, c.phi
+    t = 0.4
+    q, dq, F = state(ARM2, Q2, t)
+    a, b = p_command(c, t), p_command(c, t)
+    assert a.zeta is not None and a.zeta_max > 1e-3  # the network really is active here
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(c.W, W0)
+    assert c.phi == phi0
+    dt = 1e-3
+    r = np.array([a.r1, a.r2])
+    y = np.concatenate([r, [F[0] / 20.0], q, dq])  # input_norm divides F by |force_mean|
+    zeta = np.exp(-np.sum((c.law.rbf.centres - y) ** 2, axis=1) / 1000.0)
+    np.testing.assert_allclose(a.zeta, zeta, rtol=1e-12)
+    dphi = 5.0 * np.array([1, np.linalg.norm(dq), 1, 1]) * np.linalg.norm(r)
+    np.testing.assert_allclose(a.dphi, dphi, rtol=1e-12)
+    c.advance(a, dt)
+    np.testing.assert_allclose(c.W, W0 + dt * (-10.0 * np.outer(zeta, r)), rtol=1e-12)
+    np.testing.assert_allclose(c.phi, np.array(phi0) + dt * dphi, rtol=1e-15)
+    assert c.state.w_sq == pytest.approx(float(np.sum(c.W**2)), rel=1e-12)
+    c.reset()
+    np.testing.assert_array_equal(c.W, 0.0)
+    assert c.phi == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_product_tau_is_sum_of_terms_and_lyapunov() -> None:
+    c = _active()
+    t = 0.4
+    q, dq, _F = state(ARM2, Q2, t)
+    cmd = p_command(c, t)
+    r = np.array([cmd.r1, cmd.r2])
+    terms = {n: np.array([getattr(cmd, n + "1"), getattr(cmd, n + "2")])
+             for n in ("tau", "tau_e", "h_hat", "nn_out", "robust")}  # fmt: skip
+    total = terms["tau_e"] + terms["h_hat"] - 200.0 * r + terms["nn_out"] + terms["robust"]
+    np.testing.assert_allclose(terms["tau"], total, rtol=1e-12)
+    np.testing.assert_allclose(terms["nn_out"], c.W.T @ cmd.zeta, rtol=1e-12)
+    assert cmd.beta_hat == pytest.approx(1.0 + 2.0 * np.linalg.norm(dq) + 3.0 + 4.0)
+    np.testing.assert_allclose(terms["robust"], -cmd.beta_hat * r / np.linalg.norm(r), rtol=1e-12)
+    M = ARM2.terms(q, dq).M
+    W, phi = c.W, np.array(c.phi)
+    L = 0.5 * r @ M @ r + 0.5 * np.sum(W * W) / 10.0 + 0.5 * phi @ phi / 5.0
+    assert cmd.lyapunov == pytest.approx(L, rel=1e-12)
+    assert cmd.w_norm == pytest.approx(np.linalg.norm(W), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("controller", "terms"),
+    [("model", ("nn_out", "robust")), ("model+nn", ("robust",)), ("model+bound", ("nn_out",))],
+)
+def test_product_switches_zero_their_term(controller: str, terms: tuple[str, ...]) -> None:
+    """Each ablation of SWITCHES drops exactly its terms (and their adaptation); tau_e stays."""
+    on, off = _active("paper"), _active(controller)
+    a, b = p_command(on, 0.4), p_command(off, 0.4)
+    tau_a, tau_b = np.array([a.tau1, a.tau2]), np.array([b.tau1, b.tau2])
+    dropped = np.zeros(2)
+    for term in terms:
+        va = np.array([getattr(a, term + "1"), getattr(a, term + "2")])
+        assert np.abs(va).max() > 1e-6
+        assert getattr(b, term + "1") == getattr(b, term + "2") == 0.0
+        dropped += va
+    np.testing.assert_allclose(tau_b, tau_a - dropped, rtol=1e-12, atol=1e-9)
+    W0 = off.W
+    off.advance(b, 1e-3)
+    if "nn_out" in terms:
+        np.testing.assert_array_equal(off.W, W0)
+    if "robust" in terms:
+        assert b.dphi == (0.0, 0.0, 0.0, 0.0) and off.phi == (1.0, 2.0, 3.0, 4.0)
+    assert SWITCHES[controller][0] and (b.tau_e1, b.tau_e2) == (a.tau_e1, a.tau_e2)
+
+
+@pytest.mark.parametrize("force", [10.0, 20.0, 30.0])
+def test_product_literal_paper_network_is_silent(force: float) -> None:
+    """The product under the literal settings: every activation is below 1e-100 (exactly 0 at
+    20 N, so zeta is None) and W never moves."""
+    c = product()
+    q, dq, _ = state(ARM2, Q2, 0.2)
+    cmd = c.command(0.2, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), force)
+    assert cmd.zeta_max < 1e-100
+    if force == 20.0:
+        assert cmd.zeta is None and cmd.zeta_max == 0.0
+    c.advance(cmd, 1e-3)
+    assert np.abs(c.W).max() < 1e-100
+    assert np.abs(c.law.rbf.centres).max() <= 2.0 and c.law.rbf.centres.shape == (10, 7)
+
+
+def test_random_centres_seeded_and_ranged() -> None:
+    """The product's centres are the oracle's RbfNetwork.random draws of the same seed."""
+    a = random_centres(10, 2.0, 0)
+    np.testing.assert_array_equal(a, RbfNetwork.random(10, 7, 2.0, 0.2, np.random.default_rng(0)).centres)
+    assert not np.array_equal(a, random_centres(10, 2.0, 1))
+    assert np.all(np.abs(a) <= 2.0)
+    layer = rbf_layer(a, 0.2, None)
+    y = a[3]
+    exponents = layer.exponent_rows @ np.concatenate([y, [1.0, y @ y]])
+    assert exponents[3] == pytest.approx(0.0, abs=1e-12)  # zeta_3 = 1 at its own centre
+    np.testing.assert_allclose(exponents, -np.sum((a - y) ** 2, axis=1) / 0.2, atol=1e-12)
+
+
+def test_product_reference_derivatives_and_equals_the_oracles() -> None:
+    ref = product_reference.PaperReference()
+    r0 = ref(0.0)
+    assert (r0.F_s, r0.x1s, r0.x2s) == (20.0, 0.61, 0.0)
+    eps = 1e-6
+    for t in (0.5, 2.0):
+        lo, mid, hi = ref(t - eps), ref(t), ref(t + eps)
+        for v, dv in (("x2s", "dx2s"), ("dx2s", "ddx2s"), ("F_s", "dF_s"), ("dF_s", "ddF_s")):
+            fd = (getattr(hi, v) - getattr(lo, v)) / (2 * eps)
+            assert getattr(mid, dv) == pytest.approx(fd, rel=1e-7, abs=1e-7)
+        o = PaperReference()(t)
+        assert (mid.x1s, mid.x2s, mid.dx2s, mid.ddx2s) == (o.x_s[0], o.x_s[1], o.dx_s[1], o.ddx_s[1])
+        assert (mid.F_s, mid.dF_s, mid.ddF_s) == (o.F_s[0], o.dF_s[0], o.ddF_s[0])
+
+
+def test_product_parameters_are_validated_by_the_scenario() -> None:
+    with pytest.raises(ConfigError) as e:
+        Scenario(lam=-1.0)
+    assert str(e.value) == "lam must be a finite number > 0 and <= 100000 [1/s], got -1.0"
+    bad: list[tuple[dict[str, object], str]] = [
+        ({"sigma": 0.0}, "sigma"), ({"n_centres": 0}, "n_centres"), ({"kd": -1.0}, "kd"),
+        ({"gamma_w": math.nan}, "gamma_w"), ({"input_norm": 1}, "input_norm"),
+        ({"controller": "fast"}, "controller"),
+    ]  # fmt: skip
+    for kwargs, name in bad:
+        with pytest.raises(ConfigError, match=f"^{name} must"):
+            Scenario(**kwargs)  # type: ignore[arg-type]

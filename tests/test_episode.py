@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
-import contextlib
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
+from hfpc.control.command import Command
+from hfpc.control.law import PaperController
+from hfpc.errors import HfpcError
+from hfpc.log.reader import iter_records
+from hfpc.log.writer import EpisodeLog
+from hfpc.model.plant import build_plant
 from hfpc.scenario import Scenario
-from hfpc.sim.episode import EpisodeResult, run_episode
-from hfpc.sim.factory import make_sim
-from hfpc.sim.mujoco_sim import MujocoSim
+from hfpc.sim.build import make_controller, make_sim
+from hfpc.sim.episode import LOG_BATCH, EpisodeResult, run_episode, series
+from hfpc.sim.mujoco_plant import MujocoSim
+from hfpc.sim.step import Step
 
 EXACT = dict(disturbance=0.0, friction1=0.0, friction2=0.0)  # exact model, nothing unknown
 
@@ -69,30 +76,38 @@ def test_paper_scenario_literal_result(paper_runs: dict[str, EpisodeResult]) -> 
     assert m.beta_hat > 10.0
 
 
-def _mujoco_sim(fast: bool = False, **kw: object) -> MujocoSim:
-    """The general controller unless fast (these tests wrap command / advance)."""
-    sim = make_sim(Scenario(duration=0.3, **kw), fast=fast)  # type: ignore[arg-type]
-    assert isinstance(sim, MujocoSim)
+def _mujoco_sim(wrap: Callable[[PaperController], None] | None = None, **kw: object) -> MujocoSim:
+    """A 0.3 s MuJoCo sim of the paper law; ``wrap`` may replace the controller's command or
+    advance before the sim takes them (the sim binds ``command`` when it is built)."""
+    s = Scenario(duration=0.3, **kw)  # type: ignore[arg-type]
+    ctrl = make_controller(s, build_plant(s))
+    assert isinstance(ctrl, PaperController)
+    if wrap is not None:
+        wrap(ctrl)
+    sim = make_sim(s, ctrl)
+    assert isinstance(sim, MujocoSim) and sim.controller is ctrl
     return sim
 
 
 def _trace(sim: MujocoSim, steps: int, extra_forward: bool) -> tuple[np.ndarray, int]:
     calls = 0
-    advance = sim.controller.advance
+    ctrl = sim.controller
+    assert isinstance(ctrl, PaperController)
+    advance = ctrl.advance
 
     def counted(cmd, dt):  # type: ignore[no-untyped-def]
         nonlocal calls
         calls += 1
         advance(cmd, dt)
 
-    sim.controller.advance = counted  # type: ignore[method-assign]
+    ctrl.advance = counted
     rows = []
     with sim.running():
         for _ in range(steps):
             if extra_forward:
                 mujoco.mj_forward(sim.model, sim.data)
             rec = sim.step()
-            rows.append(np.r_[rec.q, rec.dq, rec.tau, sim.controller.phi, sim.controller.W.ravel()])
+            rows.append(np.r_[rec.q1, rec.q2, rec.dq1, rec.dq2, rec.tau1, rec.tau2, ctrl.phi, ctrl.W.ravel()])
     return np.array(rows), calls
 
 
@@ -104,48 +119,58 @@ def test_adaptation_advances_once_per_step_despite_extra_forward() -> None:
 
 
 def test_adaptation_advances_once_per_step_with_rk4() -> None:
-    sim = _mujoco_sim(integrator="RK4")
-    commands = 0
-    command = sim.controller.command
-
-    def counted(obs):  # type: ignore[no-untyped-def]
-        nonlocal commands
-        commands += 1
-        return command(obs)
-
-    sim.controller.command = counted  # type: ignore[method-assign]
+    """RK4 runs the callback four times a step; the adaptive state moves once a step, with
+    the command of the step's first call (the state at the step's start), which is also the
+    command the step reports."""
+    calls: list[tuple[float, Command]] = []
+    advanced: list[Command] = []
     phi_rates = []
-    advance = sim.controller.advance
 
-    def recorded(cmd, dt):  # type: ignore[no-untyped-def]
-        phi_rates.append(np.array(cmd.dphi) * dt)
-        advance(cmd, dt)
+    def wrap(ctrl: PaperController) -> None:
+        command, advance = ctrl.command, ctrl.advance
 
-    sim.controller.advance = recorded  # type: ignore[method-assign]
+        def counted(t, *args):  # type: ignore[no-untyped-def]
+            cmd = command(t, *args)
+            calls.append((t, cmd))
+            return cmd
+
+        def recorded(cmd, dt):  # type: ignore[no-untyped-def]
+            advanced.append(cmd)
+            phi_rates.append(np.array(cmd.dphi) * dt)
+            advance(cmd, dt)
+
+        ctrl.command, ctrl.advance = counted, recorded
+
+    sim = _mujoco_sim(wrap, integrator="RK4")
     with sim.running():
-        for _ in range(100):
-            sim.step()
-    assert commands == 400  # the callback ran four times a step
-    assert len(phi_rates) == 100  # the adaptive state moved once a step
-    np.testing.assert_allclose(sim.controller.phi, np.sum(phi_rates, axis=0), rtol=1e-12)
+        recs = [sim.step() for _ in range(100)]
+    assert len(calls) == 400  # the callback ran four times a step
+    assert len(phi_rates) == len(advanced) == 100  # the adaptive state moved once a step
+    np.testing.assert_allclose(sim.controller.phi, np.sum(phi_rates, axis=0), rtol=1e-12)  # type: ignore[attr-defined]
+    for k, rec in enumerate(recs):
+        t_first, first = calls[4 * k]
+        assert t_first == rec.t and first is advanced[k] is rec.cmd
 
 
 def test_previous_callback_restored_on_error() -> None:
     def other(m: mujoco.MjModel, d: mujoco.MjData) -> None:
         pass
 
-    mujoco.set_mjcb_control(other)
-    try:
-        sim = _mujoco_sim()
-
-        def boom(obs):  # type: ignore[no-untyped-def]
+    def wrap(ctrl: PaperController) -> None:
+        def boom(*args):  # type: ignore[no-untyped-def]
             raise RuntimeError("controller failed")
 
-        sim.controller.command = boom  # type: ignore[method-assign]
+        ctrl.command = boom
+
+    mujoco.set_mjcb_control(other)
+    try:
+        sim = _mujoco_sim(wrap)
+        warning_before = mujoco.get_mju_user_warning()
         with pytest.raises(RuntimeError, match="controller failed"):
             with sim.running():
                 sim.step()
         assert mujoco.get_mjcb_control() is other
+        assert mujoco.get_mju_user_warning() is warning_before
     finally:
         mujoco.set_mjcb_control(None)
 
@@ -161,58 +186,58 @@ def test_force_reading_is_one_step_old() -> None:
     np.testing.assert_array_equal(measured[1:], forces[:-1])
 
 
-def test_fast_path_is_used_and_advances_once_per_step_with_rk4() -> None:
-    """The FastPaperController twin: compute four times a step, advance_last once, with the
-    first call's step (as the general path's first-command rule)."""
-    from hfpc.control.fast import FastPaperController
+def _same_steps(a: list[Step], b: list[Step]) -> None:
+    """Steps equal bit for bit, the command's RBF activations (an array or None) included."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x[:12] == y[:12]
+        assert x.cmd[:-1] == y.cmd[:-1]
+        assert (x.cmd.zeta is None) == (y.cmd.zeta is None)
+        if x.cmd.zeta is not None:
+            assert np.array_equal(x.cmd.zeta, y.cmd.zeta)
 
-    sim = _mujoco_sim(fast=True, integrator="RK4")
-    fast = sim.controller
-    assert isinstance(fast, FastPaperController)
-    computes, advanced = 0, []
-    compute, advance_last = fast.compute, fast.advance_last
 
-    def counted(*args: float):  # type: ignore[no-untyped-def]
-        nonlocal computes
-        computes += 1
-        return compute(*args)
-
-    def recorded(dt, step=None):  # type: ignore[no-untyped-def]
-        advanced.append(step)
-        advance_last(dt, step)
-
-    sim._compute = counted  # type: ignore[method-assign]
-    fast.advance_last = recorded  # type: ignore[method-assign]
-    with sim.running():
-        recs = [sim.step() for _ in range(100)]
-    assert computes == 400 and len(advanced) == 100
-    assert all(st is not None and st.t == rec.t for st, rec in zip(advanced, recs, strict=True))
+def test_step_refuses_outside_running_and_identical_sims_step_alike() -> None:
+    """step() refuses outside ``with sim.running()``; inside, two sims of one scenario give
+    the same steps, bit for bit."""
+    s = Scenario(duration=0.05)
+    a, b = make_sim(s), make_sim(s)
+    assert isinstance(a, MujocoSim) and isinstance(b, MujocoSim)
+    with pytest.raises(RuntimeError, match="inside `with sim.running"):
+        a.step()
+    with a.running():
+        va = [a.step() for _ in range(30)]
+    with b.running():
+        vb = [b.step() for _ in range(30)]
+    _same_steps(va, vb)
 
 
 @pytest.mark.parametrize("plant", ["mujoco", "ideal"])
-def test_fast_and_general_episodes_agree(plant: str) -> None:
-    """Same scenario, fast path vs general controller: the same records to ~1e-9."""
+def test_stepping_by_hand_equals_the_episode_loop(plant: str) -> None:
+    """The same scenario (network active, boundary layer on), stepped by hand through the Sim
+    protocol and run by run_episode: the same steps, series and adaptive state, bit for bit."""
     s = Scenario(plant=plant, duration=0.5, boundary_layer=0.02, input_norm=True, sigma=20.0)
-    out = {}
-    for fast in (True, False):
-        sim = make_sim(s, fast=fast)
-        rows = []
-        with sim.running() if hasattr(sim, "running") else contextlib.nullcontext():  # type: ignore[attr-defined]
-            for _ in range(s.n_steps):
-                rec = sim.step()
-                d = rec.cmd.diagnostics
-                rows.append(np.r_[rec.q, rec.dq, rec.tau, rec.force, d.r, d.h_hat, d.beta_hat, d.w_norm,
-                                  sim.controller.phi, sim.controller.W.ravel()])
-        out[fast] = np.array(rows)
-    np.testing.assert_allclose(out[True], out[False], rtol=1e-9, atol=1e-9)
+    sim = make_sim(s)
+    with sim.running():
+        steps = [sim.step() for _ in range(s.n_steps)]
+    kept: list[Step] = []
+    res = run_episode(s, on_step=kept.append)
+    assert res.ok and res.metrics.steps == s.n_steps
+    _same_steps(steps, kept)
+    by_hand = series(steps)
+    assert by_hand.keys() == res.series.keys()
+    for k in by_hand:
+        assert np.array_equal(by_hand[k], res.series[k]), k
+    assert any(st.cmd.zeta is not None for st in steps)  # the network acts in this case
+    assert float(np.abs(res.series["nn_out"]).max()) > 0.0
 
 
-# -- the lean loop (record=False, no on_step) against the plain one ----------------------
+# -- the one loop's paths: record=True / False, with and without an on_step hook ----------
 
-LEAN_CASES = {
+LOOP_CASES = {
     "paper": dict(duration=2.0),
     "noise": dict(duration=1.0, seed=3, sensor_noise=0.5),
-    "improved": dict(duration=1.0, input_norm=True, sigma=20.0),
+    "input_norm": dict(duration=1.0, input_norm=True, sigma=20.0),
     "faults": dict(duration=3.0, tau_limit=300.0, dropout_start=0.5, dropout_end=0.7,
                    spike_amplitude=5.0, spike_period=0.4, retract_distance=0.01,
                    retract_start=1.0, retract_end=1.5, stiffness_step=2e4, stiffness_step_time=2.0),
@@ -223,8 +248,6 @@ LEAN_CASES = {
 
 def _messages(path: Path) -> list[tuple[str, int, bytes]]:
     """(topic, log_time, payload) of every message of an MCAP log, in file order."""
-    from hfpc.log.reader import iter_records
-
     topics: dict[int, str] = {}
     out = []
     for rec in iter_records(path):
@@ -236,122 +259,113 @@ def _messages(path: Path) -> list[tuple[str, int, bytes]]:
     return out
 
 
-def _lean_and_plain(s: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[
-        EpisodeResult, EpisodeResult]:
-    """The episode through the lean loop (checked to be used) and through the plain loop
-    (an on_step hook forces it), both logged."""
-    calls = 0
-    value_stepper = MujocoSim.value_stepper
-
-    def counting_stepper(self: MujocoSim):  # type: ignore[no-untyped-def]
-        step = value_stepper(self)
-
-        def counted():  # type: ignore[no-untyped-def]
-            nonlocal calls
-            calls += 1
-            return step()
-
-        return counted
-
-    monkeypatch.setattr(MujocoSim, "value_stepper", counting_stepper)
-    lean = run_episode(s, record=False, log_path=tmp_path / "lean.mcap")
-    n = calls
-    assert n - lean.metrics.steps in (0, 1) and n > 0  # + 1: a step that raised
-    plain = run_episode(s, record=False, on_step=lambda rec: None, log_path=tmp_path / "plain.mcap")
-    assert calls == n  # the plain loop does not use the value stepper
-    return lean, plain
+PATHS = {
+    "batched": dict(record=False),
+    "recorded": dict(record=True),
+    "hooked": dict(record=False, on_step=True),
+}
+"""The loop's paths: no series, LOG_BATCH steps a batch (what the CLI and sweeps run); the
+series kept; an on_step hook, which makes every batch one step."""
 
 
-def _assert_same(lean: EpisodeResult, plain: EpisodeResult) -> None:
-    a, b = lean.metrics.to_dict(), plain.metrics.to_dict()
+def _paths(s: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, EpisodeResult]:
+    """The episode through each of PATHS, all logged; checks each path batches as it should."""
+    batches: list[int] = []
+    write = EpisodeLog.write
+
+    def recorded(self: EpisodeLog, steps) -> None:  # type: ignore[no-untyped-def]
+        batches.append(len(steps))
+        write(self, steps)
+
+    monkeypatch.setattr(EpisodeLog, "write", recorded)
+    out = {}
+    for name, kw in PATHS.items():
+        batches.clear()
+        hooked: list[float] = []
+        hook = hooked.append if "on_step" in kw else None
+        res = run_episode(s, record=bool(kw["record"]), on_step=hook, log_path=tmp_path / f"{name}.mcap")
+        n = res.metrics.steps
+        assert sum(batches) == n > 0  # every step logged once
+        if "on_step" in kw:
+            assert set(batches) == {1} and len(hooked) == n  # one step a batch, the hook saw each
+        else:
+            assert max(batches) == min(LOG_BATCH, n) and batches.count(LOG_BATCH) >= (n - 1000) // LOG_BATCH
+        if kw["record"]:
+            assert len(res.series["t"]) == n
+        else:
+            assert res.series == {}
+        out[name] = res
+    return out
+
+
+def _assert_same(a_res: EpisodeResult, b_res: EpisodeResult) -> None:
+    a, b = a_res.metrics.to_dict(), b_res.metrics.to_dict()
     assert a.keys() == b.keys()
     for k in a:  # bit-identical, NaN included (the late metrics of an early end)
         assert repr(a[k]) == repr(b[k]), (k, a[k], b[k])
-    assert lean.log_path is not None and plain.log_path is not None
-    ma, mb = _messages(lean.log_path), _messages(plain.log_path)
-    assert len(ma) == len(mb) and ma == mb  # in file order, though the loops batch differently
+    assert a_res.log_path is not None and b_res.log_path is not None
+    ma, mb = _messages(a_res.log_path), _messages(b_res.log_path)
+    assert len(ma) == len(mb) and ma == mb  # in file order, though the paths batch differently
 
 
-@pytest.mark.parametrize("case", list(LEAN_CASES))
-def test_lean_loop_equals_plain_loop(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Same metrics (bit for bit) and the same log, every message of every topic."""
-    lean, plain = _lean_and_plain(Scenario(**LEAN_CASES[case]), tmp_path, monkeypatch)  # type: ignore[arg-type]
-    _assert_same(lean, plain)
-    events = [m for m in _messages(lean.log_path) if m[0] == "/events"]  # type: ignore[arg-type]
+@pytest.mark.parametrize("case", list(LOOP_CASES))
+def test_loop_paths_agree(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Same metrics (bit for bit) and the same log, every message of every topic, whether the
+    series is recorded or not and whether an on_step hook makes the batches one step long."""
+    runs = _paths(Scenario(**LOOP_CASES[case]), tmp_path, monkeypatch)  # type: ignore[arg-type]
+    base = runs["batched"]
+    for name in ("recorded", "hooked"):
+        _assert_same(base, runs[name])
+    events = [m for m in _messages(base.log_path) if m[0] == "/events"]  # type: ignore[arg-type]
     assert len(events) >= (1 if case == "diverged" else 2)  # contact, faults, near-singular H
     if case == "diverged":
-        assert lean.metrics.status == "diverged" and "torque" in lean.metrics.reason
+        assert base.metrics.status == "diverged" and "torque" in base.metrics.reason
     expected = {"singular": b"near-singular H", "faults": b"fault: wall stiffness"}.get(case)
     assert expected is None or any(expected in m[2] for m in events)
 
 
 @pytest.mark.parametrize("fail", ["nan", "raise"])
-def test_lean_loop_equals_plain_loop_on_failure(
-    fail: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_loop_paths_agree_on_failure(fail: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A NaN torque (divergence check) or an exception in the controller at t = 0.1 s: the
-    same status, reason, metrics of the steps done, and log."""
-    from hfpc.control.fast import FastPaperController, FastStep
+    same status, reason, metrics of the steps done, and log, on every path."""
+    import hfpc.control.law as law
 
-    original = FastPaperController.compute
+    original = law.command
 
-    def failing(self: FastPaperController, t: float, *args: float) -> FastStep:
-        st = original(self, t, *args)
-        if t >= 0.1 - 1e-9:
+    def failing(*args):  # type: ignore[no-untyped-def]
+        cmd = original(*args)
+        if args[2] >= 0.1 - 1e-9:  # (law, state, t, ...)
             if fail == "raise":
                 raise RuntimeError("controller failed")
-            return st._replace(tau1=np.nan)
-        return st
+            return cmd._replace(tau1=np.nan)
+        return cmd
 
-    monkeypatch.setattr(FastPaperController, "compute", failing)
-    lean, plain = _lean_and_plain(Scenario(duration=0.5), tmp_path, monkeypatch)
-    _assert_same(lean, plain)
+    monkeypatch.setattr(law, "command", failing)  # PaperController binds law.command when built
+    runs = _paths(Scenario(duration=0.5), tmp_path, monkeypatch)
+    for name in ("recorded", "hooked"):
+        _assert_same(runs["batched"], runs[name])
     status = {"nan": "diverged", "raise": "error"}[fail]
-    assert lean.metrics.status == status and lean.metrics.steps == (101 if fail == "nan" else 100)
+    m = runs["batched"].metrics
+    assert m.status == status and m.steps == (101 if fail == "nan" else 100)
 
 
-def test_value_stepper_checks_once_and_steps_like_step_values() -> None:
-    """value_stepper() refuses outside running() and without the fast controller; inside,
-    its callable gives what step_values() gives on an identical sim."""
-    s = Scenario(duration=0.05)
-    a, b = make_sim(s), make_sim(s)
-    assert isinstance(a, MujocoSim) and isinstance(b, MujocoSim)
-    with pytest.raises(RuntimeError, match="inside `with sim.running"):
-        a.value_stepper()
-    general = make_sim(s, fast=False)
-    assert isinstance(general, MujocoSim)
-    with general.running(), pytest.raises(RuntimeError, match="needs a FastPaperController"):
-        general.value_stepper()
-    with a.running():
-        step = a.value_stepper()
-        va = [step()[:12] for _ in range(30)]
-    with b.running():
-        vb = [b.step_values()[:12] for _ in range(30)]
-    assert va == vb
-
-
-def test_lean_loop_log_failure_ends_episode_without_duplicates(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """A write that fails half-way through a batch of rows ends the episode with status
-    "error"; the log is still closed, and no row is handed over twice."""
-    from hfpc.errors import HfpcError
-    from hfpc.log.writer import EpisodeLog
-
-    original = EpisodeLog.log_rows
+def test_log_failure_ends_episode_without_duplicates(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A write that fails half-way through a batch of steps ends the episode with status
+    "error"; the log is still closed, and no step is handed over twice."""
+    original = EpisodeLog.write
     calls = 0
 
-    def failing(self: EpisodeLog, rows) -> None:  # type: ignore[no-untyped-def]
+    def failing(self: EpisodeLog, steps) -> None:  # type: ignore[no-untyped-def]
         nonlocal calls
         calls += 1
         if calls == 2:  # the second batch: half of it is written, then the disk "fails"
-            original(self, rows[: len(rows) // 2])
+            original(self, steps[: len(steps) // 2])
             raise HfpcError("disk full")
-        original(self, rows)
+        original(self, steps)
 
-    monkeypatch.setattr(EpisodeLog, "log_rows", failing)
+    monkeypatch.setattr(EpisodeLog, "write", failing)
     res = run_episode(Scenario(duration=1.0), record=False, log_path=tmp_path / "fail.mcap")
     assert res.metrics.status == "error" and "disk full" in res.metrics.reason
     assert res.log_path is not None and res.log_path.exists()
     times = [t for topic, t, _ in _messages(res.log_path) if topic == "/hfpc/state"]
-    assert len(times) == len(set(times)) == 300  # 200 + 100, none twice
+    assert len(times) == len(set(times)) == LOG_BATCH + LOG_BATCH // 2  # 200 + 100, none twice

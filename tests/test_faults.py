@@ -15,7 +15,7 @@ from hfpc.errors import ConfigError
 from hfpc.log.reader import read_events
 from hfpc.scenario import Scenario
 from hfpc.sim.episode import EpisodeResult, run_episode
-from hfpc.sim.faults import DROPOUT_READING, FaultParams, Faults
+from hfpc.sim.faults import DROPOUT_READING, Faults
 
 PLANTS = ["mujoco", "ideal"]
 T = 2.5
@@ -78,7 +78,7 @@ def test_contact_loss(plant: str, clean: dict[str, EpisodeResult]) -> None:
 @pytest.mark.parametrize("plant", PLANTS)
 def test_scene_draws_the_retracted_wall(plant: str, tmp_path: Path) -> None:
     """/scene shows the wall where it is: 5 cm back in [1, 2) s, in place before and after,
-    on the plain loop (series recorded) and on the lean loop (record=False) alike."""
+    with the series recorded and without (record=False) alike."""
     from hfpc.log.reader import iter_decoded
 
     s = Scenario(plant=plant, duration=T, retract_distance=0.05, retract_start=1.0, retract_end=2.0)
@@ -122,18 +122,26 @@ def test_stiffness_step(plant: str) -> None:
     assert k_after == pytest.approx(3e4, rel=0.02)
 
 
-def test_fault_params_validated() -> None:
+def test_fault_fields_validated_by_scenario() -> None:
+    """The fault fields are Scenario fields: their checks are Scenario's, one line each."""
     for kw, msg in (
         (dict(dropout_start=2.0, dropout_end=1.0), "dropout_end must be >= dropout_start"),
+        (dict(retract_start=2.0, retract_end=1.0), "retract_end must be >= retract_start"),
         (dict(retract_distance=-0.1), "retract_distance must be a finite number >= 0"),
         (dict(tau_limit=float("nan")), "tau_limit must be a finite number"),
-        (dict(spike_amplitude=5.0), "spike_period must be > 0"),
+        (dict(spike_amplitude=5.0), "spike_period must be >= dt"),
+        (dict(spike_amplitude=5.0, spike_period=1e-4), "spike_period must be >= dt"),
         (dict(spike_amplitude=float("inf"), spike_period=1.0), "spike_amplitude must be a finite number"),
     ):
-        with pytest.raises(ConfigError, match=msg):
-            FaultParams(**kw)  # type: ignore[arg-type]
+        with pytest.raises(ConfigError, match=msg) as info:
+            Scenario(**kw)  # type: ignore[arg-type]
+        assert "\n" not in str(info.value)
+        with pytest.raises(ConfigError, match=msg):  # the same through overrides (CLI, TOML, sweep)
+            Scenario().with_overrides(kw)
     with pytest.raises(ConfigError, match="stiffness_step must be <="):
         Scenario(stiffness_step=1e7, stiffness_step_time=1.0)
-    assert not FaultParams().any
-    f = Faults()
+    assert not Scenario().faults_on
+    f = Faults(Scenario())
+    assert not f.on
     assert f.measure(1.0, 3.0) == 3.0 and f.wall_offset(1.0) == 0.0 and f.stiffness(1.0) is None
+    assert f.clip(1e6, -1e6) == (1e6, -1e6) and f.pop_notes() == [] and f.pop_wall_moves() == []

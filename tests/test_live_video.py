@@ -3,8 +3,11 @@
 The live test runs the CLI in a subprocess and talks to it with a plain
 `websockets` client on loopback (Foxglove WebSocket protocol: serverInfo,
 advertise, subscribe, binary opcode 1 = message data, opcode 2 = time).
-Every wait is bounded. The video tests skip, with the reason, where no
-headless GL backend (EGL / OSMesa) loads.
+The server is started on ``--port 0`` and the test reads the port from the
+``live: ws://127.0.0.1:PORT`` line the CLI prints once the server listens. Every
+wait is bounded and waits on what the process prints or sends, not on a clock.
+The video tests skip, with the reason, where no headless GL backend (EGL /
+OSMesa) loads.
 """
 
 from __future__ import annotations
@@ -13,10 +16,13 @@ import asyncio
 import io
 import json
 import os
+import queue
+import re
 import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -25,20 +31,16 @@ from typing import Any
 import numpy as np
 import pytest
 
+import hfpc.view.live
 from hfpc.cli import main
-from hfpc.live import Pacer, TimeBroadcaster
 from hfpc.log.channels import TOPICS
 from hfpc.log.reader import read_states
+from hfpc.view.live import MIN_SLEEP_S, Pacer, TimeBroadcaster
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 """foxglove-sdk 0.30 accepts foxglove.sdk.v1 only; offer both, as the Foxglove app does."""
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+LIVE_LINE = re.compile(r"^live: ws://127\.0\.0\.1:(\d+) ")
 
 
 def _run_args(tmp_path: Path, *extra: str, duration: str = "0.4") -> list[str]:
@@ -104,13 +106,46 @@ def _rec(t: float) -> Any:
     return SimpleNamespace(t=t)
 
 
-def test_pacer_holds_simulation_time_to_rate() -> None:
-    pacer = Pacer(4.0)
-    start = time.monotonic()
+class _Clock:
+    """A wall clock that moves only when slept on (or when told to), for the Pacer."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+        self.sleeps: list[float] = []
+
+    def __call__(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        assert seconds >= 0.0
+        self.sleeps.append(seconds)
+        self.now += seconds
+
+
+def test_pacer_holds_simulation_time_to_rate(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a clock that only sleeps move: 0.4 s of simulation at rate 4 takes 0.1 s of wall
+    time, in sleeps of at least MIN_SLEEP_S."""
+    clock = _Clock()
+    monkeypatch.setattr(hfpc.view.live.time, "sleep", clock.sleep)
+    pacer = Pacer(4.0, clock=clock)
     for k in range(401):  # 0.4 s of simulation at 1 ms
         pacer(_rec(k * 1e-3))
-    elapsed = time.monotonic() - start
+    elapsed = clock.now
     assert 0.095 <= elapsed < 0.5, elapsed  # 0.4 s / 4 = 0.1 s of wall time
+    assert 0.1 - MIN_SLEEP_S <= elapsed <= 0.1 + 1e-12
+    assert all(s >= MIN_SLEEP_S for s in clock.sleeps) and pacer.slept_s == pytest.approx(elapsed)
+
+
+def test_pacer_never_slows_a_slow_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A simulation already slower than the rate (here 2 ms of wall time per 1 ms step at
+    rate 1) is never put to sleep."""
+    clock = _Clock()
+    monkeypatch.setattr(hfpc.view.live.time, "sleep", clock.sleep)
+    pacer = Pacer(1.0, clock=clock)
+    for k in range(100):
+        pacer(_rec(k * 1e-3))
+        clock.now += 2e-3
+    assert clock.sleeps == [] and pacer.slept_s == 0.0
 
 
 def test_time_broadcaster_every_10_ms_of_simulation_time() -> None:
@@ -124,11 +159,12 @@ def test_time_broadcaster_every_10_ms_of_simulation_time() -> None:
 # --- live: a WebSocket client on loopback ---------------------------------------------------
 
 
-async def _subscribe(ws: Any, sub_id: int, channel_id: int) -> None:
-    """Subscribe, 20 ms after the advertise: foxglove-sdk 0.30.3 answers a subscribe sent
-    within ~1 ms of the advertise with status "Unknown channel ID" (seen here; a race in
-    the server, the Foxglove app subscribes later), so wait a little and retry on that status."""
-    await asyncio.sleep(0.02)
+async def _subscribe(ws: Any, sub_id: int, channel_id: int, retry: int = 0) -> None:
+    """Subscribe to a channel. foxglove-sdk 0.30.3 answers a subscribe sent within ~1 ms of
+    the advertise with status "Unknown channel ID" (a race in the server; the Foxglove app
+    subscribes later): the client retries on that status, backing off 10 ms more each time."""
+    if retry:
+        await asyncio.sleep(0.01 * retry)
     await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": sub_id, "channelId": channel_id}]}))
 
 
@@ -136,14 +172,8 @@ async def _client(port: int, deadline: float) -> dict[str, Any]:
     import websockets
 
     seen: dict[str, Any] = {"topics": {}, "states": [], "times": [], "info": None, "closed": False}
-    ws = None
-    while ws is None:  # the server starts a moment after the subprocess
-        try:
-            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=2)
-        except OSError:
-            if time.monotonic() > deadline:
-                raise
-            await asyncio.sleep(0.02)
+    # the CLI printed the port once the server listened: one connect, no polling
+    ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=SUBPROTOCOLS, open_timeout=10)
     sub_id, retries = 7, 0
     try:
         while time.monotonic() < deadline and len(seen["states"]) < 200:
@@ -161,9 +191,9 @@ async def _client(port: int, deadline: float) -> dict[str, Any]:
                         seen["topics"][ch["topic"]] = ch
                         if ch["topic"] == "/hfpc/state":
                             await _subscribe(ws, sub_id, ch["id"])
-                elif op["op"] == "status" and "Unknown channel" in op.get("message", "") and retries < 5:
+                elif op["op"] == "status" and "Unknown channel" in op.get("message", "") and retries < 10:
                     retries += 1  # see _subscribe
-                    await _subscribe(ws, sub_id, seen["topics"]["/hfpc/state"]["id"])
+                    await _subscribe(ws, sub_id, seen["topics"]["/hfpc/state"]["id"], retries)
             elif msg[0] == 1:  # message data: u32 subscription id, u64 log time [ns], payload
                 sid, log_time = struct.unpack_from("<IQ", msg, 1)
                 assert sid == sub_id
@@ -175,21 +205,51 @@ async def _client(port: int, deadline: float) -> dict[str, Any]:
     return seen
 
 
-def test_live_streams_the_episode_channels(tmp_path: Path) -> None:
-    from hfpc.log.state_schema import STATE_MESSAGE_SIZE
+def _read_lines(stream: Any, lines: queue.Queue[str | None]) -> None:
+    for line in stream:
+        lines.put(line)
+    lines.put(None)  # end of output
 
-    port = _free_port()
-    args = _run_args(tmp_path, "--live", "--port", str(port), "--rate", "2", duration="1.0")
-    cmd = [sys.executable, "-m", "hfpc.cli", *args]
+
+def _wait_for_port(lines: queue.Queue[str | None], printed: list[str], deadline: float) -> int:
+    """The port of the ``live: ws://127.0.0.1:PORT`` line, read as the CLI prints it."""
+    while True:
+        line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+        assert line is not None, f"hfpc run ended without a live line: {printed}"
+        printed.append(line)
+        m = LIVE_LINE.match(line)
+        if m:
+            return int(m.group(1))
+
+
+def test_live_streams_the_episode_channels(tmp_path: Path) -> None:
+    from hfpc.log.schema import STATE_MESSAGE_SIZE
+
+    args = _run_args(tmp_path, "--live", "--port", "0", "--rate", "2", duration="1.0")
+    cmd = [sys.executable, "-u", "-m", "hfpc", *args]  # -u: each line arrives as it is printed
     env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue[str | None] = queue.Queue()
+    printed: list[str] = []
+    reader = threading.Thread(target=_read_lines, args=(proc.stdout, lines), daemon=True)
+    reader.start()
     try:
+        port = _wait_for_port(lines, printed, time.monotonic() + 60.0)
+        assert port > 0
         seen = asyncio.run(_client(port, time.monotonic() + 30.0))
-        out, err = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
+        reader.join(timeout=10)
+        err = proc.stderr.read() if proc.stderr is not None else ""
     finally:
         if proc.poll() is None:
             proc.kill()
-            proc.communicate()
+            proc.wait(timeout=10)
+        for stream in (proc.stdout, proc.stderr):
+            if stream is not None:
+                stream.close()
+    while (line := lines.get(timeout=10)) is not None:  # the rest, up to the reader's end mark
+        printed.append(line)
+    out = "".join(printed)
     assert proc.returncode == 0, err
     assert f"live: ws://127.0.0.1:{port}" in out
     assert seen["info"] is not None and "time" in seen["info"]["capabilities"]
@@ -210,7 +270,7 @@ def test_live_streams_the_episode_channels(tmp_path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def gl() -> str:
-    from hfpc.video import CameraRenderer, RenderError, video_model
+    from hfpc.view.video import CameraRenderer, RenderError, video_model
 
     try:
         with CameraRenderer(video_model()) as r:
@@ -246,7 +306,7 @@ def test_video_frames_in_the_log(tmp_path: Path, gl: str) -> None:
 
 
 def test_video_shows_the_contact_force_arrow(gl: str) -> None:
-    from hfpc.video import CameraRenderer, video_model
+    from hfpc.view.video import CameraRenderer, video_model
 
     model = video_model()
     with CameraRenderer(model) as r:
@@ -269,13 +329,13 @@ def test_video_mp4(tmp_path: Path, gl: str) -> None:
 def test_video_without_gl_is_refused_before_anything_runs(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import hfpc.video
-    from hfpc.video import RenderError
+    import hfpc.view.video
+    from hfpc.view.video import RenderError
 
     def no_gl(width: int, height: int) -> Any:
         raise RenderError("offscreen rendering unavailable (MUJOCO_GL egl / osmesa): egl: OSError: no EGL")
 
-    monkeypatch.setattr(hfpc.video, "make_gl_context", no_gl)
+    monkeypatch.setattr(hfpc.view.video, "make_gl_context", no_gl)
     assert main(_run_args(tmp_path, "--video")) == 2
     err = capsys.readouterr().err
     assert "offscreen rendering unavailable" in err and err.count("\n") == 1, err

@@ -8,30 +8,35 @@ import mujoco
 import numpy as np
 import pytest
 
-from helpers import X1E, press
-from hfpc.plant import ContactParams, PlantParams, build_plant
+from helpers import X1E, new_data, press
+from hfpc.model.contact import IMPEDANCE, virtual_mass
+from hfpc.model.files import ARM, SCENE
+from hfpc.model.plant import Plant, build_plant, no_control_callback
+from hfpc.presets import preset
+from hfpc.scenario import Scenario
+from hfpc.sim.build import nominal
 
-MODELS = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.xml"))
+MODELS = [SCENE, ARM]
 
 
 @pytest.mark.parametrize("path", MODELS, ids=[p.name for p in MODELS])
 def test_every_model_compiles_and_steps_without_warning(path: Path) -> None:
-    model = mujoco.MjModel.from_xml_path(str(path))
-    data = mujoco.MjData(model)
-    mujoco.mj_step(model, data, int(round(1.0 / model.opt.timestep)))
+    with no_control_callback():
+        model = mujoco.MjModel.from_xml_path(str(path))
+        data = mujoco.MjData(model)
+        mujoco.mj_step(model, data, int(round(1.0 / model.opt.timestep)))
     counts = {mujoco.mjtWarning(i).name: int(data.warning[i].number) for i in range(len(data.warning))}
     assert not any(counts.values()), counts
     assert np.all(np.isfinite(data.qpos))
 
 
-def test_model_matches_section_5() -> None:
-    plant = build_plant()
+def test_model_matches_section_5(plant: Plant) -> None:
     m = plant.model
     assert m.nu == 2 and m.nv == 2
     assert np.allclose(m.opt.gravity, [0, 0, -9.8])
     assert np.allclose(m.body_mass[1:], [15.61, 11.36])
     assert np.allclose(m.dof_damping, [5.3, 2.4])
-    data = plant.new_data()  # home keyframe: at rest, tip on the wall at x2 = 0
+    data = new_data(plant)  # home keyframe: at rest, tip on the wall at x2 = 0
     assert np.allclose(data.site_xpos[plant.tip_site][[0, 2]], [X1E, 0.0], atol=1e-5)
     assert np.allclose(data.qvel, 0)
     # visual geoms never collide; the only contact is the explicit pair
@@ -40,10 +45,9 @@ def test_model_matches_section_5() -> None:
 
 
 def test_solref_set_from_newton_per_metre() -> None:
-    contact = ContactParams(stiffness=2.5e4, damping=40.0)
-    plant = build_plant(PlantParams(contact=contact))
+    plant = build_plant(Scenario(wall_stiffness=2.5e4, wall_damping=40.0))
     a = plant.inv_weight
-    d = contact.impedance
+    d = IMPEDANCE
     assert plant.model.pair_solref[0] == pytest.approx([-2.5e4 * (1 - d) * a, -40.0 * (1 - d) * a])
     assert plant.model.pair_solimp[0][:2] == pytest.approx([d, d])
     assert 'solref="' in plant.xml  # the exported MJCF carries the edit
@@ -51,7 +55,7 @@ def test_solref_set_from_newton_per_metre() -> None:
 
 @pytest.mark.parametrize("kappa", [2e3, 1e4, 5e4])
 def test_static_press_slope_is_kappa(kappa: float) -> None:
-    plant = build_plant(PlantParams(contact=ContactParams(stiffness=kappa)))
+    plant = build_plant(Scenario(wall_stiffness=kappa))
     for height in (-0.1, 0.0, 0.3):
         forces = np.array([5.0, 20.0, 40.0])
         pen, sensed = np.array([press(plant, f, height) for f in forces]).T
@@ -63,9 +67,9 @@ def test_static_press_slope_is_kappa(kappa: float) -> None:
 def test_wall_is_a_spring_in_motion() -> None:
     """Time-varying push while sliding: sensed force = kappa pen + c pen_rate within 2 % RMS."""
     kappa, c = 1e4, 50.0
-    plant = build_plant(PlantParams(contact=ContactParams(stiffness=kappa, damping=c)))
+    plant = build_plant(Scenario(wall_stiffness=kappa, wall_damping=c))
     m = plant.model
-    data = plant.new_data()
+    data = new_data(plant)
     jac = np.zeros((3, m.nv))
     resid, forces = [], []
     for k in range(4000):
@@ -90,14 +94,15 @@ def test_wall_is_a_spring_in_motion() -> None:
     assert ratio <= 0.02, ratio
 
 
-def test_default_impedance_would_not_be_a_spring() -> None:
+def test_default_impedance_would_not_be_a_spring(plant: Plant) -> None:
     """The reason for the small impedance: MuJoCo's usual d = 0.9 adds kilograms of virtual mass."""
-    plant = build_plant()
-    assert ContactParams().virtual_mass(plant.inv_weight) < 0.01  # kg
-    assert ContactParams(impedance=0.9).virtual_mass(plant.inv_weight) > 100.0
+    assert virtual_mass(plant.inv_weight) < 0.01  # kg
+    assert virtual_mass(plant.inv_weight, 0.9) > 100.0
 
 
-def test_payload_changes_plant_only() -> None:
-    heavy = build_plant(PlantParams(payload=2.0))
+def test_payload_changes_plant_only(plant: Plant) -> None:
+    s = preset("paper").with_overrides({"payload": 2.0})
+    heavy = build_plant(s)
     assert heavy.model.body_mass.sum() == pytest.approx(15.61 + 11.36 + 2.0)
     assert "payload" in heavy.xml
+    assert nominal(s, heavy) == nominal(preset("paper"), plant)  # the controller does not know it

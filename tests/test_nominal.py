@@ -1,15 +1,24 @@
-"""Pinocchio's nominal model against MuJoCo and the analytic point-mass arm."""
+"""The nominal model against MuJoCo and the analytic point-mass arm: Pinocchio's terms (through
+the oracle) and the closed form the controller evaluates (TwoLinkArm, read from Pinocchio)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
-from hfpc.dynamics import PointMassArm, two_link_ik
+from helpers import PAPER_ARM, new_data
+from hfpc.control.law import PaperController
 from hfpc.errors import ConfigError, ModelError
-from hfpc.nominal import NominalParams, PinocchioArm
-from hfpc.plant import Plant
+from hfpc.model.arm import TwoLinkArm
+from hfpc.model.files import ARM
+from hfpc.model.nominal import load_pinocchio, nominal_arm
+from hfpc.model.plant import Plant
+from hfpc.scenario import Scenario
+from hfpc.sim.build import make_sim
+from oracle import PinocchioArm, PointMassArm, Terms
 
 ROT_INERTIA = 1e-6  # kg m^2, each link's (negligible) inertia about its mass point in the MJCF
 
@@ -19,56 +28,73 @@ def _random_states(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]
     return [(rng.uniform(-np.pi, np.pi, 2), rng.uniform(-4.0, 4.0, 2)) for _ in range(n)]
 
 
-def test_gravity_copied_from_mujoco(nominal: PinocchioArm) -> None:
-    assert np.allclose(nominal.model.gravity.linear, [0.0, 0.0, -9.8])  # not Pinocchio's 9.81
+def closed(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Terms:
+    """The closed form's terms as matrices."""
+    e = arm.eval(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
+    return Terms(
+        M=np.array([[e.m11, e.m12], [e.m12, e.m22]]),
+        C=e.h * np.array([[dq[1], dq[0] + dq[1]], [-dq[0], 0.0]]),
+        G=np.array([e.g1, e.g2]), x=np.array([e.x1, e.x2]),
+        H=np.array([[e.h11, e.h12], [e.h21, e.h22]]), dH=np.array([[e.dh11, e.dh12], [e.dh21, e.dh22]]),
+    )  # fmt: skip
 
 
-def test_given_gravity_is_used_and_checked() -> None:
-    """make_sim hands the compiled plant's gravity over (no second compile): the same vector
-    as reading the file; a given one is used as is; a malformed one is refused."""
-    from hfpc.scenario import Scenario
-    from hfpc.sim.factory import make_sim
-
-    sim = make_sim(Scenario(duration=0.01), fast=False)
-    ctrl = sim.controller
-    assert isinstance(ctrl.dynamics, PinocchioArm)
-    assert np.array_equal(ctrl.dynamics.model.gravity.linear, PinocchioArm().model.gravity.linear)
-    moon = PinocchioArm(NominalParams(gravity=(0.0, 0.0, -1.62)))
-    assert np.array_equal(moon.model.gravity.linear, [0.0, 0.0, -1.62])
-    for bad in ((0.0, -9.8), (0.0, 0.0, float("nan"))):
-        with pytest.raises(ConfigError, match="gravity must be 3 finite numbers"):
-            NominalParams(gravity=bad)  # type: ignore[arg-type]
+@pytest.fixture(scope="module")
+def pinocchio_arm(plant: Plant) -> PinocchioArm:
+    """Pinocchio's terms of the arm file, mass scale 1, with the plant's gravity."""
+    return PinocchioArm(load_pinocchio(ARM, 1.0, plant.gravity))
 
 
-def test_pinocchio_equals_mujoco(plant: Plant, nominal: PinocchioArm) -> None:
+def test_gravity_copied_from_mujoco(plant: Plant, nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:
+    assert plant.gravity == (0.0, 0.0, -9.8)
+    assert np.allclose(pinocchio_arm.model.gravity.linear, [0.0, 0.0, -9.8])  # not Pinocchio's 9.81
+    assert nominal.g == 9.8
+
+
+def test_given_gravity_is_used() -> None:
+    """make_sim hands the compiled plant's gravity over: the controller's arm is the one read
+    with it; a given gravity is used as is."""
+    sim = make_sim(Scenario(duration=0.01))
+    ctrl = sim.controller  # type: ignore[attr-defined]
+    assert isinstance(ctrl, PaperController)
+    assert ctrl.law.arm == nominal_arm(ARM, 1.0, (0.0, 0.0, -9.8))
+    moon = load_pinocchio(ARM, 1.0, (0.0, 0.0, -1.62))
+    assert np.array_equal(moon.gravity.linear, [0.0, 0.0, -1.62])
+    assert nominal_arm(ARM, 1.0, (0.0, 0.0, -1.62)).g == 1.62
+
+
+def test_pinocchio_equals_mujoco(plant: Plant, nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:
     m = plant.model
-    d = mujoco.MjData(m)
+    d = new_data(plant)
     full_m = np.zeros((2, 2))
     jac = np.zeros((3, 2))
     jac_dot = np.zeros((3, 2))
     for q, dq in _random_states(100):
-        t = nominal.terms(q, dq)
         d.qpos[:], d.qvel[:] = q, dq
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, full_m)
         mujoco.mj_jacSite(m, d, jac, None, plant.tip_site)
         mujoco.mj_jacDot(m, d, jac_dot, None, d.site_xpos[plant.tip_site], plant.tip_body)
-        np.testing.assert_allclose(t.M, full_m, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(t.C @ dq + t.G, d.qfrc_bias, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(t.H, jac[[0, 2]], rtol=0, atol=1e-9)
-        np.testing.assert_allclose(t.dH, jac_dot[[0, 2]], rtol=0, atol=1e-9)
-        np.testing.assert_allclose(t.x, d.site_xpos[plant.tip_site][[0, 2]], rtol=0, atol=1e-12)
+        for t in (pinocchio_arm.terms(q, dq), closed(nominal, q, dq)):
+            np.testing.assert_allclose(t.M, full_m, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(t.C @ dq + t.G, d.qfrc_bias, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(t.H, jac[[0, 2]], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(t.dH, jac_dot[[0, 2]], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(t.x, d.site_xpos[plant.tip_site][[0, 2]], rtol=0, atol=1e-12)
 
 
-def test_pinocchio_equals_point_mass_formulas(nominal: PinocchioArm) -> None:
-    """NOTES.md's closed forms (plus the MJCF's 1e-6 kg m^2 link inertias)."""
+def test_pinocchio_equals_point_mass_formulas(nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:
+    """The paper arm's closed forms (point masses at the link ends, ref. [15]):
+    M11 = (m1 + m2) l1^2 + m2 l2^2 + 2 m2 l1 l2 c2, M12 = m2 l2^2 + m2 l1 l2 c2, M22 = m2 l2^2,
+    G1 = (m1 + m2) g l1 c1 + m2 g l2 c12, G2 = m2 g l2 c12; the MJCF adds 1e-6 kg m^2 per link
+    about its mass point, which shows in M only."""
     m1, m2, l1, l2, g = 15.61, 11.36, 0.432, 0.432, 9.8
     arm = PointMassArm()
     for q, dq in _random_states(100, seed=1):
         c2 = np.cos(q[1])
         m11 = (m1 + m2) * l1**2 + m2 * l2**2 + 2 * m2 * l1 * l2 * c2
         m12 = m2 * l2**2 + m2 * l1 * l2 * c2
-        closed = np.array([[m11, m12], [m12, m2 * l2**2]])
+        formula = np.array([[m11, m12], [m12, m2 * l2**2]])
         rot = ROT_INERTIA * np.array([[2.0, 1.0], [1.0, 1.0]])
         gq = np.array(
             [
@@ -76,55 +102,65 @@ def test_pinocchio_equals_point_mass_formulas(nominal: PinocchioArm) -> None:
                 m2 * g * l2 * np.cos(q[0] + q[1]),
             ]
         )
-        t = nominal.terms(q, dq)
         a = arm.terms(q, dq)
-        np.testing.assert_allclose(t.M, closed + rot, atol=1e-9)
-        np.testing.assert_allclose(a.M, closed, atol=1e-9)
-        np.testing.assert_allclose(t.G, gq, atol=1e-9)
-        np.testing.assert_allclose(a.G, gq, atol=1e-9)
-        np.testing.assert_allclose(t.C @ dq, a.C @ dq, atol=1e-9)  # rotational inertia adds none
-        np.testing.assert_allclose(t.H, a.H, atol=1e-9)
-        np.testing.assert_allclose(t.dH, a.dH, atol=1e-9)
+        for t in (pinocchio_arm.terms(q, dq), closed(nominal, q, dq)):
+            np.testing.assert_allclose(t.M, formula + rot, atol=1e-9)
+            np.testing.assert_allclose(t.G, gq, atol=1e-9)
+            np.testing.assert_allclose(t.C @ dq, a.C @ dq, atol=1e-9)  # rotational inertia adds none
+            np.testing.assert_allclose(t.H, a.H, atol=1e-9)
+            np.testing.assert_allclose(t.dH, a.dH, atol=1e-9)
+        for t in (a, closed(PAPER_ARM, q, dq)):  # the point-mass arm itself
+            np.testing.assert_allclose(t.M, formula, atol=1e-9)
+            np.testing.assert_allclose(t.G, gq, atol=1e-9)
 
 
 @pytest.mark.parametrize("scale", [0.5, 0.8, 1.3])
-def test_mass_scale_scales_belief(nominal: PinocchioArm, scale: float) -> None:
-    scaled = PinocchioArm(NominalParams(mass_scale=scale))
+def test_mass_scale_scales_belief(plant: Plant, nominal: TwoLinkArm, pinocchio_arm: PinocchioArm,
+                                  scale: float) -> None:  # fmt: skip
+    scaled = PinocchioArm(load_pinocchio(ARM, scale, plant.gravity))
+    scaled_arm = nominal_arm(ARM, scale, plant.gravity)
     for q, dq in _random_states(10, seed=2):
-        a, b = nominal.terms(q, dq), scaled.terms(q, dq)
-        np.testing.assert_allclose(b.M, scale * a.M, rtol=1e-12)
-        np.testing.assert_allclose(b.G, scale * a.G, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(b.C, scale * a.C, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(b.H, a.H)  # kinematics unchanged
+        pairs = ((pinocchio_arm.terms(q, dq), scaled.terms(q, dq)),
+                 (closed(nominal, q, dq), closed(scaled_arm, q, dq)))  # fmt: skip
+        for a, b in pairs:
+            np.testing.assert_allclose(b.M, scale * a.M, rtol=1e-12)
+            np.testing.assert_allclose(b.G, scale * a.G, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(b.C, scale * a.C, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(b.H, a.H)  # kinematics unchanged
 
 
-def test_property_1_mass_matrix_spd(nominal: PinocchioArm) -> None:
+def test_property_1_mass_matrix_spd(nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:
     for q, dq in _random_states(200, seed=3):
-        m = nominal.terms(q, dq).M
-        np.testing.assert_allclose(m, m.T, atol=1e-14)
-        assert np.linalg.eigvalsh(m).min() > 0.0
+        for m in (pinocchio_arm.terms(q, dq).M, closed(nominal, q, dq).M):
+            np.testing.assert_allclose(m, m.T, atol=1e-14)
+            assert np.linalg.eigvalsh(m).min() > 0.0
 
 
-def test_property_2_dm_minus_2c_skew(nominal: PinocchioArm) -> None:
+def test_property_2_dm_minus_2c_skew(nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:
     eps = 1e-6
-    for q, dq in _random_states(100, seed=4):
-        dm = (nominal.terms(q + eps * dq, dq).M - nominal.terms(q - eps * dq, dq).M) / (2 * eps)
-        s = dm - 2.0 * nominal.terms(q, dq).C
-        scale = max(1.0, float(np.abs(dm).max()))
-        np.testing.assert_allclose(s + s.T, 0.0, atol=1e-7 * scale)
+    for terms in (pinocchio_arm.terms, lambda q, dq: closed(nominal, q, dq)):
+        for q, dq in _random_states(100, seed=4):
+            dm = (terms(q + eps * dq, dq).M - terms(q - eps * dq, dq).M) / (2 * eps)
+            s = dm - 2.0 * terms(q, dq).C
+            scale = max(1.0, float(np.abs(dm).max()))
+            np.testing.assert_allclose(s + s.T, 0.0, atol=1e-7 * scale)
 
 
 def test_ik_reaches_wall_and_rejects_unreachable() -> None:
     arm = PointMassArm()
     for h in (-0.3, 0.0, 0.5):
-        q = two_link_ik((0.61, h))
+        q = np.array(PAPER_ARM.inverse_kinematics(0.61, h))
         np.testing.assert_allclose(arm.terms(q, np.zeros(2)).x, [0.61, h], atol=1e-12)
+        np.testing.assert_allclose(PAPER_ARM.tip(*q), [0.61, h], atol=1e-12)
+        assert q[1] > 0.0  # elbow down
     with pytest.raises(ConfigError, match="reachable workspace"):
-        two_link_ik((0.61, 0.9))
+        PAPER_ARM.inverse_kinematics(0.61, 0.9)
 
 
-def test_bad_nominal_inputs(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_bad_nominal_inputs(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="mass_scale"):
-        NominalParams(mass_scale=0.0)
+        Scenario(mass_scale=0.0)
     with pytest.raises(ModelError, match="not found"):
-        PinocchioArm(NominalParams(model_path=tmp_path / "missing.xml"))
+        load_pinocchio(tmp_path / "missing.xml", 1.0, (0.0, 0.0, -9.8))
+    with pytest.raises(ModelError, match="not found"):
+        nominal_arm(tmp_path / "missing.xml", 1.0, (0.0, 0.0, -9.8))

@@ -6,24 +6,24 @@ from pathlib import Path
 
 import numpy as np
 
-from hfpc.log import ArmGeometry, EpisodeLog, StepSample
-from hfpc.plots import FIGURES, plot_paper_figures
+from helpers import make_command
+from hfpc.log.scene import ArmGeometry
+from hfpc.log.writer import EpisodeLog
+from hfpc.sim.step import Step
+from hfpc.view.plots import FIGURES, plot_paper_figures
 
 
 def _write_log(path: Path, n: int = 300) -> Path:
-    z = np.zeros(2)
+    steps = []
+    for k in range(n):
+        t = k * 1e-3
+        x2 = 0.5 * (1 - np.exp(-t))
+        force = 20.0 + np.sin(50 * t)
+        cmd = make_command(x_s1=0.61, x_s2=x2, F_s=20.0 * (1 - 0.5 * np.sin(t)))
+        steps.append(Step(t, 0.2 + 0.1 * t, -1.0 + 0.2 * t, 0.1, 0.2, 0.61, x2, force, force, True,
+                          0.0, 0.0, cmd))  # fmt: skip
     with EpisodeLog(path, ArmGeometry(), metadata={}, attachments={}) as log:
-        for k in range(n):
-            t = k * 1e-3
-            q = np.array([0.2 + 0.1 * t, -1.0 + 0.2 * t])
-            log.log_step(
-                StepSample(
-                    t=t, q=q, qd=np.array([0.1, 0.2]), x=np.array([0.61, 0.5 * (1 - np.exp(-t))]),
-                    x_des=np.array([0.61, 0.5 * (1 - np.exp(-t))]), force=20.0 + np.sin(50 * t),
-                    force_des=20.0 * (1 - 0.5 * np.sin(t)), tau=z, r=z, beta_hat=0.0, w_norm=0.0,
-                    zeta_max=0.0, contact=True,
-                )
-            )  # fmt: skip
+        log.write(steps)
         return log.close("ok", "done")
 
 

@@ -1,4 +1,5 @@
-"""Projections (7)-(12) and their time derivatives, for general s <= m <= n."""
+"""Projections (7)-(12) and their time derivatives, for general s <= m <= n (the oracle's), and
+the product's damped H+ near a singularity against them."""
 
 from __future__ import annotations
 
@@ -8,16 +9,19 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from hfpc.control.projections import (
+from hfpc.control.singular import damped_errors, damping
+from hfpc.errors import ConfigError
+from oracle import (
+    PlanarArm,
+    PointMassArm,
     check_full_row_rank,
     force_projections,
     jacobian_projections,
     pinv_rows,
     sigma_min,
     sigma_min_from_gram,
+    singular_damping,
 )
-from hfpc.dynamics import PointMassArm
-from hfpc.errors import ConfigError
 
 ARM2 = PointMassArm()
 ARM3 = PointMassArm(masses=(4.0, 3.0, 2.0), lengths=(0.4, 0.35, 0.3))
@@ -33,7 +37,7 @@ CASES = [
 
 
 @pytest.mark.parametrize(("arm", "P", "q0", "dq"), CASES)
-def test_identities(arm: PointMassArm, P: np.ndarray, q0: np.ndarray, dq: np.ndarray) -> None:
+def test_identities(arm: PlanarArm, P: np.ndarray, q0: np.ndarray, dq: np.ndarray) -> None:
     s, m = P.shape
     n = arm.n
     Pp, Pm = force_projections(P)
@@ -62,7 +66,7 @@ def test_paper_force_projections() -> None:
 @pytest.mark.parametrize("mu", [0.0, 0.05])
 @pytest.mark.parametrize(("arm", "P", "q0", "dq"), CASES)
 def test_derivatives_match_central_differences(
-    arm: PointMassArm, P: np.ndarray, q0: np.ndarray, dq: np.ndarray, mu: float
+    arm: PlanarArm, P: np.ndarray, q0: np.ndarray, dq: np.ndarray, mu: float
 ) -> None:
     """Along q(t) = q0 + t dq, d(H+)/dt and d(H-)/dt equal central differences.
 
@@ -190,8 +194,6 @@ def test_filtered_error_decomposition_property(case: tuple[np.ndarray, ...]) -> 
 @given(q1=st.floats(-3.2, 3.2), q2=st.floats(-1e-3, 1e-3), dq1=st.floats(-3, 3), dq2=st.floats(-3, 3))
 def test_singular_damping_bounded_property(q1: float, q2: float, dq1: float, dq2: float) -> None:
     """Near and at q2 = 0 the damped H+ stays bounded by ~1.07 / threshold and finite."""
-    from hfpc.control.projections import singular_damping
-
     T = ARM2.terms(np.array([q1, q2]), np.array([dq1, dq2]))
     smin = sigma_min_from_gram(T.H @ T.H.T)
     mu, dmu2 = singular_damping(T.H, T.dH, smin, 0.02)
@@ -199,12 +201,12 @@ def test_singular_damping_bounded_property(q1: float, q2: float, dq1: float, dq2
     assert 0.0 < mu <= 0.02 and np.isfinite(dmu2)
     assert np.linalg.norm(Hp, 2) <= 1.1 / 0.02 + 1e-9
     assert all(np.all(np.isfinite(a)) for a in (Hp, Hm, dHp, dHm))
+    # the product's damping is the same function
+    assert damping(T.H, T.dH, smin, 0.02) == pytest.approx((mu, dmu2), rel=1e-12, abs=1e-15)
 
 
 def test_varying_damping_derivatives_match_central_differences() -> None:
     """Below the threshold mu changes along the motion; d(mu^2)/dt keeps d(H+)/dt exact."""
-    from hfpc.control.projections import singular_damping
-
     q0, dq = np.array([0.3, 0.05]), np.array([0.4, 0.7])
 
     def proj(t: float) -> tuple[np.ndarray, ...]:
@@ -220,3 +222,27 @@ def test_varying_damping_derivatives_match_central_differences() -> None:
     scale = 1.0 + np.abs(dHp).max()
     np.testing.assert_allclose(dHp, (Hp_p - Hp_m) / (2 * eps), atol=1e-6 * scale)
     np.testing.assert_allclose(dHm, (Hm_p - Hm_m) / (2 * eps), atol=1e-6 * scale)
+
+
+def test_product_damped_errors_equal_the_projections() -> None:
+    """hfpc.control.singular.damped_errors: dq_r = H+ u, r = H+ e + H- dq, ddq_r = d(H+) u + H+ du
+    with the damped H+ and its exact derivative, on near-singular states of the paper arm."""
+    rng = np.random.default_rng(11)
+    n = 0
+    for _ in range(50):
+        q = np.array([rng.uniform(-1, 1), rng.normal(0, 0.02)])
+        dq = rng.normal(0, 0.5, 2)
+        T = ARM2.terms(q, dq)
+        smin = sigma_min(T.H)
+        if not smin < 0.02:
+            continue
+        n += 1
+        mu, dmu2 = singular_damping(T.H, T.dH, smin, 0.02)
+        Hp, Hm, dHp, _ = jacobian_projections(T.H, T.dH, mu, dmu2)
+        u, e, du = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
+        H = ((T.H[0, 0], T.H[0, 1]), (T.H[1, 0], T.H[1, 1]))
+        dH = ((T.dH[0, 0], T.dH[0, 1]), (T.dH[1, 0], T.dH[1, 1]))
+        got = damped_errors(H, dH, smin, 0.02, (u[0], u[1]), (e[0], e[1]), (du[0], du[1]), (dq[0], dq[1]))
+        want = np.array([*(Hp @ u), *(Hp @ e + Hm @ dq), *(dHp @ u + Hp @ du), mu])
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+    assert n > 20

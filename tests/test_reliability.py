@@ -13,20 +13,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import hfpc.control.law as law
+import hfpc.control.raibert_craig as raibert_craig
 from hfpc.cli import main
-from hfpc.control.law import Command, HybridForcePositionController, Observation
-from hfpc.control.params import HfpcParams
-from hfpc.control.references import PaperReference
+from hfpc.control.command import Command
+from hfpc.control.law import PaperController, adapt, initial_state, make_law
 from hfpc.log.reader import iter_records, read_events, read_metadata, read_states
 from hfpc.log.writer import part_path
-from hfpc.nominal import PinocchioArm
+from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
+from hfpc.sim.build import paper_law
 from hfpc.sim.episode import run_episode
-from hfpc.sim.factory import make_controller
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
-ENV = {**os.environ, "PYTHONPATH": SRC}
-HFPC = [sys.executable, "-m", "hfpc.cli"]
+ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+HFPC = [sys.executable, "-m", "hfpc"]
+"""This checkout's CLI (never an ``hfpc`` from PATH)."""
 
 # The stretched-out case: the wall is so far (0.85 m) that pushing 20 N into it
 # (2 mm) needs |x| > l1 + l2 = 0.864 m at x2 = 0.15 m: the arm ends up straight (q2 -> 0).
@@ -48,21 +50,28 @@ def test_gain_that_really_diverges(plant: str, tmp_path: Path) -> None:
     assert len(read_states(tmp_path / "d.mcap")["t"]) == m.steps
 
 
+def _nan_after(monkeypatch: pytest.MonkeyPatch, controller: str, t_nan: float, value: float) -> None:
+    """From t_nan [s] on, the controller's tau1 is ``value`` (NaN, inf). The paper law's
+    command is patched where PaperController binds it (when built); the baseline's where
+    RaibertCraigController calls it (every step)."""
+    module, name = (law, "command") if controller == "paper" else (raibert_craig, "rc_command")
+    original = getattr(module, name)
+    at = 2 if controller == "paper" else 4  # t among the positional arguments
+
+    def patched(*args):  # type: ignore[no-untyped-def]
+        cmd: Command = original(*args)
+        return cmd._replace(tau1=value) if args[at] >= t_nan - 1e-9 else cmd
+
+    monkeypatch.setattr(module, name, patched)
+
+
+@pytest.mark.parametrize("controller", ["paper", "raibert-craig"])
 @pytest.mark.parametrize("plant", ["mujoco", "ideal"])
 def test_forced_nan_torque_stops_at_that_step(
-    plant: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    plant: str, controller: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    original = HybridForcePositionController.command
-
-    def nan_after(self: HybridForcePositionController, obs: Observation) -> Command:
-        c = original(self, obs)
-        if obs.t >= 0.1 - 1e-9:
-            return Command(tau=np.array([np.nan, 0.0]), diagnostics=c.diagnostics, dW=c.dW, dphi=c.dphi)
-        return c
-
-    monkeypatch.setattr(HybridForcePositionController, "command", nan_after)
-    monkeypatch.setattr("hfpc.sim.factory.make_fast", lambda ctrl: None)  # the general path
-    r = run_episode(Scenario(plant=plant, duration=0.5), log_path=tmp_path / "n.mcap")
+    _nan_after(monkeypatch, controller, 0.1, np.nan)
+    r = run_episode(Scenario(plant=plant, controller=controller, duration=0.5), log_path=tmp_path / "n.mcap")
     assert r.metrics.status == "diverged"
     assert r.metrics.reason == "non-finite tau at t = 0.1000 s"
     assert r.metrics.steps == 101
@@ -70,35 +79,14 @@ def test_forced_nan_torque_stops_at_that_step(
     assert "status=diverged: non-finite tau" in read_events(tmp_path / "n.mcap")[-1].message
 
 
-@pytest.mark.parametrize("plant", ["mujoco", "ideal"])
-def test_forced_nan_torque_stops_at_that_step_fast_path(
-    plant: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    from hfpc.control.fast import FastPaperController, FastStep
-
-    original = FastPaperController.compute
-
-    def nan_after(self: FastPaperController, t: float, *args: float) -> FastStep:
-        st = original(self, t, *args)
-        return st._replace(tau1=np.nan) if t >= 0.1 - 1e-9 else st
-
-    monkeypatch.setattr(FastPaperController, "compute", nan_after)
-    r = run_episode(Scenario(plant=plant, duration=0.5), log_path=tmp_path / "n.mcap")
-    assert r.metrics.status == "diverged"
-    assert r.metrics.reason == "non-finite tau at t = 0.1000 s"
-    assert r.metrics.steps == 101
-
-
 def test_cli_forced_nan_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                 capsys: pytest.CaptureFixture[str]) -> None:
-    original = HybridForcePositionController.command
+    original = law.command
 
-    def nan_now(self: HybridForcePositionController, obs: Observation) -> Command:
-        c = original(self, obs)
-        return Command(tau=np.full(2, np.inf), diagnostics=c.diagnostics, dW=c.dW, dphi=c.dphi)
+    def inf_now(*args):  # type: ignore[no-untyped-def]
+        return original(*args)._replace(tau1=np.inf, tau2=np.inf)
 
-    monkeypatch.setattr(HybridForcePositionController, "command", nan_now)
-    monkeypatch.setattr("hfpc.sim.factory.make_fast", lambda ctrl: None)  # the general path
+    monkeypatch.setattr(law, "command", inf_now)
     code = main(["run", "paper", "--out", str(tmp_path), "--name", "n", "--no-plot", "--duration", "0.1"])
     err = capsys.readouterr().err
     assert code == 1
@@ -106,7 +94,7 @@ def test_cli_forced_nan_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
     assert (tmp_path / "n.mcap").exists() and not part_path(tmp_path / "n.mcap").exists()
 
 
-@pytest.mark.parametrize("kd", ["1e7", "5000"])
+@pytest.mark.parametrize("kd", ["1e6", "5000"])  # 1e6: the largest kd allowed
 def test_cli_divergence_subprocess(tmp_path: Path, kd: str) -> None:
     proc = subprocess.run(
         [*HFPC, "run", "paper", "--kd", kd, "--out", str(tmp_path), "--name", "d", "--no-plot"],
@@ -149,7 +137,7 @@ def test_sigkill_mid_episode_leaves_readable_part(tmp_path: Path) -> None:
     part = part_path(log)
     try:
         before = _wait_for_states(part, 2000, proc)
-        time.sleep(0.3)
+        _wait_for_states(part, before + 1, proc)  # killed while writing on, not at a chunk's end
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
@@ -161,7 +149,7 @@ def test_sigkill_mid_episode_leaves_readable_part(tmp_path: Path) -> None:
     assert proc.returncode == -signal.SIGKILL and part.exists() and not log.exists()
     st = read_states(part, recover=True)
     n = len(st["t"])
-    # a clean prefix, at least what was readable 0.3 s before the kill
+    # a clean prefix, at least what was readable before the kill
     assert n >= before, (n, before)
     np.testing.assert_allclose(st["t"], np.arange(n) * 1e-3, rtol=0, atol=1e-9)  # no gap
     assert np.all(np.isfinite(st["q"])) and np.all(np.isfinite(st["tau"]))
@@ -207,39 +195,35 @@ def test_stretched_arm_is_damped_and_warned(plant: str, tmp_path: Path) -> None:
     assert len(warn) == 1 and warn[0].level == "warning"  # once per entry: it entered once
 
 
-def _controller(**kw: object) -> HybridForcePositionController:
-    return HybridForcePositionController(HfpcParams(**kw), PinocchioArm(), PaperReference())  # type: ignore[arg-type]
+def _controller(nominal: TwoLinkArm, **kw: object) -> PaperController:
+    return PaperController(make_law(Scenario(**kw), nominal))  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("q2", [0.0, np.pi, 1e-9, -1e-9])
-def test_exactly_singular_q_gives_finite_torque(q2: float) -> None:
-    ctrl = _controller()
-    for dq in (np.zeros(2), np.array([0.3, -0.5])):
+def test_exactly_singular_q_gives_finite_torque(q2: float, nominal: TwoLinkArm) -> None:
+    ctrl = _controller(nominal)
+    for dq in ((0.0, 0.0), (0.3, -0.5)):
         for F in (0.0, 25.0):
-            cmd = ctrl.command(Observation(t=0.7, q=np.array([0.4, q2]), dq=dq, force=np.array([F])))
-            d = cmd.diagnostics
-            for a in (cmd.tau, cmd.dW, cmd.dphi):
+            cmd = ctrl.command(0.7, 0.4, q2, *dq, F)
+            state = initial_state(ctrl.law)
+            adapt(ctrl.law, state, cmd, 1e-3)  # dW = -Gamma_W zeta r^T and dphi, over one step
+            for a in ((cmd.tau1, cmd.tau2), state.W, cmd.dphi, state.phi):
                 assert np.all(np.isfinite(a))
-            assert d.singular and d.sigma_min < 1e-6 and d.damping == pytest.approx(0.02, rel=1e-6)
-            assert np.all(np.isfinite(d.ddq_r)) and np.linalg.norm(d.dq_r) < 1e4
+            assert cmd.singular and cmd.sigma_min < 1e-6 and cmd.damping == pytest.approx(0.02, rel=1e-6)
+            assert np.all(np.isfinite((cmd.ddq_r1, cmd.ddq_r2))) and np.hypot(cmd.dq_r1, cmd.dq_r2) < 1e4
 
 
-def test_damping_off_above_threshold_and_continuous() -> None:
-    ctrl = _controller()
-    regular = ctrl.command(Observation(t=0.3, q=np.array([0.3, 1.2]), dq=np.zeros(2), force=np.array([5.0])))
-    assert not regular.diagnostics.singular and regular.diagnostics.damping == 0.0
-    exact = _controller(singular_sigma=0.0).command(
-        Observation(t=0.3, q=np.array([0.3, 1.2]), dq=np.zeros(2), force=np.array([5.0]))
-    )
-    assert np.array_equal(regular.tau, exact.tau)  # bit-identical above the threshold
+def test_damping_off_above_threshold_and_continuous(nominal: TwoLinkArm) -> None:
+    ctrl = _controller(nominal)
+    regular = ctrl.command(0.3, 0.3, 1.2, 0.0, 0.0, 5.0)
+    assert not regular.singular and regular.damping == 0.0
+    exact = _controller(nominal, singular_sigma=0.0).command(0.3, 0.3, 1.2, 0.0, 0.0, 5.0)
+    assert (regular.tau1, regular.tau2) == (exact.tau1, exact.tau2)  # bit-identical above the threshold
     # across the threshold (sigma_min = 0.02 near q2 = 0.1037 rad) tau is continuous
-    taus = [
-        ctrl.command(Observation(t=0.3, q=np.array([0.3, q2]), dq=np.full(2, 0.1), force=np.array([5.0])))
-        for q2 in np.linspace(0.100, 0.108, 81)
-    ]
-    flags = [c.diagnostics.singular for c in taus]
+    taus = [ctrl.command(0.3, 0.3, q2, 0.1, 0.1, 5.0) for q2 in np.linspace(0.100, 0.108, 81)]
+    flags = [c.singular for c in taus]
     assert any(flags) and not all(flags)
-    steps = np.abs(np.diff([c.tau for c in taus], axis=0)).max(axis=1)
+    steps = np.abs(np.diff([(c.tau1, c.tau2) for c in taus], axis=0)).max(axis=1)
     k = flags.index(False) - 1  # the step that crosses the threshold
     # no jump: the crossing step is like its neighbours (measured 28.6 vs 28.3-28.6 N m)
     assert steps[k] < 1.05 * max(steps[k - 3 : k].max(), steps[k + 1 : k + 4].max())
@@ -275,10 +259,10 @@ def test_same_seed_bit_identical(plant: str, tmp_path: Path) -> None:
 def test_different_seed() -> None:
     """A new seed draws new RBF centres (and new sensor noise). Under the literal paper
     settings the network is inert (zeta ~ 1e-130, so W^T zeta is far below one ulp of tau):
-    the state trace is bit-identical anyway. With a normalised input (``improved``) the
-    network acts, and the trace changes."""
-    c0 = make_controller(Scenario(seed=0)).network.centres
-    c1 = make_controller(Scenario(seed=1)).network.centres
+    the state trace is bit-identical anyway. With a normalised input (input_norm, sigma = 20)
+    the network acts, and the trace changes."""
+    c0 = paper_law(Scenario(seed=0)).rbf.centres
+    c1 = paper_law(Scenario(seed=1)).rbf.centres
     assert not np.array_equal(c0, c1)
     lit = [run_episode(Scenario(plant="ideal", duration=1.0, seed=k)).series for k in (0, 1)]
     assert np.array_equal(lit[0]["q"], lit[1]["q"]) and np.array_equal(lit[0]["tau"], lit[1]["tau"])

@@ -2,15 +2,28 @@
 
 from __future__ import annotations
 
+import os
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import hfpc
 from hfpc.cli import main
-from hfpc.log import read_attachments, read_events, read_metadata, read_states
-from hfpc.scenario import Scenario
+from hfpc.cli.common import flag
+from hfpc.log.reader import read_attachments, read_events, read_metadata, read_states
+from hfpc.scenario import PARAMS, Scenario
 from hfpc.sim.episode import run_episode
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+"""Subprocesses run this checkout's code (``python -m hfpc``), never an ``hfpc`` from PATH."""
+TABLED = [name for name in PARAMS if name not in ("name", "model")]
+"""The parameters ``hfpc params`` lists: all but the preset's name and the MJCF path (whose
+default is this machine's path to the packaged scene)."""
 
 
 def test_run_writes_log_and_figures(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -79,3 +92,64 @@ def test_episode_recorded_and_streamed_metrics_match() -> None:
     a = run_episode(Scenario(duration=0.5, plant="ideal"), record=True).metrics
     b = run_episode(Scenario(duration=0.5, plant="ideal"), record=False).metrics
     assert a == b
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out == f"hfpc {hfpc.__version__}\n"
+    assert re.fullmatch(r"\d+\.\d+\.\d+\S*", hfpc.__version__)
+
+
+def test_python_m_hfpc_version() -> None:
+    """``python -m hfpc`` is the CLI, run from this checkout."""
+    proc = subprocess.run([sys.executable, "-m", "hfpc", "--version"], capture_output=True, text=True,
+                          timeout=60, env=ENV)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"hfpc {hfpc.__version__}\n" and proc.stderr == ""
+
+
+def test_params_prints_one_row_per_parameter(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["params"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "| parameter | default | unit | allowed | meaning |"
+    assert lines[1] == "|---|---|---|---|---|"
+    rows = [[c.strip() for c in line.strip("|").split(" | ")] for line in lines[2:]]
+    assert all(len(r) == 5 for r in rows), rows
+    assert [r[0] for r in rows] == [f"`{name}`" for name in TABLED]
+    defaults = Scenario()
+    for name, default, unit, allowed, meaning in rows:
+        p = PARAMS[name.strip("`")]
+        assert unit == (p.unit or "-") and meaning == p.help and allowed, name
+        value = getattr(defaults, name.strip("`"))
+        if isinstance(value, float):
+            assert float(default) == value, name
+        elif isinstance(value, bool):
+            assert default == str(value).lower(), name
+        else:
+            assert default == str(value), name
+
+
+def test_every_parameter_has_a_run_flag_with_its_unit(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("COLUMNS", "200")
+    with pytest.raises(SystemExit) as exc:
+        main(["run", "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    blocks = {}
+    for block in re.split(r"\n  (?=--)", text):
+        words = " ".join(block.split())
+        if words.startswith("--"):
+            blocks[words.split()[0]] = words
+    for name in [n for n in PARAMS if n != "name"]:
+        p = PARAMS[name]
+        block = blocks.get(flag(name))
+        assert block is not None, f"{flag(name)} not in hfpc run --help"
+        assert block.startswith(f"{flag(name)} X "), block
+        if p.unit:
+            assert f"[{p.unit}]" in block, block
+        for choice in p.choices or ():
+            assert choice in block, block

@@ -1,4 +1,6 @@
-"""The facts NOTES.md records about MuJoCo 4.0.1 and Pinocchio 4.1, each checked here."""
+"""Facts about MuJoCo 4.0.1 and Pinocchio 4.1 that hfpc relies on, each checked here: the
+MuJoCo 4 API changes, where the control callback runs, the touch sensor's one-step delay
+and what it sees, Pinocchio's MJCF reader and gravity."""
 
 from __future__ import annotations
 
@@ -7,7 +9,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hfpc.plant import DEFAULT_MODEL, Plant
+from helpers import new_data
+from hfpc.model.files import ARM, SCENE
+from hfpc.model.plant import Plant
 
 SENSOR_XML = """
 <mujoco>
@@ -31,7 +35,7 @@ SENSOR_XML = """
 
 def test_mujoco_version_and_api_changes() -> None:
     assert mujoco.__version__ == "4.0.1"
-    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))
+    m = mujoco.MjModel.from_xml_path(str(SCENE))
     d = mujoco.MjData(m)
     assert not hasattr(d, "qM") and hasattr(d, "M")  # qM is gone; M is the CSR lower triangle
     mujoco.mj_forward(m, d)
@@ -44,7 +48,7 @@ def test_mujoco_version_and_api_changes() -> None:
 def _count_calls(plant: Plant, integrator: int) -> dict[str, int]:
     m = plant.model
     m.opt.integrator = integrator
-    d = plant.new_data()
+    d = new_data(plant)
     calls = {"n": 0}
 
     def cb(model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -76,7 +80,7 @@ def test_control_callback_runs_in_forward_step1_and_four_times_with_rk4(plant: P
 
 def test_exception_in_callback_propagates_and_step_does_not_advance(plant: Plant) -> None:
     m = plant.model
-    d = plant.new_data()
+    d = new_data(plant)
 
     def boom(model: mujoco.MjModel, data: mujoco.MjData) -> None:
         raise RuntimeError("boom")
@@ -121,7 +125,7 @@ def test_touch_site_must_enclose_the_contact() -> None:
 
 def test_pinocchio_reader_keeps_its_own_gravity() -> None:
     assert pin.__version__.startswith("4.1")
-    raw = pin.buildModelFromMJCF(str(DEFAULT_MODEL))
+    raw = pin.buildModelFromMJCF(str(ARM))
     assert raw.gravity.linear[2] == pytest.approx(-9.81)  # not the MJCF's 9.8: hfpc copies it
     assert raw.nq == 2 and raw.existFrame("tip")
     np.testing.assert_allclose(raw.damping, [5.3, 2.4])  # read, but in no dynamics term

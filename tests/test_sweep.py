@@ -4,23 +4,29 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from pathlib import Path
 
 import pytest
 
 from hfpc.cli import main
 from hfpc.errors import ConfigError
-from hfpc.scenario import Scenario
-from hfpc.sweep import (
-    axis_label,
+from hfpc.presets import IMPROVED, preset
+from hfpc.scenario import label
+from hfpc.sim.sweep import (
     build_episodes,
+    columns,
     make_axes,
     parse_controllers,
     parse_grid,
+    parse_presets,
     run_sweep,
 )
 
-BASE = Scenario(duration=0.3)
+OVER = {"duration": 0.3}
+"""The base scenario's overrides (``--set``): every preset at 0.3 s."""
+BASE = preset("paper").with_overrides(OVER)
+PAPER = ("paper",)
 GRID = [("wall_stiffness", ["5e3", "2e4"]), ("mass_scale", ["0.8", "1.2"])]
 CTRLS = ("paper", "raibert-craig")
 
@@ -33,7 +39,7 @@ def _read(path: Path) -> list[dict[str, str]]:
 @pytest.fixture(scope="module")
 def serial(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("serial")
-    res = run_sweep(BASE, GRID, CTRLS, out=out, serial=True, quiet=True)
+    res = run_sweep(OVER, GRID, PAPER, CTRLS, out=out, serial=True, quiet=True)
     assert res.n_failed == 0
     return out
 
@@ -41,13 +47,14 @@ def serial(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_serial_sweep_writes_table_and_heatmap(serial: Path) -> None:
     rows = _read(serial / "results.csv")
     assert len(rows) == 2 * 2 * 2
-    assert [(r["wall_stiffness"], r["mass_scale"], r["controller"]) for r in rows[:3]] == [
-        ("5000.0", "0.8", "paper"), ("5000.0", "0.8", "raibert-craig"), ("5000.0", "1.2", "paper")
+    assert [(r["wall_stiffness"], r["mass_scale"], r["preset"], r["controller"]) for r in rows[:3]] == [
+        ("5000.0", "0.8", "paper", "paper"), ("5000.0", "0.8", "paper", "raibert-craig"),
+        ("5000.0", "1.2", "paper", "paper"),
     ]
     assert {"force_rms_late", "x2_rms", "contact_fraction", "tau_peak", "status", "zeta_max"} <= set(rows[0])
     assert all(r["status"] == "completed" and r["steps"] == "300" for r in rows)
     md = (serial / "results.md").read_text().splitlines()
-    assert md[0].startswith("| wall_stiffness | mass_scale | controller | status |")
+    assert md[0].startswith("| wall_stiffness | mass_scale | preset | controller | status |")
     assert len(md) == 2 + 8
     png = (serial / "heatmap.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
@@ -57,7 +64,7 @@ def test_serial_sweep_writes_table_and_heatmap(serial: Path) -> None:
 
 
 def test_parallel_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) -> None:
-    res = run_sweep(BASE, GRID, CTRLS, out=tmp_path, workers=2, quiet=True)
+    res = run_sweep(OVER, GRID, PAPER, CTRLS, out=tmp_path, workers=2, quiet=True)
     assert res.n_failed == 0
     assert (tmp_path / "results.csv").read_text() == (serial / "results.csv").read_text()
     assert (tmp_path / "results.md").read_text() == (serial / "results.md").read_text()
@@ -68,14 +75,15 @@ def test_dask_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) -> N
     with distributed.LocalCluster(
         n_workers=2, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
-        res = run_sweep(BASE, GRID, CTRLS, out=tmp_path, dask_address=cluster.scheduler_address, quiet=True)
+        res = run_sweep(OVER, GRID, PAPER, CTRLS, out=tmp_path, dask_address=cluster.scheduler_address,
+                        quiet=True)
     assert res.n_failed == 0
     assert (tmp_path / "results.csv").read_text() == (serial / "results.csv").read_text()
 
 
 def test_one_axis_sweep_and_mcap_logs(tmp_path: Path) -> None:
     res = run_sweep(
-        Scenario(duration=0.1), [("kd", ["150", "250"])], ["model"], out=tmp_path, serial=True, mcap=True,
+        {"duration": 0.1}, [("kd", ["150", "250"])], PAPER, ["model"], out=tmp_path, serial=True, mcap=True,
         quiet=True,
     )
     assert [r["kd"] for r in res.table] == [150.0, 250.0]
@@ -85,32 +93,47 @@ def test_one_axis_sweep_and_mcap_logs(tmp_path: Path) -> None:
 
 
 def test_episodes_are_validated_and_ordered() -> None:
+    """Grid points in row-major order, then presets, then controllers; ``improved`` is a
+    preset (its deviations under every controller), no longer a controller label."""
     axes = make_axes(BASE, GRID)
-    eps = build_episodes(BASE, axes, ("improved", "model"))
-    assert [e.index for e in eps] == list(range(8))
-    assert eps[0].scenario.controller == "paper" and eps[0].scenario.boundary_layer > 0  # improved
+    eps = build_episodes(OVER, axes, ("paper", "improved"), ("paper", "model"))
+    assert [e.index for e in eps] == list(range(16))
+    assert [(e.preset, e.controller) for e in eps[:4]] == [
+        ("paper", "paper"), ("paper", "model"), ("improved", "paper"), ("improved", "model")
+    ]
+    assert eps[0].scenario.controller == "paper" and eps[0].scenario.boundary_layer == 0
     assert eps[1].scenario.controller == "model" and eps[1].scenario.boundary_layer == 0
+    assert eps[2].scenario.controller == "paper" and eps[2].scenario.boundary_layer > 0  # improved
+    assert eps[3].scenario.controller == "model" and eps[3].scenario.boundary_layer > 0
+    for e in eps[2:4]:
+        assert e.scenario.name == "improved"
+        assert {k: getattr(e.scenario, k) for k in IMPROVED} == IMPROVED
+    assert all(e.scenario.duration == 0.3 for e in eps)  # --set reaches every preset
     assert eps[-1].scenario.wall_stiffness == 2e4 and eps[-1].scenario.mass_scale == 1.2
-    assert axis_label("wall_stiffness") == "wall_stiffness [N/m]"
-    assert axis_label("mass_scale") == "mass_scale [-]"
+    assert (eps[-1].preset, eps[-1].controller) == ("improved", "model")
+    assert columns(axes)[:4] == ["wall_stiffness", "mass_scale", "preset", "controller"]
+    assert label("wall_stiffness") == "wall_stiffness [N/m]"
+    assert label("mass_scale") == "mass_scale [-]"
 
 
 @pytest.mark.parametrize(
     ("grid", "msg"),
     [
         ([("wall_stifness", ["1e4"])], "unknown sweep parameter 'wall_stifness'; allowed: "),
-        ([("wall_stiffness", ["abc"])], "wall_stiffness must be a finite number, got 'abc'"),
+        ([("wall_stiffness", ["abc"])],
+         "wall_stiffness must be a finite number > 0 and <= 1e+07 [N/m], got 'abc'"),
         ([("wall_stiffness", ["-5"])], "wall_stiffness must be a finite number > 0"),
         ([("wall_stiffness", [])], "--grid wall_stiffness must list one or more values"),
         ([("seed", ["1.5"])], "seed must be an integer, got '1.5'"),
         ([("controller", ["paper"])], "--grid controller is not allowed"),
         ([("kd", ["1"]), ("kd", ["2"])], "--grid kd is given twice"),
-        ([("wall_stiffness", ["1e4", "1e6"]), ("dt", ["0.005"])], "dt must be <="),
+        ([("wall_stiffness", ["1e4", "1e6"]), ("dt", ["0.005"])],
+         "grid point wall_stiffness=1000000.0, dt=0.005 with paper/paper: wall_stiffness must be <="),
     ],
 )
 def test_bad_grid_is_refused_before_running(grid: list[tuple[str, list[str]]], msg: str) -> None:
-    with pytest.raises(ConfigError, match=msg.replace("(", r"\(").replace("[", r"\[")) as info:
-        run_sweep(BASE, grid, ["paper"], serial=True, quiet=True)
+    with pytest.raises(ConfigError, match=re.escape(msg)) as info:
+        run_sweep(OVER, grid, PAPER, ["paper"], serial=True, quiet=True)
     assert "\n" not in str(info.value)
 
 
@@ -125,24 +148,32 @@ def test_parse_grid_errors(text: str, msg: str) -> None:
     assert parse_grid("wall-stiffness=1e4, 2e4") == ("wall_stiffness", ["1e4", "2e4"])
 
 
-def test_parse_controllers() -> None:
-    assert parse_controllers("paper,raibert-craig,improved") == ("paper", "raibert-craig", "improved")
-    for bad, msg in (("pid", "controller must be one of"), ("", "must list one or more"),
-                     ("paper,paper", "twice")):
+def test_parse_controllers_and_presets() -> None:
+    assert parse_controllers("paper,raibert-craig,model") == ("paper", "raibert-craig", "model")
+    for bad, msg in (("pid", "--controllers must list names from"), ("", "must list one or more"),
+                     ("paper,paper", "twice"), ("paper,improved", "got 'improved'")):  # improved: a preset
         with pytest.raises(ConfigError, match=msg):
             parse_controllers(bad)
+    assert parse_presets("paper,improved") == ("paper", "improved")
+    for bad, msg in (("nope", "--preset must list names from improved, paper, got 'nope'"),
+                     ("", "must list one or more"), ("paper,paper", "twice"), ("model", "got 'model'")):
+        with pytest.raises(ConfigError, match=msg) as info:
+            parse_presets(bad)
+        assert "\n" not in str(info.value)
 
 
 @pytest.mark.parametrize(
     ("argv", "msg"),
     [
         (["--grid", "bogus=1,2"], "unknown sweep parameter 'bogus'"),
-        (["--grid", "mass_scale=0.8,x"], "mass_scale must be a finite number, got 'x'"),
+        (["--grid", "mass_scale=0.8,x"], "mass_scale must be a finite number > 0 and <= 100, got 'x'"),
         (["--grid", "mass_scale="], "--grid mass_scale must list one or more"),
-        (["--controllers", "paper,pid"], "controller must be one of"),
+        (["--controllers", "paper,pid"], "--controllers must list names from"),
+        (["--controllers", "improved"], "--controllers must list names from paper, model"),
         (["--set", "wall_stiffness=-1"], "wall_stiffness must be a finite number > 0"),
         (["--workers", "0"], "--workers must be an integer >= 1"),
-        (["--preset", "nope"], "preset must be one of"),
+        (["--preset", "nope"], "--preset must list names from improved, paper, got 'nope'"),
+        (["--preset", "paper,model"], "--preset must list names from improved, paper, got 'model'"),
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line(
@@ -164,3 +195,26 @@ def test_cli_sweep_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     rows = _read(tmp_path / "results.csv")
     assert [r["wall_stiffness"] for r in rows] == ["5000.0", "10000.0"]
     assert all(math.isfinite(float(r["force_rms"])) for r in rows)
+
+
+def test_cli_sweep_presets_times_controllers(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--preset paper,improved --controllers paper,model: four episodes per grid point, in
+    preset-then-controller order, with a preset column; the improved preset's deviations
+    reach its episodes (different results than paper's under the same controller)."""
+    code = main(["sweep", "--grid", "wall_stiffness=5e3,2e4", "--preset", "paper,improved",
+                 "--controllers", "paper,model", "--serial", "--duration", "0.2", "--out", str(tmp_path),
+                 "--quiet"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "8 episodes serially; 0 did not complete" in out
+    rows = _read(tmp_path / "results.csv")
+    assert list(rows[0])[:3] == ["wall_stiffness", "preset", "controller"]
+    assert [(r["wall_stiffness"], r["preset"], r["controller"]) for r in rows] == [
+        (k, p, c) for k in ("5000.0", "20000.0") for p in ("paper", "improved") for c in ("paper", "model")
+    ]
+    assert all(r["status"] == "completed" and r["steps"] == "200" for r in rows)
+    by = {(r["wall_stiffness"], r["preset"], r["controller"]): r["force_rms"] for r in rows}
+    assert by[("5000.0", "paper", "paper")] != by[("5000.0", "improved", "paper")]
+    md = (tmp_path / "results.md").read_text().splitlines()
+    assert md[0].startswith("| wall_stiffness | preset | controller | status |") and len(md) == 2 + 8
+    assert (tmp_path / "heatmap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

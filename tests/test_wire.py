@@ -3,7 +3,8 @@
 The episode logs /tf and /scene as bytes made by :class:`TransformsEncoder` and
 :class:`SceneEncoder` (on raw channels with the SDK's schemas); these must
 decode, with the schema the MCAP file carries, to exactly the message the SDK
-encodes from the same inputs (SceneBuilder.update, arm_transforms).
+encodes from the same inputs (the SDK objects built by SceneBuilder.update and
+arm_transforms, kept beside the tests as the reference).
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ from google.protobuf.internal.encoder import _VarintBytes
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hfpc.log.frames import TransformsEncoder, arm_transforms
-from hfpc.log.scene import ENTITY_IDS, SceneBuilder, SceneEncoder
-from hfpc.log.types import ArmGeometry
+from hfpc.log.scene import ENTITY_IDS, ArmGeometry, SceneEncoder
+from hfpc.log.tf import TransformsEncoder
 from hfpc.log.wire import field_bytes, timestamp_field, varint
+from sdk_oracles import SceneBuilder, arm_transforms
 
 
 def message_class(schema: Any) -> Any:

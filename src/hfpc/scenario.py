@@ -262,7 +262,7 @@ def check_value(f: Field[Any], value: Any) -> Any:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{name} must be an integer, got {value!r}")
         if (p.lo is not None and value < p.lo) or (p.hi is not None and value > p.hi):
-            raise ConfigError(f"{name} must be an integer in [{p.lo:g}, {p.hi:g}], got {value!r}")
+            raise ConfigError(f"{name} must be an integer in [{p.lo:.0f}, {p.hi:.0f}], got {value!r}")
         return value
     if f.type == "bool":
         if not isinstance(value, bool):
@@ -294,7 +294,7 @@ def markdown_table() -> str:
             allowed = (f"{'(' if p.gt else '['}{p.lo:g}, {p.hi:g}]" if p.lo is not None and p.hi is not None
                        else p.allowed())
         elif f.type == "int":
-            allowed = f"integer in [{p.lo:g}, {p.hi:g}]"
+            allowed = f"integer in [{p.lo:.0f}, {p.hi:.0f}]"
         elif f.type == "bool":
             allowed = "true, false"
         else:

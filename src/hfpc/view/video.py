@@ -24,10 +24,9 @@ machine EGL works on the CPU (Mesa llvmpipe, no GPU); OSMesa is not
 installed (``libOSMesa`` missing). Where neither loads, :class:`RenderError`
 says so on one line (the CLI exits 2 before the episode runs).
 
-Cost (:func:`video_frame_cost`, this 2-core machine, EGL on llvmpipe): about
-6.3 ms to render and read back a frame and 1.2 ms to JPEG-encode it (16 KiB);
-shadows, reflections and multisampling are off because with them llvmpipe
-took 3-30x longer per frame (shadows alone: ~170 ms).
+Shadows, reflections and multisampling are off: on a CPU renderer (Mesa
+llvmpipe) each of them multiplies the cost of a frame, which
+:func:`video_frame_cost` measures.
 """
 
 from __future__ import annotations

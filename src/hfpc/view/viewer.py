@@ -24,8 +24,8 @@ from hfpc.sim.step import Step
 
 SYNC_PERIOD_S: Final = 1.0 / 60.0
 """The viewer is synced at a step only when this much wall time [s] has passed since the
-last sync (a display shows ~60 frames/s): syncing all 1000 steps per simulated second cost
-~1.4 ms each here (Xvfb, llvmpipe, 2 cores), slower than real time; at 60 Hz it is free."""
+last sync: a display shows about 60 frames/s, and syncing at every physics step would
+make the episode slower than real time on a CPU renderer."""
 
 
 def has_display() -> bool:
