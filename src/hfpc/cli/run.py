@@ -97,8 +97,9 @@ def open_outputs(args: argparse.Namespace, scenario: Any) -> EpisodeOutputs:
     out = EpisodeOutputs.open(options, scenario, overwrite=bool(getattr(args, "force", False)))
     if out.server is not None:
         url = f"ws://{HOST}:{out.port}"
-        print(f"live: {url} at {options.pace:g}x real time (Foxglove: Open connection -> {url}; "
-              f"layout: {LAYOUT})")
+        print(f"live: {url} at {options.pace:g}x real time\n"
+              f"  Foxglove or Lichtblick: Open connection -> Foxglove WebSocket -> {url}\n"
+              f"  layout: {LAYOUT} (Layouts -> Import from file...)", flush=True)
     if out.video is not None:
         backend = out.video.renderer.backend
         mp4 = f", MP4 {options.mp4}" if options.mp4 is not None else ""

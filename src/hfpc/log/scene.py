@@ -49,11 +49,11 @@ TIP_RGBA: Final = (0.95, 0.6, 0.1, 1.0)
 WALL_RGBA: Final = (0.6, 0.6, 0.6, 0.5)
 REF_RGBA: Final = (0.1, 0.8, 0.2, 0.8)
 FORCE_RGBA: Final = (0.9, 0.1, 0.1, 1.0)
-ARROW_SHAFT_DIAMETER: Final = 0.008
+ARROW_SHAFT_DIAMETER: Final = 0.015
 """[m]"""
-ARROW_HEAD_DIAMETER: Final = 0.02
+ARROW_HEAD_DIAMETER: Final = 0.04
 """[m]"""
-ARROW_HEAD_MAX: Final = 0.03
+ARROW_HEAD_MAX: Final = 0.04
 """Longest arrow head [m]; a short arrow's head is half its length."""
 
 ENTITY_IDS: Final = ("link1", "link2", "tip", "wall", "reference", "contact_force")
@@ -70,7 +70,7 @@ class ArmGeometry:
     """
 
     lengths: tuple[float, float] = (0.432, 0.432)
-    tip_radius: float = 0.01
+    tip_radius: float = 0.025
     wall_x: float = 0.61
     wall_height: tuple[float, float] = (-0.9, 0.9)
 

@@ -1,0 +1,476 @@
+"""The log and the shipped layout in a real Foxglove-compatible app (Lichtblick), in headless Chromium.
+
+File: a 6 s paper episode with --video is served (Range + CORS) with the app
+and opened through the app's remote-file data source with the project's
+layout, seeked to t = 5 s. The page is loaded once per module; each test
+reads it: every panel and its title, the plot legends against the log's
+values at the seek time, the 3D panel's pixels, the Image panel's pixels,
+no page errors. Live: ``hfpc run paper --live --port 0 --rate 1`` with the
+app on its WebSocket: the legends change and the 3D panel moves while the
+episode runs.
+
+Every wait polls a condition until a deadline and then asserts the last
+reading; nothing sleeps and then expects. Screenshots go to
+tests/screenshots/ (git-ignored). Select these tests with ``-m browser``;
+where the app, Chromium or playwright is missing they skip (with CI=true
+they fail), see tests/browser.py.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import math
+import os
+import queue
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import pytest
+
+from browser import (
+    CHROMIUM_ARGS,
+    LAYOUT,
+    SCREENSHOTS,
+    VIEWPORT,
+    app_dir,
+    chromium_path,
+    file_url,
+    live_url,
+    require_browser,
+    static_server,
+)
+from hfpc.log.reader import read_states
+
+pytestmark = pytest.mark.browser
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+SEEK_S = 5.0
+"""Where the file test seeks [s]: in contact, force and tip moving."""
+DURATION_S = "6"
+"""The file test's episode [s]: 6 s with 30 fps video is ~2 s to run and ~3 MB."""
+LOAD_TIMEOUT_S = 90.0
+"""Deadline for the app to show the data (5-15 s here on 2 cores)."""
+
+ALLOWED_CONSOLE_ERRORS = (
+    # The 3D panel reports its follow frame and the grid layer's frame as missing until the
+    # first /tf message has arrived (and in live mode until the first is received): normal.
+    re.compile(r"missing transform|frame not found|frame \S+ not found|no coordinate frames found", re.I),
+)
+"""Console errors that are not failures (the page logs these at load before /tf; they are
+warnings in this build, allowed at error level too in case a build promotes them)."""
+
+T = TypeVar("T")
+
+
+def wait_for(read: Callable[[], T], ok: Callable[[T], bool], timeout: float, poll: float = 0.25) -> T:
+    """Call ``read`` until ``ok`` holds of its result or ``timeout`` [s] passes; the last result."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = read()
+        if ok(value) or time.monotonic() >= deadline:
+            return value
+        time.sleep(poll)
+
+
+# --- reading the page --------------------------------------------------------------------
+
+_PANEL_JS = """(ids) => {
+  const out = {};
+  for (const id of ids) {
+    const root = document.querySelector(`[data-testid="panel-mouseenter-container ${id}"]`);
+    if (!root) continue;
+    const header = root.querySelector('header[data-testid="mosaic-drag-handle"]');
+    const legend = [];
+    for (const el of root.querySelectorAll('[data-testid="plot-legend-row-path-label"]')) {
+      const value = el.parentElement && el.parentElement.nextElementSibling;
+      legend.push([el.textContent, value ? value.textContent : null]);
+    }
+    const r = root.getBoundingClientRect();
+    const h = header ? header.getBoundingClientRect().height : 0;
+    out[id] = {
+      title: header && header.firstElementChild ? header.firstElementChild.textContent : null,
+      legend: legend,
+      body: [r.x, r.y + h, r.width, r.height - h],
+    };
+  }
+  return out;
+}"""
+
+
+def layout_panels(layout: dict[str, Any]) -> list[str]:
+    def ids(node: object) -> list[str]:
+        if isinstance(node, str):
+            return [node]
+        assert isinstance(node, dict)
+        return ids(node["first"]) + ids(node["second"])
+
+    return ids(layout["layout"])
+
+
+def expected_title(cfg: dict[str, Any]) -> str:
+    title = cfg["lichtblickPanelTitle"]
+    assert cfg["foxglovePanelTitle"] == title
+    return str(title)
+
+
+_PATH = re.compile(r"^/hfpc/state\.(\w+)(?:\[(\d+)\])?$")
+
+
+def plot_paths(layout: dict[str, Any]) -> dict[str, dict[str, tuple[str, int | None]]]:
+    """Plot panel id -> {legend label: (read_states key, index or None)} from the layout."""
+    out = {}
+    for pid, cfg in layout["configById"].items():
+        if pid.startswith("Plot!"):
+            rows = {}
+            for p in cfg["paths"]:
+                m = _PATH.match(p["value"])
+                assert m, p
+                rows[p["label"]] = (m[1], None if m[2] is None else int(m[2]))
+            out[pid] = rows
+    return out
+
+
+def display_tolerance(text: str, value: float) -> float:
+    """What a legend value printed as ``text`` may differ from the log's ``value`` by.
+
+    The legend prints the float64 with JavaScript's shortest round-trip formatting
+    (12.137221401592486), so it is the log's value to float64 precision: half a unit
+    of the last printed digit (a rounding display would be held to its digits too),
+    at least 4 ulp for the formatting. The neighbouring samples, 1 ms away, differ by
+    more than 1e-9 relative in every plotted field that changes, so this also tells
+    which sample is shown."""
+    mantissa = text.strip().lower().split("e")[0]
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    exp = int(text.lower().split("e")[1]) if "e" in text.lower() else 0
+    return max(0.5 * 10.0 ** (exp - decimals), 4 * np.spacing(abs(value)))
+
+
+def png_array(png: bytes) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int16)
+
+
+def colour_counts(img: np.ndarray) -> dict[str, int]:
+    """Pixels of the scene's colours (src/hfpc/log/scene.py), shaded, in an RGB screenshot.
+
+    link: LINK_RGBA (0.2, 0.45, 0.85), blue; tip: TIP_RGBA (0.95, 0.6, 0.1), orange;
+    ref: REF_RGBA (0.1, 0.8, 0.2), green; force: FORCE_RGBA (0.9, 0.1, 0.1), red.
+    Thresholds leave room for lighting; the grid (#9bbcde) and the background (light
+    grey) fall in none of them."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return {
+        "link": int(np.count_nonzero((b > 110) & (r < 90) & (b - g > 50))),
+        "tip": int(np.count_nonzero((r > 170) & (g > 90) & (g < 200) & (b < 90) & (r - g > 40))),
+        "ref": int(np.count_nonzero((g > 120) & (g - r > 50) & (g - b > 50))),
+        "force": int(np.count_nonzero((r > 130) & (g < 70) & (b < 70))),
+    }
+
+
+@dataclass
+class Page:
+    """An app page and what it reported."""
+
+    page: Any
+    layout: dict[str, Any]
+    errors: list[str] = field(default_factory=list)
+    console_errors: list[str] = field(default_factory=list)
+    _cdp: Any = None
+
+    def panels(self) -> dict[str, dict[str, Any]]:
+        return dict(self.page.evaluate(_PANEL_JS, layout_panels(self.layout)))
+
+    def save(self, name: str) -> np.ndarray:
+        """The page as RGB, also saved as tests/screenshots/name.png.
+
+        Through the DevTools protocol: Playwright's page.screenshot waits for a quiet page
+        and takes 3-12 s a shot while the app plots 1 kHz live data; this is one frame."""
+        if self._cdp is None:
+            self._cdp = self.page.context.new_cdp_session(self.page)
+        png = base64.b64decode(self._cdp.send("Page.captureScreenshot", {"format": "png"})["data"])
+        (SCREENSHOTS / f"{name}.png").write_bytes(png)
+        return png_array(png)
+
+    def shot(self, panel_id: str, name: str) -> np.ndarray:
+        """The panel's body (below its header) in a screenshot of the page (see :meth:`save`),
+        saved as name.png (the page as name_page.png)."""
+        from PIL import Image
+
+        x, y, w, h = (round(v) for v in self.panels()[panel_id]["body"])
+        img = self.save(f"{name}_page")[y : y + h, x : x + w]
+        Image.fromarray(img.astype(np.uint8)).save(SCREENSHOTS / f"{name}.png")
+        return img
+
+
+@pytest.fixture(scope="module")
+def chromium() -> Iterator[Any]:
+    require_browser()
+    from playwright.sync_api import sync_playwright
+
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(chromium_path()), args=CHROMIUM_ARGS)
+        try:
+            yield browser
+        finally:
+            browser.close()
+
+
+def open_page(browser: Any, url: str, layout: dict[str, Any]) -> Page:
+    page = browser.new_page(viewport=VIEWPORT)
+    view = Page(page, layout)
+    page.on("pageerror", lambda e: view.errors.append(str(e)))
+
+    def on_console(msg: Any) -> None:
+        if msg.type == "error" and not any(p.search(msg.text) for p in ALLOWED_CONSOLE_ERRORS):
+            view.console_errors.append(msg.text)
+
+    page.on("console", on_console)
+    page.goto(url)
+    return view
+
+
+def run_cli(args: list[str], stderr: Any = subprocess.PIPE) -> subprocess.Popen[str]:
+    """``python -m hfpc ARGS`` with this checkout's src first, stdout unbuffered."""
+    env = {
+        **os.environ,
+        "PYTHONUNBUFFERED": "1",
+        "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", ""),
+    }
+    cmd = [sys.executable, "-m", "hfpc", *args]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=stderr, text=True)
+
+
+# --- the log file ------------------------------------------------------------------------
+
+
+@dataclass
+class FileView:
+    view: Page
+    states: dict[str, np.ndarray]
+    index: int
+    """The sample shown at the seek time: the last at or before it."""
+
+
+@pytest.fixture(scope="module")
+def file_view(chromium: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[FileView]:
+    data = tmp_path_factory.mktemp("browser-file")
+    proc = run_cli(["run", "paper", "--duration", DURATION_S, "--video", "--no-plot",
+                    "--out", str(data), "--name", "paper"])  # fmt: skip
+    out, err = proc.communicate(timeout=120)
+    if proc.returncode != 0 and "headless GL" in err:
+        pytest.skip(f"--video needs headless GL: {err.strip().splitlines()[-1]}")
+    assert proc.returncode == 0, err
+    shutil.copy(LAYOUT, data / "hfpc.json")
+    layout = json.loads(LAYOUT.read_text())
+    states = read_states(data / "paper.mcap")
+    index = int(np.searchsorted(states["log_time"], round(SEEK_S * 1e9), side="right")) - 1
+    with static_server(app_dir(), data) as server:
+        view = open_page(chromium, file_url(server, "paper.mcap", "hfpc.json", SEEK_S), layout)
+        try:
+            yield FileView(view, states, index)
+        finally:
+            view.save("file_page")
+            view.page.close()
+
+
+def _legend_expected(fv: FileView) -> dict[str, dict[str, float]]:
+    out = {}
+    for pid, rows in plot_paths(fv.view.layout).items():
+        out[pid] = {}
+        for label, (key, i) in rows.items():
+            a = fv.states[key][fv.index]
+            out[pid][label] = float(a if i is None else a[i])
+    return out
+
+
+def _legend_errors(panels: dict[str, Any], expected: dict[str, dict[str, float]]) -> list[str]:
+    errors = []
+    for pid, rows in expected.items():
+        shown = dict(map(tuple, panels.get(pid, {}).get("legend", [])))
+        for label, want in rows.items():
+            text = shown.get(label)
+            try:
+                got = float(text)  # type: ignore[arg-type]
+            except (TypeError, ValueError):
+                errors.append(f"{pid} {label}: shown {text!r}, log {want!r}")
+                continue
+            if abs(got - want) > display_tolerance(text, want):  # type: ignore[arg-type]
+                errors.append(f"{pid} {label}: shown {text}, log {want!r}")
+    return errors
+
+
+def test_every_panel_of_the_layout_has_its_title(file_view: FileView) -> None:
+    layout = file_view.view.layout
+    want = {pid: expected_title(layout["configById"][pid]) for pid in layout_panels(layout)}
+    assert set(want) == set(layout["configById"])
+    panels = wait_for(
+        file_view.view.panels,
+        lambda p: {k: v["title"] for k, v in p.items()} == want,
+        LOAD_TIMEOUT_S,
+    )
+    assert {k: v["title"] for k, v in panels.items()} == want
+
+
+def test_plot_legends_show_the_logs_values_at_the_seek_time(file_view: FileView) -> None:
+    expected = _legend_expected(file_view)
+    assert file_view.states["log_time"][file_view.index] == round(SEEK_S * 1e9)
+    panels = wait_for(file_view.view.panels, lambda p: not _legend_errors(p, expected), LOAD_TIMEOUT_S)
+    assert _legend_errors(panels, expected) == []
+    # every legend row is one of the layout's paths, and all of them are shown
+    for pid, rows in expected.items():
+        assert [label for label, _ in panels[pid]["legend"]] == list(rows)
+
+
+def _scene_drawn(c: dict[str, int]) -> bool:
+    # at t = 5 s: the two links (~0.86 m x 3 cm), the tip and reference spheres (the tip
+    # tracks the reference to ~2 mm, so they overlap: count them together), a 12 N arrow
+    return c["link"] > 2000 and c["tip"] + c["ref"] > 150 and c["force"] > 100
+
+
+def test_3d_panel_draws_the_arm_the_tip_and_the_force_arrow(file_view: FileView) -> None:
+    counts = wait_for(lambda: colour_counts(file_view.view.shot("3D!hfpcarm", "file_3d")),
+                      _scene_drawn, LOAD_TIMEOUT_S, poll=0.5)  # fmt: skip
+    assert _scene_drawn(counts), counts
+
+
+def _frame_shown(img: np.ndarray) -> bool:
+    # the side camera's frame: a black sky and a dark floor over a good part of the panel,
+    # which is light grey when it shows no image
+    dark = np.count_nonzero(img.max(axis=2) < 60)
+    return dark > 0.2 * img.shape[0] * img.shape[1] and float(img.std()) > 20.0
+
+
+def test_image_panel_shows_a_camera_frame(file_view: FileView) -> None:
+    img = wait_for(lambda: file_view.view.shot("Image!hfpccamera", "file_image"), _frame_shown,
+                   LOAD_TIMEOUT_S, poll=0.5)  # fmt: skip
+    dark = np.count_nonzero(img.max(axis=2) < 60) / (img.shape[0] * img.shape[1])
+    assert _frame_shown(img), f"dark fraction {dark:.2f}, std {img.std():.1f}"
+    counts = colour_counts(img)
+    assert counts["tip"] > 100, counts  # MuJoCo's arm is orange
+
+
+def test_no_page_errors(file_view: FileView) -> None:
+    # after the page has loaded, seeked and drawn (the tests above waited for that; alone,
+    # this one waits for the legends and the 3D panel itself)
+    expected = _legend_expected(file_view)
+    wait_for(file_view.view.panels, lambda p: not _legend_errors(p, expected), LOAD_TIMEOUT_S)
+    view = file_view.view
+    wait_for(lambda: colour_counts(view.shot("3D!hfpcarm", "errors_3d")), _scene_drawn, LOAD_TIMEOUT_S)
+    assert view.errors == []
+    assert view.console_errors == []
+
+
+# --- live ----------------------------------------------------------------------------------
+
+LIVE_DURATION_S = "45"
+"""Longer than the test needs (~25 s: the app loads in ~10 s, a screenshot of the busy page
+takes ~6 s); the test stops the run when it is done."""
+
+
+def _live_port(proc: subprocess.Popen[str], timeout: float) -> int:
+    lines: queue.Queue[str | None] = queue.Queue()
+
+    def pump() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    deadline = time.monotonic() + timeout
+    seen = []
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            break
+        if line is None:
+            break
+        seen.append(line)
+        m = re.match(r"live: ws://127\.0\.0\.1:(\d+)\b", line)
+        if m:
+            return int(m[1])
+    raise AssertionError(f"no 'live: ws://127.0.0.1:PORT' line on stdout: {seen}")
+
+
+def _legend_numbers(panels: dict[str, Any]) -> dict[tuple[str, str], float] | None:
+    out = {}
+    for pid, p in panels.items():
+        for label, text in p["legend"]:
+            try:
+                out[(pid, label)] = float(text)
+            except (TypeError, ValueError):
+                return None
+    return out or None
+
+
+def _pixels_changed(a: np.ndarray, b: np.ndarray) -> int:
+    return int(np.count_nonzero(np.abs(b - a).max(axis=2))) if a.shape == b.shape else a.size
+
+
+def test_live_plots_fill_and_the_arm_moves(chromium: Any, tmp_path: Path) -> None:
+    with (tmp_path / "stderr.txt").open("w") as stderr:
+        args = ["run", "paper", "--live", "--port", "0", "--rate", "1", "--duration", LIVE_DURATION_S,
+                "--no-plot", "--out", str(tmp_path / "out"), "--name", "live"]  # fmt: skip
+        proc = run_cli(args, stderr=stderr)
+    try:
+        port = _live_port(proc, 60.0)
+        shutil.copy(LAYOUT, tmp_path / "hfpc.json")
+        layout = json.loads(LAYOUT.read_text())
+        n_rows = sum(len(r) for r in plot_paths(layout).values())
+        with static_server(app_dir(), tmp_path) as server:
+            view = open_page(chromium, live_url(server, port, "hfpc.json"), layout)
+            try:
+                # the plots fill: every legend row gets a number, then every one changes
+                def numbers() -> dict[tuple[str, str], float] | None:
+                    return _legend_numbers(view.panels())
+
+                first = wait_for(numbers, lambda v: v is not None and len(v) == n_rows, LOAD_TIMEOUT_S)
+                assert first is not None and len(first) == n_rows, view.panels()
+
+                def changed(v: dict[tuple[str, str], float] | None) -> list[str]:
+                    return sorted(f"{k[0]} {k[1]}" for k in first if v is not None and v.get(k) != first[k])
+
+                then = wait_for(numbers, lambda v: len(changed(v)) == n_rows, 30.0)
+                assert len(changed(then)) == n_rows, f"changed: {changed(then)} of {sorted(first)}"
+
+                # the 3D panel moves: a later screenshot of it differs
+                a = view.shot("3D!hfpcarm", "live_3d_a")
+                assert colour_counts(a)["link"] > 2000, colour_counts(a)
+                b = wait_for(lambda: view.shot("3D!hfpcarm", "live_3d_b"),
+                             lambda img: _pixels_changed(a, img) > 200, 30.0, poll=0.5)  # fmt: skip
+                assert _pixels_changed(a, b) > 200, f"{_pixels_changed(a, b)} pixels changed in the 3D panel"
+                assert colour_counts(b)["link"] > 2000, colour_counts(b)
+                assert proc.poll() is None, "the episode ended before the checks did"
+                assert view.errors == []
+                assert view.console_errors == []
+            finally:
+                view.page.close()
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        if proc.stdout is not None:
+            proc.stdout.close()
+
+
+def test_display_tolerance_is_half_the_last_digit() -> None:
+    assert math.isclose(display_tolerance("12.14", 12.137), 0.005)
+    assert math.isclose(display_tolerance("1.5e-3", 1.5e-3), 0.05e-3)
+    assert display_tolerance("12.137221401592486", 12.137221401592486) == 4 * np.spacing(12.137221401592486)
