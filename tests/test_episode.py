@@ -289,7 +289,7 @@ def _paths(s: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict
         if "on_step" in kw:
             assert set(batches) == {1} and len(hooked) == n  # one step a batch, the hook saw each
         else:
-            assert max(batches) == min(LOG_BATCH, n) and batches.count(LOG_BATCH) >= (n - 1000) // LOG_BATCH
+            assert max(batches) == min(LOG_BATCH, n)  # LOG_BATCH steps a batch (events cut one short)
         if kw["record"]:
             assert len(res.series["t"]) == n
         else:

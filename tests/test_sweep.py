@@ -72,8 +72,10 @@ def test_parallel_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) 
 
 def test_dask_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
+    # the scheduler's HTTP server on a free loopback port: dashboard_address=None falls back to
+    # port 8787, and when another run holds that port the retry leaks a socket (ResourceWarning)
     with distributed.LocalCluster(
-        n_workers=2, processes=True, host="127.0.0.1", dashboard_address=None
+        n_workers=2, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"
     ) as cluster:
         res = run_sweep(OVER, GRID, PAPER, CTRLS, out=tmp_path, dask_address=cluster.scheduler_address,
                         quiet=True)
