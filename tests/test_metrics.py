@@ -104,3 +104,29 @@ def test_readme_parameter_table_is_the_generated_one() -> None:
     from hfpc.scenario import markdown_table
 
     assert markdown_table() in README.read_text()
+
+
+def test_late_window_boundary_and_a_single_late_step() -> None:
+    """A step a rounding error before 2 s is late (simulation time accumulates dt); one
+    1e-9 s before is not; one late step is enough for the late metrics."""
+    acc = MetricsAccumulator()
+    acc.add([step(2.0 - 1e-9, force=30.0), step(2.0 - 1e-13, force=23.0)])
+    m = acc.result("completed", "test")
+    assert m.force_rms_late == 3.0 and m.force_max_late == 3.0
+    assert m.force_max == 10.0
+
+
+def test_empty_accumulator_and_small_torques() -> None:
+    m = MetricsAccumulator().result("error", "nothing ran")
+    assert m.t_end == 0.0 and (m.beta_hat, m.w_norm, m.zeta_max) == (0.0, 0.0, 0.0)
+    assert math.isnan(m.x2_max) and math.isnan(m.x2_rms) and m.tau_peak == 0.0
+    acc = MetricsAccumulator()
+    acc.add([step(0.1, tau=(0.25, -0.5)), step(0.2, tau=(0.1, 0.75))])
+    assert acc.result("completed", "t").tau_peak == 0.75  # set by joint 2, below 1 N m
+
+
+def test_limits_themselves_are_not_divergence() -> None:
+    """|tau_i| > limit, |F| > limit and |x2 - x2s| > limit diverge; the limits themselves do not."""
+    assert divergence(step(1.0, tau=(DIVERGED_TORQUE, -DIVERGED_TORQUE))) is None
+    assert divergence(step(1.0, force=DIVERGED_FORCE, F_s=DIVERGED_FORCE)) is None
+    assert divergence(step(1.0, x2=DIVERGED_POSITION, x_s2=0.0)) is None
