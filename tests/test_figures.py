@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import GEOM, synthetic_steps
 from hfpc.log.reader import read_states
 from hfpc.log.writer import EpisodeLog
 from hfpc.view.plots import FIGURES, draw_figures, plot_paper_figures
-from helpers import GEOM, synthetic_steps
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 The foxglove SDK opens a chunk by writing its header with u64::MAX placeholders
 (record length, uncompressed size, CRC, data length), streams the compressed
 data, then goes back and fills the header in. A reader that polls the file (a
-live viewer, ``tests/test_reliability.py`` waiting for states) can see the last
+live viewer, or a test waiting for an episode's states) can see the last
 chunk in any of those states, including a header only partly filled in. Each
 state below is made from the bytes of a real log; every one must read as the
 whole chunks before it, with no error.
@@ -18,9 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import GEOM, synthetic_samples
+from helpers import GEOM, synthetic_steps
 from hfpc.errors import HfpcError
-from hfpc.log import EpisodeLog, iter_records, part_path, read_states
+from hfpc.log.reader import iter_records, read_states
+from hfpc.log.writer import EpisodeLog, part_path
 
 MAX8 = b"\xff" * 8
 MAX4 = b"\xff" * 4
@@ -46,9 +47,7 @@ def snapshots(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, bytes, i
     """(the .part with a chunk open, the same log closed, the offset of that chunk)."""
     path = tmp_path_factory.mktemp("live") / "live.mcap"
     log = EpisodeLog(path, GEOM, metadata={}, attachments={})
-    for s in synthetic_samples(1500, seed=4):
-        log.log_step(s)
-    log._flush()
+    log.write(synthetic_steps(1500, seed=4))
     live = part_path(path).read_bytes()
     log.close("ok", "")
     final = path.read_bytes()

@@ -6,6 +6,7 @@ import json
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import threading
@@ -18,28 +19,27 @@ import pytest
 from mcap.reader import make_reader
 from mcap.records import Footer
 
-from helpers import GEOM, synthetic_samples
+from helpers import GEOM, synthetic_steps
 from hfpc.errors import ConfigError, HfpcError
-from hfpc.log import (
-    TOPICS,
-    EpisodeLog,
-    StepSample,
+from hfpc.log.channels import TOPICS
+from hfpc.log.reader import (
     iter_decoded,
     iter_records,
-    part_path,
     read_attachments,
     read_events,
     read_metadata,
     read_states,
     topic_schemas,
 )
-from hfpc.log.frames import joint_quaternion
 from hfpc.log.scene import FORCE_ARROW_SCALE
-from hfpc.log.state_schema import STATE_FIELDS
+from hfpc.log.schema import STATE_FIELDS
+from hfpc.log.tf import joint_quaternion
+from hfpc.log.writer import EpisodeLog, part_path
+from hfpc.sim.step import Step
+from hfpc.view import LAYOUT
 
 N_STEPS = 400
 DT = 1e-3
-LAYOUT = Path(__file__).resolve().parents[1] / "layouts" / "hfpc.json"
 META = {
     "scenario": {"kappa_N_per_m": "10000.0", "x1e_m": "0.61"},
     "run": {"seed": "7", "command": "pytest"},
@@ -47,31 +47,48 @@ META = {
 ATTACH = {"model.xml": b"<mujoco model='arm'>\n  <worldbody/>\n</mujoco>\n"}
 
 
-def write_episode(path: Path, samples: list[StepSample], **kw: object) -> Path:
+def write_episode(path: Path, samples: list[Step], **kw: object) -> Path:
+    """The steps in batches of uneven size (as the episode loop hands them over), one event."""
     with EpisodeLog(path, GEOM, metadata=META, attachments=ATTACH, **kw) as log:  # type: ignore[arg-type]
-        for s in samples:
-            log.log_step(s)
+        k = 0
+        for size in (1, 7, 100, 1):
+            log.write(samples[k : k + size])
+            k += size
+        log.write(samples[k:])
         log.event(samples[-1].t, "warning", "a warning from the runner")
         return log.close("ok", "reached t_end")
 
 
-@pytest.fixture(scope="module")
-def samples() -> list[StepSample]:
-    return synthetic_samples(N_STEPS)
+def state_value(st: Step, name: str) -> object:
+    """What field ``name`` of /hfpc/state holds for step ``st``: the step's state, and the
+    command's reference and diagnostics."""
+    c = st.cmd
+    pairs = {"q": (st.q1, st.q2), "qd": (st.dq1, st.dq2), "x": (st.x1, st.x2), "x_des": (c.x_s1, c.x_s2),
+             "tau": (st.tau1, st.tau2), "r": (c.r1, c.r2)}  # fmt: skip
+    if name in pairs:
+        return pairs[name]
+    if name in ("beta_hat", "w_norm", "zeta_max"):
+        return getattr(c, name)
+    return c.F_s if name == "force_des" else getattr(st, name)
 
 
 @pytest.fixture(scope="module")
-def episode(tmp_path_factory: pytest.TempPathFactory, samples: list[StepSample]) -> Path:
+def samples() -> list[Step]:
+    return synthetic_steps(N_STEPS)
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory: pytest.TempPathFactory, samples: list[Step]) -> Path:
     return write_episode(tmp_path_factory.mktemp("log") / "ep.mcap", samples)
 
 
-def test_round_trip_is_exact(episode: Path, samples: list[StepSample]) -> None:
+def test_round_trip_is_exact(episode: Path, samples: list[Step]) -> None:
     st = read_states(episode)
     assert len(st["t"]) == len(samples)
     for name, kind, _unit in STATE_FIELDS:
         if name == "force_error":
             continue
-        expected = np.array([getattr(s, name) for s in samples])
+        expected = np.array([state_value(s, name) for s in samples])
         assert np.array_equal(st[name], expected), name  # float64 exact
         assert st[name].shape == ((len(samples), 2) if kind == "2d" else (len(samples),))
     assert np.array_equal(st["force_error"], st["force"] - st["force_des"])
@@ -130,8 +147,11 @@ def test_layout_shape_and_topics_exist(episode: Path) -> None:
     assert {"configById", "globalVariables", "userNodes", "layout"} <= set(layout)
     assert _layout_ids(layout["layout"]) == set(layout["configById"])
     kinds = {pid.split("!")[0] for pid in layout["configById"]}
-    assert kinds == {"Plot", "3D", "RosOut"}
+    assert kinds == {"Plot", "3D", "RosOut", "Image"}
     assert layout["configById"]["3D!hfpcarm"]["followTf"] == "world"
+    # the Image panel shows the side camera, a channel only an episode with video has
+    images = [cfg for pid, cfg in layout["configById"].items() if pid.startswith("Image!")]
+    assert [cfg["imageMode"]["imageTopic"] for cfg in images] == ["/camera/side"]
     topics = _layout_topics(layout)
     assert {"/hfpc/state", "/scene", "/events"} <= topics
     assert topics <= set(topic_schemas(episode))
@@ -149,7 +169,7 @@ def test_joint_quaternion_lifts_the_arm() -> None:
         assert np.allclose(v, [np.cos(angle), 0.0, np.sin(angle)], atol=1e-15)
 
 
-def test_tf_reproduces_tip_position(episode: Path, samples: list[StepSample]) -> None:
+def test_tf_reproduces_tip_position(episode: Path, samples: list[Step]) -> None:
     by_time = {round(s.t * 1e9): s for s in samples}
     n = 0
     for _ch, message, m in iter_decoded(episode, ["/tf"]):
@@ -163,7 +183,7 @@ def test_tf_reproduces_tip_position(episode: Path, samples: list[StepSample]) ->
             r = tf.rotation
             rot = _qmul(rot, (r.x, r.y, r.z, r.w))
         s = by_time[message.log_time]
-        assert abs(pos[0] - s.x[0]) < 1e-9 and abs(pos[2] - s.x[1]) < 1e-9 and abs(pos[1]) < 1e-12
+        assert abs(pos[0] - s.x1) < 1e-9 and abs(pos[2] - s.x2) < 1e-9 and abs(pos[1]) < 1e-12
         n += 1
     assert n == N_STEPS // 20  # 50 Hz over 0.4 s
 
@@ -179,7 +199,7 @@ def _qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, flo
     )
 
 
-def test_scene_entities_and_force_arrow(episode: Path, samples: list[StepSample]) -> None:
+def test_scene_entities_and_force_arrow(episode: Path, samples: list[Step]) -> None:
     by_time = {round(s.t * 1e9): s for s in samples}
     updates = list(iter_decoded(episode, ["/scene"]))
     assert len(updates) == N_STEPS // 20
@@ -192,7 +212,7 @@ def test_scene_entities_and_force_arrow(episode: Path, samples: list[StepSample]
         if s.force > 0:
             (a,) = arrows
             assert a.shaft_length + a.head_length == pytest.approx(FORCE_ARROW_SCALE * s.force)
-            assert (a.pose.position.x, a.pose.position.z) == (s.x[0], s.x[1])
+            assert (a.pose.position.x, a.pose.position.z) == (s.x1, s.x2)
         else:
             assert len(arrows) == 0
 
@@ -223,7 +243,7 @@ def test_existing_path_is_refused_and_left_alone(tmp_path: Path) -> None:
         EpisodeLog(path, GEOM, metadata={}, attachments={})
     assert path.read_bytes() == b"precious"
     assert sorted(tmp_path.iterdir()) == [path]
-    write_episode(path, synthetic_samples(30), overwrite=True)
+    write_episode(path, synthetic_steps(30), overwrite=True)
     assert len(read_states(path)["t"]) == 30
 
 
@@ -246,24 +266,23 @@ def test_bad_arguments_name_the_parameter(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="metadata names"):
         EpisodeLog(tmp_path / "a.mcap", GEOM, metadata={"result": {}}, attachments={})
     assert list(tmp_path.iterdir()) == []
-    s = synthetic_samples(2)
+    s = synthetic_steps(2)
     with EpisodeLog(tmp_path / "b.mcap", GEOM, metadata={}, attachments={}) as log:
         with pytest.raises(ConfigError, match="level must be one of 'info', 'warning', 'error'"):
             log.event(0.0, "debug", "x")
-        bad = StepSample(**{**s[0].__dict__, "tau": np.zeros(3)})
-        with pytest.raises(
-            ConfigError, match=r"StepSample.tau must be a float64 ndarray of shape \(2,\), got float64 \(3,\)"
-        ):
-            log.log_step(bad)
+        log.write(s[:1])
         log.close("ok", "done")
     with pytest.raises(HfpcError, match="after close"):
-        log.log_step(s[1])
+        log.write(s[1:])
+    with pytest.raises(HfpcError, match="after close"):
+        log.event(0.0, "info", "x")
+    assert len(read_states(tmp_path / "b.mcap")["t"]) == 1
 
 
 def test_parallel_episodes_do_not_mix(tmp_path: Path) -> None:
-    a, b = synthetic_samples(200, seed=1), synthetic_samples(300, seed=2)
+    a, b = synthetic_steps(200, seed=1), synthetic_steps(300, seed=2)
 
-    def run(path: Path, ss: list[StepSample]) -> None:
+    def run(path: Path, ss: list[Step]) -> None:
         write_episode(path, ss)
 
     threads = [
@@ -274,22 +293,25 @@ def test_parallel_episodes_do_not_mix(tmp_path: Path) -> None:
         th.start()
     for th in threads:
         th.join()
-    assert np.array_equal(read_states(tmp_path / "a.mcap")["qd"], [s.qd for s in a])
-    assert np.array_equal(read_states(tmp_path / "b.mcap")["qd"], [s.qd for s in b])
+    assert np.array_equal(read_states(tmp_path / "a.mcap")["qd"], [(s.dq1, s.dq2) for s in a])
+    assert np.array_equal(read_states(tmp_path / "b.mcap")["qd"], [(s.dq1, s.dq2) for s in b])
 
 
 _FOREVER = """
-import sys, numpy as np
+import sys
 from pathlib import Path
-from hfpc.log import ArmGeometry, EpisodeLog, StepSample
+from helpers import make_command
+from hfpc.log.scene import ArmGeometry
+from hfpc.log.writer import EpisodeLog
+from hfpc.sim.step import Step
 log = EpisodeLog(Path(sys.argv[1]), ArmGeometry(), metadata={"run": {"seed": "1"}},
                  attachments={"model.xml": b"<mujoco/>"})
-z = np.zeros(2)
+cmd = make_command(F_s=20.0)
 k = 0
 print("ready", flush=True)
 while True:
     t = k * 1e-3
-    log.log_step(StepSample(t, np.array([t, -t]), z, z, z, 20.0, 20.0, z, z, 0.0, 0.0, 0.0, True))
+    log.write([Step(t, t, -t, 0.0, 0.0, 0.0, 0.0, 20.0, 20.0, True, 0.0, 0.0, cmd)])
     k += 1
     if k % 500 == 0:
         print(k, flush=True)
@@ -298,7 +320,8 @@ while True:
 
 def test_sigkill_leaves_readable_prefix(tmp_path: Path) -> None:
     path = tmp_path / "killed.mcap"
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    here = Path(__file__).resolve().parent
+    env = {**os.environ, "PYTHONPATH": f"{here.parent / 'src'}{os.pathsep}{here}"}
     proc = subprocess.Popen(
         [sys.executable, "-c", _FOREVER, str(path)], stdout=subprocess.PIPE, text=True, env=env
     )
@@ -334,35 +357,33 @@ def test_sigkill_leaves_readable_prefix(tmp_path: Path) -> None:
         list(iter_records(part))
 
 
-def test_bad_sample_found_at_close_still_ends_the_log(tmp_path: Path) -> None:
+def test_bad_step_still_ends_the_log(tmp_path: Path) -> None:
+    """A step that cannot be encoded (a torque that is not a float) fails its write; the
+    with block still closes the log, with the steps before it and the error as its end."""
     path = tmp_path / "bad.mcap"
-    ss = synthetic_samples(10)
-    bad = StepSample(**{**ss[5].__dict__, "tau": ss[5].tau.astype(np.float32)})
-    log = EpisodeLog(path, GEOM, metadata={}, attachments={})
-    for s in [*ss[:5], bad]:
-        log.log_step(s)
-    with pytest.raises(ConfigError, match="StepSample.tau must be a float64 ndarray"):
-        log.close("completed", "reached t_end")
+    ss = synthetic_steps(10)
+    bad = ss[5]._replace(tau1="not a float")
+    with pytest.raises(struct.error, match="required argument is not a float"):
+        with EpisodeLog(path, GEOM, metadata={}, attachments={}) as log:
+            log.write(ss[:5])
+            log.write([bad, *ss[6:]])
     assert path.exists() and not part_path(path).exists()
     assert len(read_states(path)["t"]) == 5
     last = read_events(path)[-1]
-    assert last.level == "error" and "StepSample.tau must be a float64 ndarray" in last.message
-
-
-def _row(t: float, contact: bool = True) -> tuple:  # type: ignore[type-arg]
-    return (t, 0.1, 0.2, 0.0, 0.0, 0.6, 0.0, 0.61, 0.0, 20.0 if contact else 0.0, 20.0,
-            1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, contact)  # fmt: skip
+    assert last.level == "error" and "required argument is not a float" in last.message
+    assert read_metadata(path)["result"]["status"] == "error"
 
 
 def test_event_follows_the_steps_before_it_in_the_file(tmp_path: Path) -> None:
-    """Rows wait in a batch, an event does not: it flushes them first, so the file (not only
-    the index) is in time order, whether rows come one by one or many at once."""
+    """An event comes after the steps written before it, so the file (not only the index) is
+    in time order, whether steps come one by one or many at once."""
     path = tmp_path / "order.mcap"
+    steps = synthetic_steps(20)  # all in contact: no contact events
     with EpisodeLog(path, GEOM, metadata={}, attachments={}) as log:
-        for k in range(10):  # fewer than a batch: still pending at the event
-            log.log_row(_row(k * DT))
+        for k in range(10):
+            log.write(steps[k : k + 1])
         log.event(9 * DT, "warning", "after ten steps")
-        log.log_rows([_row(k * DT) for k in range(10, 20)])
+        log.write(steps[10:20])
         log.event(19 * DT, "info", "after twenty")
         log.close("ok", "done")
     order = []
@@ -377,11 +398,15 @@ def test_event_follows_the_steps_before_it_in_the_file(tmp_path: Path) -> None:
     assert states == [round(k * DT * 1e9) for k in range(20)]
     i_first = order.index(("/events", round(9 * DT * 1e9)))
     assert [t for topic, t in order[:i_first] if topic == "/hfpc/state"] == states[:10]
+    i_second = order.index(("/events", round(19 * DT * 1e9)))
+    assert [t for topic, t in order[:i_second] if topic == "/hfpc/state"] == states
     assert read_metadata(path)["result"]["steps"] == "20"
 
 
-def test_log_rows_after_close_is_refused(tmp_path: Path) -> None:
+def test_write_after_close_is_refused(tmp_path: Path) -> None:
     log = EpisodeLog(tmp_path / "closed.mcap", GEOM, metadata={}, attachments={})
     log.close("ok", "done")
-    with pytest.raises(HfpcError, match="log_rows called after close"):
-        log.log_rows([_row(0.0)])
+    with pytest.raises(HfpcError, match="write called after close"):
+        log.write(synthetic_steps(1))
+    with pytest.raises(HfpcError, match="wall_moved called after close"):
+        log.wall_moved(0.0, 0.01)

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
+from helpers import make_command
 from hfpc.sim.episode import DIVERGED_FORCE, DIVERGED_POSITION, DIVERGED_TORQUE, divergence
 from hfpc.sim.metrics import LATE_START, MetricsAccumulator
 from hfpc.sim.step import Step
-from helpers import make_command
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

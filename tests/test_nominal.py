@@ -18,7 +18,7 @@ from hfpc.model.nominal import load_pinocchio, nominal_arm
 from hfpc.model.plant import Plant
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim
-from oracle import PinocchioArm, PointMassArm, Terms
+from oracle import PinocchioArm, PlanarArm, PointMassArm, Terms
 
 ROT_INERTIA = 1e-6  # kg m^2, each link's (negligible) inertia about its mass point in the MJCF
 
@@ -164,3 +164,36 @@ def test_bad_nominal_inputs(tmp_path: Path) -> None:
         load_pinocchio(tmp_path / "missing.xml", 1.0, (0.0, 0.0, -9.8))
     with pytest.raises(ModelError, match="not found"):
         nominal_arm(tmp_path / "missing.xml", 1.0, (0.0, 0.0, -9.8))
+
+
+def test_oracle_planar_arm_is_a_consistent_rigid_body_model() -> None:
+    """The oracle's general planar arm (three links, offset mass points, inertias, armature):
+    its analytic dM/dq equals central differences of M, dM/dt - 2 C is skew (C from the
+    Christoffel symbols), G = dV/dq of V = sum m_k g x2_k, and H, dH are dx/dq and dH/dt."""
+    arm = PlanarArm(masses=(4.0, 3.0, 2.0), lengths=(0.4, 0.35, 0.3), com=(0.2, 0.15, 0.3),
+                    inertias=(0.01, 0.02, 0.005), armature=(0.1, 0.05, 0.0), gravity=9.8,
+                    base=(0.1, -0.2))  # fmt: skip
+    rng = np.random.default_rng(6)
+    eps = 1e-6
+    for _ in range(20):
+        q, dq = rng.uniform(-np.pi, np.pi, 3), rng.uniform(-3.0, 3.0, 3)
+        T = arm.terms(q, dq)
+        M, dM = arm.inertia_and_derivative(q)
+        np.testing.assert_allclose(M, T.M)
+        assert np.linalg.eigvalsh(M).min() > 0.0
+        for k in range(3):
+            e = eps * np.eye(3)[k]
+            fd = (arm.inertia_and_derivative(q + e)[0] - arm.inertia_and_derivative(q - e)[0]) / (2 * eps)
+            np.testing.assert_allclose(dM[k], fd, atol=1e-8)
+
+            def potential(qq: np.ndarray) -> float:
+                return sum(9.8 * m * arm.point(qq, i)[0][1] for i, m in enumerate(arm.masses))
+
+            assert T.G[k] == pytest.approx((potential(q + e) - potential(q - e)) / (2 * eps), abs=1e-7)
+            x_fd = (arm.terms(q + e, dq).x - arm.terms(q - e, dq).x) / (2 * eps)
+            np.testing.assert_allclose(T.H[:, k], x_fd, atol=1e-8)
+        s = np.einsum("kij,k->ij", dM, dq) - 2.0 * T.C
+        np.testing.assert_allclose(s + s.T, 0.0, atol=1e-12)
+        dH_fd = (arm.terms(q + eps * dq, dq).H - arm.terms(q - eps * dq, dq).H) / (2 * eps)
+        np.testing.assert_allclose(T.dH, dH_fd, atol=1e-7)
+        np.testing.assert_allclose(T.x, arm.positions(q)[-1], atol=1e-15)

@@ -1,0 +1,414 @@
+"""The product law against the oracle: the closed-form nominal arm against Pinocchio, and
+hfpc.control.law (floats, the paper's case) against the general matrix law step by step."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from hfpc.control.command import Command
+from hfpc.control.law import SWITCHES, PaperController, make_law, rbf_input_scale
+from hfpc.control.rbf import random_centres
+from hfpc.errors import ModelError
+from hfpc.model.arm import TwoLinkArm
+from hfpc.model.files import ARM
+from hfpc.model.nominal import arm_from_pinocchio, load_pinocchio, nominal_arm
+from hfpc.model.plant import build_plant
+from hfpc.presets import preset
+from hfpc.scenario import FIELDS, Scenario
+from hfpc.sim.build import make_controller
+from hfpc.sim.episode import run_episode
+from hfpc.sim.step import Step
+from oracle import Command as OracleCommand
+from oracle import (
+    HfpcParams,
+    HybridForcePositionController,
+    Observation,
+    PaperReference,
+    PinocchioArm,
+    Terms,
+    planar_two_link,
+)
+
+RTOL = 1e-9
+DT = 1e-3
+GRAVITY = (0.0, 0.0, -9.8)
+ROOT = Path(__file__).resolve().parents[1]
+
+Inputs = tuple[float, float, float, float, float, float]
+"""(t [s], q1, q2 [rad], dq1, dq2 [rad/s], measured force [N]) of one physics step."""
+
+
+def _close(a: object, b: object, what: str, floor: float = 1e-3) -> None:
+    """|a - b| <= RTOL (|b| + floor), elementwise: relative to the value, and to ``floor``
+    (in the quantity's SI unit) for values that are round-off around zero (e.g. x2 = 5e-17 m
+    from Pinocchio against an exact 0.0 in the closed form)."""
+    a_, b_ = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    assert a_.shape == b_.shape, what
+    bad = np.abs(a_ - b_) > RTOL * (np.abs(b_) + floor)
+    assert not bad.any(), f"{what}: product {a_[bad]} vs oracle {b_[bad]}"
+
+
+# -- the closed-form nominal arm -----------------------------------------------------
+
+
+def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Terms:
+    """The product's ArmTerms as matrices (C = h [[dq2, dq1 + dq2], [-dq1, 0]])."""
+    e = arm.eval(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
+    return Terms(
+        M=np.array([[e.m11, e.m12], [e.m12, e.m22]]),
+        C=e.h * np.array([[dq[1], dq[0] + dq[1]], [-dq[0], 0.0]]),
+        G=np.array([e.g1, e.g2]), x=np.array([e.x1, e.x2]),
+        H=np.array([[e.h11, e.h12], [e.h21, e.h22]]), dH=np.array([[e.dh11, e.dh12], [e.dh21, e.dh22]]),
+    )  # fmt: skip
+
+
+def _same_terms(b: Terms, a: Terms, tol: float, what: str) -> None:
+    for name in ("M", "C", "G", "x", "H", "dH"):
+        want = getattr(a, name)
+        np.testing.assert_allclose(getattr(b, name), want, rtol=tol, atol=tol * max(1.0, np.abs(want).max()),
+                                   err_msg=f"{what}: {name}")  # fmt: skip
+
+
+@pytest.mark.parametrize("mass_scale", [1.0, 1.37])
+def test_closed_form_nominal_equals_pinocchio(mass_scale: float) -> None:
+    """M, C dq, C, G, x, H, dH on 100 random states: the product's closed form and the oracle's
+    planar arm of the same parameters against Pinocchio's crba, Coriolis matrix, gravity, frame
+    Jacobian and its time variation, to 1e-12 (measured: ~1e-14)."""
+    model = load_pinocchio(ARM, mass_scale, GRAVITY)
+    pinocchio_arm = PinocchioArm(model)
+    arm = nominal_arm(ARM, mass_scale, GRAVITY)
+    planar = planar_two_link(arm)
+    assert arm.m1 == pytest.approx(15.61 * mass_scale) and arm.m2 == pytest.approx(11.36 * mass_scale)
+    assert arm.a1 == pytest.approx(1e-6 * mass_scale)  # link inertia about its mass point
+    rng = np.random.default_rng(42)
+    for _ in range(100):
+        q, dq = rng.uniform(-np.pi, np.pi, 2), rng.uniform(-5.0, 5.0, 2)
+        a, b = pinocchio_arm.terms(q, dq), closed_form_terms(arm, q, dq)
+        _same_terms(b, a, 1e-12, "closed form")
+        _same_terms(planar.terms(q, dq), a, 1e-12, "oracle planar arm")
+        np.testing.assert_allclose(b.C @ dq, a.C @ dq, rtol=1e-12, atol=1e-12 * np.abs(a.C @ dq).max())
+
+
+def test_closed_form_reads_armature_gravity_and_offsets() -> None:
+    """Parameters come from the Pinocchio model, not from constants: edit it and compare."""
+    model = load_pinocchio(ARM, 1.0, GRAVITY).copy()
+    model.armature = np.array([0.01, 0.02])
+    model.gravity.linear = np.array([0.0, 0.0, -3.7])
+    model.jointPlacements[1] = pin.SE3(np.eye(3), np.array([0.1, 0.0, -0.2]))
+    model.inertias[2] = pin.Inertia(4.0, np.array([0.3, 0.0, 0.0]), np.diag([0.01, 0.02, 0.03]))
+    arm = arm_from_pinocchio(model)
+    edited = PinocchioArm(model)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q, dq = rng.uniform(-3, 3, 2), rng.uniform(-3, 3, 2)
+        a = edited.terms(q, dq)
+        for name in ("M", "C", "G", "x", "H", "dH"):
+            np.testing.assert_allclose(getattr(closed_form_terms(arm, q, dq), name), getattr(a, name),
+                                       rtol=RTOL, atol=1e-12, err_msg=name)  # fmt: skip
+            np.testing.assert_allclose(getattr(planar_two_link(arm).terms(q, dq), name), getattr(a, name),
+                                       rtol=RTOL, atol=1e-12, err_msg=name)  # fmt: skip
+
+
+def _variant(edit: str) -> pin.Model:
+    model = load_pinocchio(ARM, 1.0, GRAVITY).copy()
+    if edit == "axis":
+        model.joints[2] = pin.JointModelRZ()
+        model.joints[2].setIndexes(2, 1, 1)
+    elif edit == "lever":
+        model.inertias[1] = pin.Inertia(1.0, np.array([0.4, 0.0, 0.05]), np.eye(3) * 1e-6)
+    elif edit == "joint2":
+        model.jointPlacements[2] = pin.SE3(np.eye(3), np.array([0.432, 0.0, 0.01]))
+    elif edit == "rotated":
+        model.jointPlacements[2] = pin.SE3(pin.utils.rotate("z", 0.3), np.array([0.432, 0.0, 0.0]))
+    elif edit == "gravity":
+        model.gravity.linear = np.array([1.0, 0.0, -9.8])
+    return model
+
+
+@pytest.mark.parametrize("edit", ["axis", "lever", "joint2", "rotated", "gravity"])
+def test_closed_form_refuses_other_shapes(edit: str) -> None:
+    with pytest.raises(ModelError, match="not a planar two-link arm"):
+        arm_from_pinocchio(_variant(edit))
+
+
+def test_three_link_mjcf_is_refused_by_the_closed_form(tmp_path: Path) -> None:
+    """A different MJCF (a third link) is refused by the closed form; the oracle's general
+    Pinocchio arm still evaluates it (n = 3)."""
+    xml = ARM.read_text().replace(
+        '<site name="tip" pos="0.432 0 0" size="0.005"/>',
+        '<body name="link3" pos="0.432 0 0"><inertial pos="0.2 0 0" mass="1" diaginertia="1e-6 1e-6 1e-6"/>'
+        '<joint name="joint3" type="hinge" axis="0 -1 0"/></body>'
+        '<site name="tip" pos="0.432 0 0" size="0.005"/>',
+    ).replace('qpos="-0.786936 1.573872"', 'qpos="-0.786936 1.573872 0"')
+    path = tmp_path / "three.xml"
+    path.write_text(xml)
+    model = load_pinocchio(path, 1.0, GRAVITY)
+    general = PinocchioArm(model)
+    assert general.n == 3 and general.terms(np.zeros(3), np.zeros(3)).H.shape == (2, 3)
+    with pytest.raises(ModelError, match="nq=3"):
+        arm_from_pinocchio(model)
+    with pytest.raises(ModelError, match="nq=3"):
+        nominal_arm(path, 1.0, GRAVITY)
+
+
+# -- the law ---------------------------------------------------------------------
+
+
+def oracle_params(s: Scenario) -> HfpcParams:
+    """The oracle's parameters of scenario ``s`` (its controller one of SWITCHES)."""
+    use_model, use_network, use_bound = SWITCHES[s.controller]
+    scale = rbf_input_scale(s)
+    return HfpcParams(
+        lam=s.lam, kd=s.kd, gamma_w=s.gamma_w, gamma_phi=s.gamma_phi, n_centres=s.n_centres,
+        centre_range=s.centre_range, sigma=s.sigma, seed=s.seed, stiffness=s.nominal_stiffness,
+        use_model=use_model, use_network=use_network, use_bound=use_bound, use_force_feedforward=True,
+        boundary_layer=s.boundary_layer, phi_leakage=s.phi_leakage,
+        input_scale=None if scale is None else np.array(scale), singular_sigma=s.singular_sigma,
+    )  # fmt: skip
+
+
+def oracle_reference(s: Scenario) -> PaperReference:
+    return PaperReference(f0=s.force_mean, a=s.force_amp, w=s.force_freq, x2_final=s.x2_final, tau=s.x2_tau,
+                          x1e=s.wall_x)  # fmt: skip
+
+
+def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionController, PaperController]:
+    """(oracle, product) of scenario ``s`` on the same nominal arm (mass_scale applied): the
+    oracle's dynamics are the planar arm of the same parameters or Pinocchio's terms."""
+    arm = nominal_arm(ARM, s.mass_scale, GRAVITY)
+    if dynamics == "closed":
+        dyn: Any = planar_two_link(arm)
+    else:
+        dyn = PinocchioArm(load_pinocchio(ARM, s.mass_scale, GRAVITY))
+    oracle = HybridForcePositionController(oracle_params(s), dyn, oracle_reference(s))
+    product = PaperController(make_law(s, arm))
+    np.testing.assert_array_equal(product.law.rbf.centres, oracle.network.centres)
+    np.testing.assert_array_equal(random_centres(s.n_centres, s.centre_range, s.seed), oracle.network.centres)
+    return oracle, product
+
+
+VECTORS = ("tau", "r", "dq_r", "ddq_r", "h_hat", "nn_out", "robust", "tau_e", "x_error", "x")
+SCALARS = ("beta_hat", "w_norm", "lyapunov", "sigma_min", "damping")
+
+
+def compare(b: Command, a: OracleCommand, oracle: HybridForcePositionController, obs: Observation) -> None:
+    """Every number of the product's command ``b`` against the oracle's ``a`` at ``obs``."""
+    d, t = a.diagnostics, obs.t
+    for name in VECTORS:
+        want = a.tau if name == "tau" else getattr(d, name)
+        _close((getattr(b, name + "1"), getattr(b, name + "2")), want, f"{name} at t = {t}")
+    for name in SCALARS:
+        _close(getattr(b, name), getattr(d, name), f"{name} at t = {t}")
+    _close([b.force_error], d.force_error, f"force_error at t = {t}")
+    _close([b.dforce], d.dforce, f"dforce at t = {t}")
+    # activations: relative only (they are ~1e-130 in the literal paper, and exactly 0 often)
+    _close(b.zeta_max, d.zeta_max, f"zeta_max at t = {t}", floor=1e-300)
+    zeta = oracle.network.activations(np.concatenate((d.r, obs.force, obs.q, obs.dq)))
+    if b.zeta is None:  # all activations exactly 0: so are the oracle's, and its weight rate
+        assert not zeta.any() and not a.dW.any(), t
+    else:
+        _close(b.zeta, zeta, f"zeta at t = {t}", floor=1e-300)
+    assert b.singular == d.singular, t
+    # dphi_2 = gamma (|dq| |r| - sigma_phi phi_2) can be a small difference: norm-relative
+    _close(b.dphi, a.dphi, f"dphi at t = {t}", floor=float(np.abs(a.dphi).max()))
+    ref = oracle.reference(t)
+    _close((b.x_s1, b.x_s2, b.F_s), (*ref.x_s, *ref.F_s), f"reference at t = {t}")
+
+
+def compare_state(product: PaperController, oracle: HybridForcePositionController, t: float) -> None:
+    _close(product.W, oracle.W, f"W after t = {t}", floor=1e-300)
+    _close(product.phi, oracle.phi, f"phi after t = {t}")
+    assert product.state.w_sq == pytest.approx(float(np.sum(oracle.W**2)), rel=1e-12, abs=1e-300)
+
+
+def replay(s: Scenario, inputs: list[Inputs], dynamics: str = "closed") -> Iterator[PaperController]:
+    """Feed the same inputs to both; compare each command, and the state after each
+    advance / adapt. Yields the product controller after each step."""
+    oracle, product = pair(s, dynamics)
+    for t, q1, q2, dq1, dq2, f in inputs:
+        obs = Observation(t, np.array([q1, q2]), np.array([dq1, dq2]), np.array([f]))
+        a = oracle.command(obs)
+        b = product.command(t, q1, q2, dq1, dq2, f)
+        compare(b, a, oracle, obs)
+        product.advance(b, DT)
+        oracle.advance(a, DT)
+        compare_state(product, oracle, t)
+        yield product
+
+
+@pytest.fixture(scope="module")
+def episode() -> list[Step]:
+    """0.5 s of the MuJoCo paper episode driven by the product law, every Step kept."""
+    steps: list[Step] = []
+    m = run_episode(Scenario(duration=0.5), record=False, on_step=steps.append).metrics
+    assert m.status == "completed" and len(steps) == 500
+    return steps
+
+
+@pytest.fixture(scope="module")
+def inputs(episode: list[Step]) -> list[Inputs]:
+    return [(st.t, st.q1, st.q2, st.dq1, st.dq2, st.measured) for st in episode]
+
+
+def test_episode_commands_equal_the_oracle(episode: list[Step]) -> None:
+    """Each step's command of the product-driven episode, re-evaluated by the oracle at the same
+    inputs (its adaptive state advanced by its own commands), to 1e-9."""
+    s = Scenario(duration=0.5)
+    oracle, _ = pair(s, "pinocchio")
+    for st in episode:
+        obs = Observation(t=st.t, q=np.array([st.q1, st.q2]), dq=np.array([st.dq1, st.dq2]),
+                          force=np.array([st.measured]))  # fmt: skip
+        a = oracle.command(obs)
+        compare(st.cmd, a, oracle, obs)
+        _close((st.tau1, st.tau2), a.tau, f"applied tau at t = {st.t}")  # no torque limit
+        oracle.advance(a, DT)
+    assert oracle.phi.any()  # the bound did adapt
+
+
+PRESETS = ("paper", "improved")
+
+
+@pytest.mark.parametrize("controller", list(SWITCHES))
+@pytest.mark.parametrize("name", PRESETS)
+def test_product_equals_oracle_every_switch(inputs: list[Inputs], name: str, controller: str) -> None:
+    s = preset(name).with_overrides({"controller": controller})
+    assert len(list(replay(s, inputs))) == 500
+
+
+def test_product_equals_oracle_on_pinocchio_terms(inputs: list[Inputs]) -> None:
+    """The same comparison with the oracle on Pinocchio's terms instead of the planar arm."""
+    assert len(list(replay(Scenario(), inputs, "pinocchio"))) == 500
+
+
+DEVIATIONS: dict[str, Any] = dict(
+    input_norm=True, sigma=20.0, boundary_layer=0.05, phi_leakage=0.3, kd=900.0, seed=7,
+    nominal_stiffness=2e4, gamma_phi=200.0, n_centres=12, lam=150.0, mass_scale=1.37,
+)  # fmt: skip
+
+
+def test_product_equals_oracle_with_deviations(inputs: list[Inputs]) -> None:
+    """input_norm (the RBF is active, W moves), boundary layer, leakage, another K_d, seed,
+    nominal stiffness, N and mass scale."""
+    s = Scenario(**DEVIATIONS)
+    active = 0
+    for product in replay(s, inputs):
+        active += product.state.w_sq > 0.0
+    assert active > 400
+    assert np.abs(product.W).max() > 1e-6  # the deviations did something: the network learnt
+    t, q1, q2, dq1, dq2, f = inputs[0]
+    cmd = PaperController(make_law(s, nominal_arm(ARM, 1.37, GRAVITY))).command(t, q1, q2, dq1, dq2, f)
+    assert cmd.zeta is not None and cmd.zeta_max > 1e-3
+
+
+CONFIGS = {
+    **{f"{p}-{c}": preset(p).with_overrides({"controller": c}) for p in PRESETS for c in SWITCHES},
+    "input-norm": Scenario(input_norm=True),
+    "deviations": Scenario(**DEVIATIONS),
+}
+
+
+@pytest.mark.parametrize("config", list(CONFIGS))
+def test_product_equals_oracle_on_random_states(config: str) -> None:
+    """Random q, dq, F, t and random W^, phi^ set into both (so every term is active), then
+    one command and one adapt each, 200 times."""
+    s = CONFIGS[config]
+    oracle, product = pair(s)
+    rng = np.random.default_rng(sum(map(ord, config)))
+    singular = 0
+    for _ in range(200):
+        W = rng.normal(0.0, 1.0, product.W.shape)
+        phi = rng.uniform(0.0, 5.0, 4)
+        oracle.load_state({"W": W, "phi": phi})
+        product.state.W[:] = W
+        product.state.w_sq = float(np.vdot(W, W))
+        product.state.phi = tuple(phi.tolist())
+        t = float(rng.uniform(0.0, 15.0))
+        q = rng.uniform(-np.pi, np.pi, 2)
+        dq = rng.normal(0.0, 2.0, 2)
+        f = float(rng.uniform(-5.0, 40.0))
+        obs = Observation(t=t, q=q, dq=dq, force=np.array([f]))
+        a = oracle.command(obs)
+        b = product.command(t, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), f)
+        compare(b, a, oracle, obs)
+        singular += b.singular
+        product.advance(b, DT)
+        oracle.advance(a, DT)
+        compare_state(product, oracle, t)
+    assert singular < 50
+
+
+@pytest.mark.parametrize("config", ["paper", "improved", "input-norm"])
+def test_near_singular_states_match_the_damped_oracle(config: str) -> None:
+    """Below singular_sigma both damp H+ (sigma_min(H) < singular_sigma); above, both invert."""
+    s = {"paper": Scenario(boundary_layer=0.01), "improved": preset("improved"),
+         "input-norm": Scenario(input_norm=True, sigma=20.0)}[config]  # fmt: skip
+    oracle, product = pair(s)
+    rng = np.random.default_rng(5)
+    singular = 0
+    for k in range(200):
+        q = np.array([rng.uniform(-1, 1), rng.choice([0.0, np.pi]) + rng.normal(0, 0.05)])
+        dq, f = rng.normal(0, 0.5, 2), float(rng.uniform(0, 30))
+        obs = Observation(t=k * DT, q=q, dq=dq, force=np.array([f]))
+        a = oracle.command(obs)
+        b = product.command(k * DT, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), f)
+        compare(b, a, oracle, obs)
+        assert b.singular == (a.diagnostics.sigma_min < s.singular_sigma)
+        if b.singular:
+            assert b.damping > 0.0
+        singular += b.singular
+        oracle.advance(a, DT)
+        product.advance(b, DT)
+        compare_state(product, oracle, k * DT)
+    assert 50 < singular < 200  # both regimes visited
+
+
+def test_paper_controller_state_and_reset(inputs: list[Inputs], plant: Any) -> None:
+    """make_controller gives the paper law; its W, phi and state after 20 steps, loaded into the
+    oracle, give the same next command; reset goes back to W^ = 0, phi^ = 0."""
+    s = Scenario()
+    ctrl = make_controller(s, plant)
+    assert isinstance(ctrl, PaperController)
+    for t, q1, q2, dq1, dq2, f in inputs[:20]:
+        ctrl.advance(ctrl.command(t, q1, q2, dq1, dq2, f), DT)
+    np.testing.assert_array_equal(ctrl.W, ctrl.state.W)
+    assert ctrl.phi == ctrl.state.phi and any(ctrl.phi)
+    oracle, _ = pair(s, "pinocchio")
+    oracle.load_state({"W": ctrl.W, "phi": np.array(ctrl.phi)})
+    t, q1, q2, dq1, dq2, f = inputs[20]
+    obs = Observation(t=t, q=np.array([q1, q2]), dq=np.array([dq1, dq2]), force=np.array([f]))
+    compare(ctrl.command(t, q1, q2, dq1, dq2, f), oracle.command(obs), oracle, obs)
+    ctrl.reset()
+    assert ctrl.phi == (0.0, 0.0, 0.0, 0.0) and ctrl.state.w_sq == 0.0
+    np.testing.assert_array_equal(ctrl.W, 0.0)
+
+
+def test_options_of_the_general_law_only_are_not_parameters() -> None:
+    """dforce, damping_mu, use_force_feedforward, phi0, a matrix K_d and a user-given P exist
+    in the oracle only: a scenario cannot set them, and the product's gains are scalars."""
+    for name in ("dforce", "damping_mu", "use_force_feedforward", "phi0", "P", "input_scale"):
+        assert name not in FIELDS, name
+    with pytest.raises(TypeError):
+        Scenario(damping_mu=0.01)  # type: ignore[call-arg]
+    law = make_law(Scenario(), nominal_arm(ARM, 1.0, build_plant(Scenario()).gravity))
+    assert isinstance(law.gains.kd, float) and law.gains.pp == pytest.approx(1e-4, rel=1e-15)
+
+
+def test_control_package_does_not_import_mujoco() -> None:
+    code = textwrap.dedent(
+        """
+        import sys
+        import hfpc.control.law, hfpc.control.raibert_craig, hfpc.model.arm, oracle
+        assert "mujoco" not in sys.modules, "the control law imported mujoco"
+        """
+    )
+    env = {"PYTHONPATH": f"{ROOT / 'src'}:{ROOT / 'tests'}"}
+    subprocess.run([sys.executable, "-c", code], check=True, env=env)
