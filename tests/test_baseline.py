@@ -65,7 +65,7 @@ def _cmd(rc: RaibertCraigController, t: float = 0.5, force: float = 12.0) -> Com
 def test_torque_is_the_documented_law(rc: RaibertCraigController) -> None:
     g = rc.gains
     cmd = _cmd(rc)
-    e = rc.arm.eval(Q1, Q2, DQ1, DQ2)
+    e = rc.arm.terms(Q1, Q2, DQ1, DQ2)
     ref = rc.reference(0.5)
     dx1 = e.h11 * DQ1 + e.h12 * DQ2
     dx2 = e.h21 * DQ1 + e.h22 * DQ2
@@ -88,7 +88,7 @@ def test_command_is_pure_and_advance_integrates_once(rc: RaibertCraigController)
     rc.advance(a, 0.001)
     assert rc.integral == pytest.approx(-0.001 * a.force_error)
     c = _cmd(rc)
-    e = rc.arm.eval(Q1, Q2, DQ1, DQ2)
+    e = rc.arm.terms(Q1, Q2, DQ1, DQ2)
     extra = rc.gains.ki_force * rc.integral  # H^T [ki I, 0]
     assert (c.tau1 - a.tau1, c.tau2 - a.tau2) == pytest.approx((e.h11 * extra, e.h12 * extra), rel=1e-9)
     for _ in range(3):  # anti-windup: |ki I| <= integral_limit (each step adds F_s * 1 s >> limit)

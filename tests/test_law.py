@@ -62,7 +62,7 @@ def _close(a: object, b: object, what: str, floor: float = 1e-3) -> None:
 
 def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Terms:
     """The product's ArmTerms as matrices (C = h [[dq2, dq1 + dq2], [-dq1, 0]])."""
-    e = arm.eval(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
+    e = arm.terms(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
     return Terms(
         M=np.array([[e.m11, e.m12], [e.m12, e.m22]]),
         C=e.h * np.array([[dq[1], dq[0] + dq[1]], [-dq[0], 0.0]]),

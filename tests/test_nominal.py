@@ -30,7 +30,7 @@ def _random_states(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]
 
 def closed(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Terms:
     """The closed form's terms as matrices."""
-    e = arm.eval(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
+    e = arm.terms(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
     return Terms(
         M=np.array([[e.m11, e.m12], [e.m12, e.m22]]),
         C=e.h * np.array([[dq[1], dq[0] + dq[1]], [-dq[0], 0.0]]),

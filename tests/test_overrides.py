@@ -31,7 +31,7 @@ def _paper_controller(s: Scenario) -> PaperController:
 
 
 def _mass_matrix(c: PaperController, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    e = c.law.arm.eval(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
+    e = c.law.arm.terms(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
     return np.array([[e.m11, e.m12], [e.m12, e.m22]])
 
 

@@ -122,7 +122,7 @@ def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: floa
     """Torque (29) at time t [s], q [rad], dq [rad/s], measured force F [N]; no state change."""
     (lam, use_model, use_network, use_bound, eps, g_phi, leak, gamma_w,
      kappa, pp, singular_sigma, kd) = law.gains  # fmt: skip
-    x1s, x2s, dx2s, ddx2s, Fs, dFs, ddFs = law.reference(t)
+    x1s, x2s, dx2s, ddx2s, Fs, dFs, ddFs = law.reference.values(t)
     (m11, m12, m22, hc, g1, g2, x1, x2,
      h11, h12, h21, h22, dh11, dh12, dh21, dh22) = law.arm.eval(q1, q2, dq1, dq2)  # fmt: skip
     dx1 = h11 * dq1 + h12 * dq2
@@ -172,29 +172,30 @@ def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: floa
     # threshold every zeta_i is exactly 0 (the literal paper, F ~ 20 N in y against centres
     # in [-2, 2]^7, on most steps) and the distances are not computed. Otherwise all N
     # exponents come from one product, |y - c_i|^2 = |y|^2 - 2 c_i.y + |c_i|^2.
-    rows, c_max, underflow_gap_sq, scale, _c = law.rbf
+    rbf = law.rbf
+    scale = rbf.scale
     if scale is None:
         y0, y1, y2, y3, y4, y5, y6 = r1, r2, F, q1, q2, dq1, dq2
     else:
         s0, s1, s2, s3, s4, s5, s6 = scale
         y0, y1, y2, y3, y4, y5, y6 = r1 / s0, r2 / s1, F / s2, q1 / s3, q2 / s4, dq1 / s5, dq2 / s6
     yy = y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3 + y4 * y4 + y5 * y5 + y6 * y6
-    gap = math.sqrt(yy) - c_max
+    gap = math.sqrt(yy) - rbf.c_max
     zeta: Array | None
-    if gap > 0.0 and gap * gap > underflow_gap_sq:
+    if gap > 0.0 and gap * gap > rbf.underflow_gap_sq:
         zeta = None
         zeta_max = 0.0
     else:
-        zeta = np.exp(rows @ np.array((y0, y1, y2, y3, y4, y5, y6, 1.0, yy)))
+        zeta = np.exp(rbf.exponent_rows @ np.array((y0, y1, y2, y3, y4, y5, y6, 1.0, yy)))
         # max over a list is exact like zeta.max(); zeta is all NaN or NaN-free (a NaN
         # can only come from y), so NaN propagates the same way
         zeta_max = max(zeta.tolist())
-    W, w_sq, (f0, f1, f2, f3) = state.W, state.w_sq, state.phi
+    f0, f1, f2, f3 = state.phi
     if zeta is None or zeta_max == 0.0:  # all exactly 0: W^T zeta = 0, dW = 0
         zeta = None
         nn1 = nn2 = 0.0
     elif use_network:
-        nn1, nn2 = (zeta @ W).tolist()  # W^T zeta
+        nn1, nn2 = (zeta @ state.W).tolist()  # W^T zeta
     else:
         nn1 = nn2 = 0.0
     # (28) beta^ = Q^T phi^ with Q = [1, |dq|, 1, 1]
@@ -218,6 +219,7 @@ def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: floa
     tau2 = te2 + hh2 - kd * r2 + nn2 + rob2
     # (33) with W* = 0, phi* = 0: r^T M^ r / 2 + |W^|^2 / (2 g_W) + |phi^|^2 / (2 g_phi)
     lyap = 0.5 * (r1 * (m11 * r1 + m12 * r2) + r2 * (m12 * r1 + m22 * r2))
+    w_sq = state.w_sq
     lyap += 0.5 * w_sq / gamma_w
     lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / g_phi
     return _new(Command, (

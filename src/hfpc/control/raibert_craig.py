@@ -56,13 +56,13 @@ class RcGains(NamedTuple):
 def rc_command(g: RcGains, arm: TwoLinkArm, reference: PaperReference, integral: float, t: float,
                q1: float, q2: float, dq1: float, dq2: float, F: float) -> Command:
     """The baseline's torque at t [s], q [rad], dq [rad/s], measured F [N], force integral [N s]."""
-    x1s, x2s, dx2s, _ddx2s, Fs, dFs, _ddFs = reference(t)
-    e = arm.eval(q1, q2, dq1, dq2)
-    h11, h12, h21, h22 = e.h11, e.h12, e.h21, e.h22
+    x1s, x2s, dx2s, _ddx2s, Fs, dFs, _ddFs = reference.values(t)
+    (_m11, _m12, _m22, _h, g1, g2, x1, x2,
+     h11, h12, h21, h22, _dh11, _dh12, _dh21, _dh22) = arm.eval(q1, q2, dq1, dq2)  # fmt: skip
     dx1 = h11 * dq1 + h12 * dq2
     dx2 = h21 * dq1 + h22 * dq2
     f_err = F - Fs  # the paper's sign convention: F~ = F - F_s
-    xe1, xe2 = e.x1 - x1s, e.x2 - x2s
+    xe1, xe2 = x1 - x1s, x2 - x2s
     f_force = Fs - g.kp_force * f_err + g.ki_force * integral - g.kv_force * dx1
     f_pos = -g.kp_pos * xe2 - g.kd_pos * (dx2 - dx2s)
     tf1, tf2 = h11 * f_force, h12 * f_force  # H^T S f
@@ -73,8 +73,8 @@ def rc_command(g: RcGains, arm: TwoLinkArm, reference: PaperReference, integral:
     a_, b_, c_ = h11 * h11 + h12 * h12, h11 * h21 + h12 * h22, h21 * h21 + h22 * h22
     big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
     return Command(
-        tf1 + tp1 + e.g1, tf2 + tp2 + e.g2, r1, r2, dq1 - r1, dq2 - r2, 0.0, 0.0, e.g1, e.g2,
-        0.0, 0.0, tp1, tp2, tf1, tf2, 0.0, 0.0, 0.0, 0.0, f_err, xe1, xe2, e.x1, e.x2,
+        tf1 + tp1 + g1, tf2 + tp2 + g2, r1, r2, dq1 - r1, dq2 - r2, 0.0, 0.0, g1, g2,
+        0.0, 0.0, tp1, tp2, tf1, tf2, 0.0, 0.0, 0.0, 0.0, f_err, xe1, xe2, x1, x2,
         g.stiffness * dx1, abs(det) / math.sqrt(big), False, 0.0, x1s, x2s, Fs, _NO_RATES, None,
     )  # fmt: skip
 

@@ -25,9 +25,6 @@ class Target(NamedTuple):
     ddF_s: float
 
 
-_new = tuple.__new__  # a NamedTuple without its generated (Python-level) __new__
-
-
 class PaperReference(NamedTuple):
     """The constants of the references: f0 [N], a [-], w [rad/s], x2_final [m], tau [s], x1e [m].
 
@@ -47,9 +44,14 @@ class PaperReference(NamedTuple):
         return cls(s.force_mean, s.force_amp, s.force_freq, s.x2_final, s.x2_tau, s.wall_x)
 
     def __call__(self, t: float) -> Target:
+        return Target(*self.values(t))
+
+    def values(self, t: float) -> tuple[float, float, float, float, float, float, float]:
+        """The :class:`Target` at t [s] as a plain tuple, in its field order (the per-step
+        path unpacks it at once; building a NamedTuple would copy it)."""
         f0, a, w, x2f, tau, x1e = self
         sw, cw = math.sin(w * t), math.cos(w * t)
         e = math.exp(-t / tau)
         fa = f0 * a
-        return _new(Target, (x1e, x2f * (1.0 - e), x2f * e / tau, -x2f * e / (tau * tau),
-                             f0 - fa * sw, -fa * w * cw, fa * w * w * sw))  # fmt: skip
+        return (x1e, x2f * (1.0 - e), x2f * e / tau, -x2f * e / (tau * tau),
+                f0 - fa * sw, -fa * w * cw, fa * w * w * sw)  # fmt: skip

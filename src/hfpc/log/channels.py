@@ -73,21 +73,20 @@ class EpisodeChannels:
         t_ns = self.t_ns
         try:
             for st in steps:
-                t = st.t
+                t, q1, q2, _dq1, _dq2, x1, x2, force, _measured, contact, _tau1, _tau2, c = st
                 t_ns = round(t * 1e9)
                 log_state(encode_state(st), t_ns)
-                if st.contact != was_contact:
-                    was_contact = self._contact = bool(st.contact)
+                if contact != was_contact:
+                    was_contact = self._contact = bool(contact)
                     word = "made" if was_contact else "lost"
-                    self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={st.force:.4g} N")
+                    self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={force:.4g} N")
                 if t_ns >= next_tf:
                     next_tf = self._next_tf = (t_ns // tf_period + 1) * tf_period
-                    log_tf(self._tf_bytes(t_ns, st.q1, st.q2), t_ns)
+                    log_tf(self._tf_bytes(t_ns, q1, q2), t_ns)
                 if t_ns >= next_scene:
                     next_scene = self._next_scene = (t_ns // scene_period + 1) * scene_period
-                    c = st.cmd
                     wall = self._wall_at(t_ns)
-                    scene = self._scene_bytes(t_ns, (st.x1, st.x2), (c.x_s1, c.x_s2), st.force, wall)
+                    scene = self._scene_bytes(t_ns, (x1, x2), (c.x_s1, c.x_s2), force, wall)
                     log_scene(scene, t_ns)
         finally:
             self.t_ns = t_ns  # log_time of the last state written

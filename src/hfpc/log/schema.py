@@ -86,11 +86,11 @@ def encode_state(st: Step) -> bytes:
     """The hfpc.State message of one step (STATE_MESSAGE_SIZE bytes, float64 exact):
     x_des and force_des are the command's reference, r, beta_hat, w_norm and zeta_max
     its diagnostics."""
-    c = st.cmd
-    f, fd = st.force, c.F_s
+    t, q1, q2, dq1, dq2, x1, x2, f, _measured, contact, tau1, tau2, c = st
+    fd = c.F_s
     return _PACK_ROW(
-        _A_Q, 16, st.q1, st.q2, _A_QD, 16, st.dq1, st.dq2, _A_X, 16, st.x1, st.x2,
-        _A_XD, 16, c.x_s1, c.x_s2, _A_TAU, 16, st.tau1, st.tau2, _A_R, 16, c.r1, c.r2,
-        _T_T, st.t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, c.beta_hat, _T_W, c.w_norm,
-        _T_Z, c.zeta_max, _T_C, bool(st.contact),
+        _A_Q, 16, q1, q2, _A_QD, 16, dq1, dq2, _A_X, 16, x1, x2,
+        _A_XD, 16, c.x_s1, c.x_s2, _A_TAU, 16, tau1, tau2, _A_R, 16, c.r1, c.r2,
+        _T_T, t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, c.beta_hat, _T_W, c.w_norm,
+        _T_Z, c.zeta_max, _T_C, bool(contact),
     )  # fmt: skip

@@ -57,9 +57,10 @@ class ArmTerms(NamedTuple):
     dh22: float
 
 
-_new = tuple.__new__
-"""Builds a NamedTuple from a tuple without the generated __new__, a Python function
-whose call would cost as much as the expressions of eval."""
+FloatTerms = tuple[float, float, float, float, float, float, float, float,
+                   float, float, float, float, float, float, float, float]
+"""What :meth:`TwoLinkArm.eval` returns: the fields of :class:`ArmTerms`, in that order, as
+a plain tuple (the per-step path unpacks it at once; building a NamedTuple would copy it)."""
 
 
 @dataclass(frozen=True)
@@ -108,8 +109,12 @@ class TwoLinkArm:
         """(l1, lt): joint 1 -> joint 2 and joint 2 -> tip [m]."""
         return (self.l1, self.lt)
 
-    def eval(self, q1: float, q2: float, dq1: float, dq2: float) -> ArmTerms:
-        """All terms at q [rad], dq [rad/s]."""
+    def terms(self, q1: float, q2: float, dq1: float, dq2: float) -> ArmTerms:
+        """All terms at q [rad], dq [rad/s], by name."""
+        return ArmTerms(*self.eval(q1, q2, dq1, dq2))
+
+    def eval(self, q1: float, q2: float, dq1: float, dq2: float) -> FloatTerms:
+        """All terms at q [rad], dq [rad/s], in :class:`ArmTerms` order."""
         a, b, m11_0, m22, na, kg2, kg1, l1, nl1, lt, nlt, r1, x01, x02 = self._k
         c1, s1 = math.cos(q1), math.sin(q1)
         c2, s2 = math.cos(q2), math.sin(q2)
@@ -126,12 +131,12 @@ class TwoLinkArm:
         h11, h21 = nl1s1 + h12, l1 * c1 + h22
         dh12, dh22 = -h22 * w, h12 * w
         dh11, dh21 = nl1 * c1 * dq1 + dh12, nl1s1 * dq1 + dh22
-        return _new(ArmTerms, (m11, m12, m22, h, g1, g2, x01 + h21, x02 - h11,
-                               h11, h12, h21, h22, dh11, dh12, dh21, dh22))  # fmt: skip
+        return (m11, m12, m22, h, g1, g2, x01 + h21, x02 - h11,
+                h11, h12, h21, h22, dh11, dh12, dh21, dh22)  # fmt: skip
 
     def tip(self, q1: float, q2: float) -> tuple[float, float]:
         """Tip position (x1, x2) [m] at q [rad]."""
-        e = self.eval(q1, q2, 0.0, 0.0)
+        e = self.terms(q1, q2, 0.0, 0.0)
         return e.x1, e.x2
 
     def inverse_kinematics(self, x1: float, x2: float) -> tuple[float, float]:

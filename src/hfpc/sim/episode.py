@@ -58,10 +58,13 @@ class EpisodeResult:
 
 def divergence(st: Step) -> str | None:
     """Why this step counts as diverged, or None."""
-    tau_abs = max(abs(st.tau1), abs(st.tau2))
-    x_err = st.x2 - st.cmd.x_s2
-    if tau_abs <= DIVERGED_TORQUE and abs(st.force) <= DIVERGED_FORCE and not abs(x_err) > DIVERGED_POSITION:
+    t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, _contact, tau1, tau2, cmd = st
+    a1, a2 = abs(tau1), abs(tau2)
+    tau_abs = a2 if a2 > a1 else a1
+    x_err = x2 - cmd.x_s2
+    if tau_abs <= DIVERGED_TORQUE and abs(force) <= DIVERGED_FORCE and not abs(x_err) > DIVERGED_POSITION:
         return None  # NaN fails every comparison, so this is the common case only
+    tau_abs = max(a1, a2)
     if not (math.isfinite(st.tau1) and math.isfinite(st.tau2)):
         return f"non-finite tau at t = {st.t:.4f} s"
     if tau_abs > DIVERGED_TORQUE:

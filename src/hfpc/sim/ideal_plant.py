@@ -64,13 +64,13 @@ class IdealSim:
     def _deriv(self, t: float, q1: float, q2: float, dq1: float, dq2: float,
                tau1: float, tau2: float) -> tuple[float, float]:
         """Joint accelerations [rad/s^2] at (t, state) with the torque held [N m]."""
-        e = self.arm.eval(q1, q2, dq1, dq2)
-        m11, m12, m22, h, h11, h12 = e.m11, e.m12, e.m22, e.h, e.h11, e.h12
-        f = self.contact_force(e.x1, h11 * dq1 + h12 * dq2)
+        (m11, m12, m22, h, g1, g2, x1, _x2,
+         h11, h12, _h21, _h22, _dh11, _dh12, _dh21, _dh22) = self.arm.eval(q1, q2, dq1, dq2)  # fmt: skip
+        f = self.contact_force(x1, h11 * dq1 + h12 * dq2)
         td1, td2 = self.disturbance(t)
         # C dq with C = h [[dq2, dq1 + dq2], [-dq1, 0]]; tau_e = H^T [F, 0] = F * first row of H
-        b1 = tau1 - (h * dq2 * dq1 + h * (dq1 + dq2) * dq2) - e.g1 - self.friction[0] * dq1 - td1 - h11 * f
-        b2 = tau2 + h * dq1 * dq1 - e.g2 - self.friction[1] * dq2 - td2 - h12 * f
+        b1 = tau1 - (h * dq2 * dq1 + h * (dq1 + dq2) * dq2) - g1 - self.friction[0] * dq1 - td1 - h11 * f
+        b2 = tau2 + h * dq1 * dq1 - g2 - self.friction[1] * dq2 - td2 - h12 * f
         det = m11 * m22 - m12 * m12
         return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
@@ -103,7 +103,7 @@ class IdealSim:
         if faults.on:
             self.x1e = self._x1e0 + faults.wall_offset(t)
             self.kappa = faults.stiffness(t) or self._kappa0
-        e = self.arm.eval(q1, q2, dq1, dq2)
+        e = self.arm.terms(q1, q2, dq1, dq2)
         x1, x2 = e.x1, e.x2
         force = self.contact_force(x1, e.h11 * dq1 + e.h12 * dq2)
         measured = force + self.sensor.error()

@@ -89,10 +89,9 @@ class MetricsAccumulator:
         sf, sx, sf_late, sx_late = self.sf, self.sx, self.sf_late, self.sx_late
         mf, mx, mf_late, mx_late = self.mf, self.mx, self.mf_late, self.mx_late
         tau_peak = self.tau_peak
-        for st in steps:
-            c = st.cmd
-            f_err = st.force - c.F_s
-            x2_err = st.x2 - c.x_s2
+        for t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, contact, tau1, tau2, c in steps:
+            f_err = force - c.F_s
+            x2_err = x2 - c.x_s2
             af, ax = abs(f_err), abs(x2_err)
             sf += f_err * f_err
             sx += x2_err * x2_err
@@ -101,7 +100,7 @@ class MetricsAccumulator:
                 mf = af
             if ax > mx:
                 mx = ax
-            if st.t >= late_start:
+            if t >= late_start:
                 n_late += 1
                 sf_late += f_err * f_err
                 sx_late += x2_err * x2_err
@@ -109,8 +108,8 @@ class MetricsAccumulator:
                     mf_late = af
                 if ax > mx_late:
                     mx_late = ax
-            n_contact += st.contact
-            a1, a2 = abs(st.tau1), abs(st.tau2)
+            n_contact += contact
+            a1, a2 = abs(tau1), abs(tau2)
             if a1 > tau_peak:
                 tau_peak = a1
             if a2 > tau_peak:

@@ -135,6 +135,8 @@ class MujocoSim:
         previous_warning = mujoco.get_mju_user_warning()
         mujoco.set_mjcb_control(self._callback)
         mujoco.set_mju_user_warning(self._on_warning)
+        if self._warn_count.tobytes() != self._no_warning:  # raised before the printer was ours
+            self.warning_texts.append("raised while the plant was set up")
         self._installed = True
         try:
             yield self
@@ -160,7 +162,7 @@ class MujocoSim:
         cmd = self._pending
         if cmd is None:  # pragma: no cover - mj_step always runs the callback
             raise RuntimeError("the control callback did not run during mj_step")
-        t, q1, q2, dq1, dq2 = self._at  # what the callback read at the step's start
+        t, q1, q2, dq1, dq2 = self._at  # what the step's first callback read
         if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1) and math.isfinite(dq2)):
             raise DivergedError(f"non-finite state at t = {t:.4f} s")
         self.controller.advance(cmd, self.dt)
@@ -168,12 +170,14 @@ class MujocoSim:
         force = float(self._sensordata[self._adr])
         self._force_prev = force
         x1, _, x2 = self._tip_xpos.tolist()
-        tau1, tau2 = self._views[2].tolist()
+        tau1, tau2 = self._views[2].tolist()  # the last callback's (RK4 calls it four times)
         return _new(Step, (t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0,
                            tau1, tau2, cmd))  # fmt: skip
 
     def warnings(self) -> list[str]:
-        if self._warn_count.tobytes() == self._no_warning:
+        # MuJoCo calls the warning printer the first time each warning is raised in this
+        # MjData, so no text caught means no warning
+        if not self.warning_texts or self._warn_count.tobytes() == self._no_warning:
             return []
         out = []
         for w in _WATCHED:

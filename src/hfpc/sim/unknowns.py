@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -27,7 +29,10 @@ class ForceSensor:
         self.noise = noise
         self.bias = bias
         self._rng = np.random.default_rng([seed, 0x5E45])
-
-    def error(self) -> float:
+        # a constant error needs no Python frame per step
+        self.error: Callable[[], float] = (
+            self._noisy if noise > 0.0 else itertools.repeat(bias + 0.0).__next__)
         """This step's sensor error [N]."""
-        return self.bias + (float(self._rng.normal(0.0, self.noise)) if self.noise > 0 else 0.0)
+
+    def _noisy(self) -> float:
+        return self.bias + float(self._rng.normal(0.0, self.noise))
