@@ -67,3 +67,7 @@ def _as_float(name: str, value: object, unit: str = "") -> float:
     if not math.isfinite(v):
         raise ConfigError(f"{name} must be a finite number{_u(unit)}, got {value!r}")
     return v
+
+
+class StorageError(HfpcError):
+    """Writing an output failed (a full disk, an I/O error): exit code 1, not bad input."""

@@ -9,6 +9,7 @@ state). Every other preset states its deviations from ``paper``.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Final
 
@@ -36,20 +37,57 @@ def preset(name: str) -> Scenario:
     return PRESETS[name]
 
 
+MAX_TOML_BYTES: Final = 1024 * 1024
+"""Largest scenario file read [bytes]: a scenario is a few dozen lines."""
+
+
+def read_small_file(path: Path, what: str, limit: int = MAX_TOML_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, or a one-line ConfigError.
+
+    A directory, a device (/dev/zero), a FIFO or a larger file is refused without reading
+    it: the size is checked on the open file, and at most limit + 1 bytes are read.
+    """
+    import stat
+
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise ConfigError(f"{what} not found: {path}") from None
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ConfigError(f"{what} cannot be opened: {path} ({why})") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+            raise ConfigError(f"{what} must be a regular file, got {path} ({kind})")
+        if st.st_size > limit:
+            raise ConfigError(f"{what} must be at most {limit} bytes, got {path} ({st.st_size} bytes)")
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise ConfigError(f"{what} must be at most {limit} bytes, got {path} (it grew while read)")
+    return data
+
+
 def load_toml(path: Path, base: Scenario) -> Scenario:
     """``base`` with the ``key = value`` lines of a TOML file; ``preset = "name"`` picks the base."""
     import tomllib
 
     path = Path(path)
+    raw = read_small_file(path, "scenario file")
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"scenario file not found: {path}") from None
+        data = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"scenario file {path} is not valid TOML: {exc}") from None
+        raise ConfigError(f"scenario file {path} is not valid TOML: {' '.join(str(exc).split())}") from None
+    except RecursionError:
+        raise ConfigError(f"scenario file {path} is nested too deeply") from None
     base_name = data.pop("preset", None)
-    scenario = preset(str(base_name)) if base_name is not None else base
+    if base_name is not None and not isinstance(base_name, str):
+        raise ConfigError(f"scenario file {path}: preset must be a string, got {base_name!r}")
+    scenario = preset(base_name) if base_name is not None else base
     for key, value in data.items():
         if isinstance(value, dict):
             raise ConfigError(f"scenario file {path}: tables are not allowed, got [{key}]")
+        if isinstance(value, list):
+            raise ConfigError(f"scenario file {path}: {key} must be a single value, got a list")
     return scenario.with_overrides(data)

@@ -60,6 +60,10 @@ def _p(default: Any, help: str, unit: str = "", lo: float | None = None, hi: flo
     return field(default=default, metadata={"param": Param(help, unit, lo, hi, gt, choices)})
 
 
+MAX_STEPS: Final = 100_000_000
+"""Most physics steps an episode may have (duration / dt): about an hour of computing at the
+~30,000 steps/s of the paper episode; a scenario with more is refused before it starts."""
+
 BIG: Final = 1e9
 """Upper bound of gains and amplitudes: far beyond anything a stable episode uses."""
 
@@ -76,7 +80,7 @@ class Scenario:
     controller: str = _p("paper", "controller: the paper's law, its ablations or the baseline",
                          choices=CONTROLLERS)
     duration: float = _p(15.0, "episode length", "s", 0.0, 3600.0, gt=True)
-    dt: float = _p(0.001, "physics step", "s", 0.0, 0.01, gt=True)
+    dt: float = _p(0.001, "physics step", "s", 1e-6, 0.01)
     integrator: str = _p("Euler", "MuJoCo integrator", choices=INTEGRATORS)
     seed: int = _p(0, "seed of the RBF centres and the sensor noise", "", 0, 2**32 - 1)
     model: str = _p(str(SCENE), "MJCF scene file (its first <include> is the arm Pinocchio reads)")
@@ -151,6 +155,11 @@ class Scenario:
             object.__setattr__(self, f.name, check_value(f, getattr(self, f.name)))
         if self.duration < self.dt:
             raise ConfigError(f"duration must be >= dt = {self.dt} s, got {self.duration!r}")
+        if self.n_steps > MAX_STEPS:
+            raise ConfigError(
+                f"duration / dt must be at most {MAX_STEPS:.3g} physics steps, got {self.duration:g} s / "
+                f"{self.dt:g} s = {self.duration / self.dt:.3g} steps; shorten the episode or raise dt"
+            )
         for name, k in (("wall_stiffness", self.wall_stiffness), ("stiffness_step", self.stiffness_step)):
             # the stiffest wall a step can integrate: omega dt <= 0.5 with the lightest tip mass
             if k > 0.0 and math.sqrt(k / LIGHTEST_TIP_MASS) * self.dt > 0.5:
@@ -169,7 +178,7 @@ class Scenario:
                 f"spike_period must be >= dt = {self.dt:g} s when spike_amplitude is set, "
                 f"got {self.spike_period!r}"
             )
-        if not Path(self.model).is_file():
+        if not _is_file(self.model):
             raise ConfigError(f"model must be an existing MJCF file, got {self.model!r}")
         for label, x2 in (("x2_start", self.x2_start), ("x2_final", self.x2_final), ("x2s(0)", 0.0)):
             if math.hypot(self.wall_x, x2) > ARM_REACH:
@@ -206,6 +215,14 @@ class Scenario:
         return replace(self, **{k: coerce(FIELDS[k], v) for k, v in overrides.items()})
 
 
+def _is_file(path: str) -> bool:
+    """Whether ``path`` names a regular file (False for a NUL byte or an over-long name)."""
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False
+
+
 FIELDS: Final[dict[str, Field[Any]]] = {f.name: f for f in fields(Scenario)}
 PARAMS: Final[dict[str, Param]] = {name: f.metadata["param"] for name, f in FIELDS.items()}
 """Every scenario field's :class:`Param`, by name, in declaration order."""
@@ -219,20 +236,20 @@ def coerce(f: Field[Any], value: Any) -> Any:
     name, kind = f.name, f.type
     if kind == "float":
         if isinstance(value, bool):
-            raise ConfigError(f"{name} must be {PARAMS[name].allowed()}, got {value!r}")
+            raise ConfigError(f"{name} must be {PARAMS[name].allowed()}, got {_short(value)}")
         try:
             return float(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{name} must be {PARAMS[name].allowed()}, got {value!r}") from None
+        except (TypeError, ValueError, OverflowError):
+            raise ConfigError(f"{name} must be {PARAMS[name].allowed()}, got {_short(value)}") from None
     if kind == "int":
         if isinstance(value, bool):
-            raise ConfigError(f"{name} must be an integer, got {value!r}")
+            raise ConfigError(f"{name} must be an integer, got {_short(value)}")
         if isinstance(value, int):
             return value
         try:
             return int(str(value), 10)
         except ValueError:
-            raise ConfigError(f"{name} must be an integer, got {value!r}") from None
+            raise ConfigError(f"{name} must be an integer, got {_short(value)}") from None
     if kind == "bool":
         if isinstance(value, bool):
             return value
@@ -241,10 +258,19 @@ def coerce(f: Field[Any], value: Any) -> Any:
             return True
         if text in _FALSE:
             return False
-        raise ConfigError(f"{name} must be true or false (also 1/0, yes/no, on/off), got {value!r}")
+        raise ConfigError(f"{name} must be true or false (also 1/0, yes/no, on/off), got {_short(value)}")
     if not isinstance(value, str):
-        raise ConfigError(f"{name} must be a string, got {value!r}")
+        raise ConfigError(f"{name} must be a string, got {_short(value)}")
     return value
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    """repr(value), cut to ``limit`` characters (a message stays one short line)."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int too long for str()
+        return f"an integer of {value.bit_length()} bits"
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
 def check_value(f: Field[Any], value: Any) -> Any:
@@ -253,25 +279,25 @@ def check_value(f: Field[Any], value: Any) -> Any:
     name = f.name
     if f.type == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(f"{name} must be {p.allowed()}, got {value!r}")
+            raise ConfigError(f"{name} must be {p.allowed()}, got {_short(value)}")
         v = float(value)
         if (p.lo is not None and (v <= p.lo if p.gt else v < p.lo)) or (p.hi is not None and v > p.hi):
-            raise ConfigError(f"{name} must be {p.allowed()}, got {value!r}")
+            raise ConfigError(f"{name} must be {p.allowed()}, got {_short(value)}")
         return v
     if f.type == "int":
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name} must be an integer, got {value!r}")
+            raise ConfigError(f"{name} must be an integer, got {_short(value)}")
         if (p.lo is not None and value < p.lo) or (p.hi is not None and value > p.hi):
-            raise ConfigError(f"{name} must be an integer in [{p.lo:g}, {p.hi:g}], got {value!r}")
+            raise ConfigError(f"{name} must be an integer in [{p.lo:g}, {p.hi:g}], got {_short(value)}")
         return value
     if f.type == "bool":
         if not isinstance(value, bool):
-            raise ConfigError(f"{name} must be true or false, got {value!r}")
+            raise ConfigError(f"{name} must be true or false, got {_short(value)}")
         return value
     if not isinstance(value, str):
-        raise ConfigError(f"{name} must be a string, got {value!r}")
+        raise ConfigError(f"{name} must be a string, got {_short(value)}")
     if p.choices is not None and value not in p.choices:
-        raise ConfigError(f"{name} must be {p.allowed()}, got {value!r}")
+        raise ConfigError(f"{name} must be {p.allowed()}, got {_short(value)}")
     return value
 
 

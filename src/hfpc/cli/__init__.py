@@ -8,21 +8,23 @@
   hfpc params                            every scenario parameter, its unit and bounds
   hfpc info                              the compiled model
 
-Exit codes: 0 the episode completed, 1 it diverged or failed, 2 bad input,
-130 interrupted.
+Exit codes: 0 the episode completed, 1 it diverged or failed (a failed write too),
+2 bad input (nothing was run), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from typing import NoReturn
 
 import hfpc
 from hfpc.cli.plot import add_plot_parser
 from hfpc.cli.run import add_run_parser
 from hfpc.cli.sweep import add_sweep_parser
-from hfpc.errors import HfpcError
+from hfpc.errors import HfpcError, StorageError
 
 
 class Parser(argparse.ArgumentParser):
@@ -68,12 +70,33 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; return its exit code (SystemExit from argparse for --help and usage errors)."""
+    from hfpc.sim.episode import Terminated, raise_terminated
+
     args = build_parser().parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM (timeout, systemd, batch schedulers) is handled like Ctrl-C
+        previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
         return int(args.func(args))
+    except StorageError as exc:
+        print(f"hfpc: error: {one_line(exc)}", file=sys.stderr)
+        return 1
     except HfpcError as exc:
-        print(f"hfpc: error: {exc}", file=sys.stderr)
+        print(f"hfpc: error: {one_line(exc)}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("hfpc: terminated (SIGTERM)", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print("hfpc: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (its lines joined)."""
+    return " ".join(str(exc).split())

@@ -4,9 +4,12 @@ the check of an output folder."""
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 from hfpc.errors import ConfigError
 from hfpc.presets import load_toml, preset
@@ -46,19 +49,86 @@ def scenario_from_args(args: argparse.Namespace, preset_name: str) -> Scenario:
     return base.with_overrides(overrides)
 
 
+MAX_NAME: Final = 200
+"""Longest log name [bytes of UTF-8]: ``.<name>.mcap.lock`` must fit the 255 bytes of a file name."""
+MAX_PATH: Final = 3000
+"""Longest path hfpc accepts for an input or output [bytes]; PATH_MAX is 4096 on Linux."""
+
+
+def check_path(flag: str, text: str) -> Path:
+    """A path given on the command line, or a one-line ConfigError: not empty, no NUL byte,
+    encodable, no component longer than 255 bytes and at most MAX_PATH bytes in all."""
+    if text == "":
+        raise ConfigError(f"{flag} must be a path, got ''")
+    try:
+        raw = os.fsencode(text)
+    except UnicodeError:
+        raise ConfigError(f"{flag} must be an encodable path, got {text!r}") from None
+    if b"\0" in raw:
+        raise ConfigError(f"{flag} must not contain a NUL byte, got {text!r}")
+    if len(raw) > MAX_PATH or any(len(part) > 255 for part in raw.split(b"/")):
+        raise ConfigError(f"{flag} is too long (at most {MAX_PATH} bytes, 255 per name), got {len(raw)} bytes")
+    return Path(text)
+
+
+def check_name(text: str) -> str:
+    """A ``--name``: a plain, non-empty file name of at most MAX_NAME bytes, no leading dot."""
+    raw = os.fsencode(text) if _encodable(text) else None
+    if raw is None or text.strip() == "" or "/" in text or "\0" in text or text.startswith("."):
+        raise ConfigError(f"--name must be a plain file name (not empty, no '/', no leading '.'), got {text!r}")
+    if len(raw) > MAX_NAME:
+        raise ConfigError(f"--name must be at most {MAX_NAME} bytes, got {len(raw)}")
+    return text
+
+
+def _encodable(text: str) -> bool:
+    try:
+        os.fsencode(text)
+    except UnicodeError:
+        return False
+    return True
+
+
 def check_out_dir(out: Path) -> None:
     """Refuse an output folder that cannot be created or written, before anything runs.
 
     Probes with a real temporary file in the nearest existing ancestor (root ignores
     permission bits, so os.access would say yes to a read-only file system).
     """
-    probe = out.absolute()
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise ConfigError(f"--out must be a writable folder, got {str(out)!r} ({probe} is a file)")
+    check_path("--out", str(out))
     try:
+        probe = out.absolute()
+        while not probe.exists():
+            probe = probe.parent
+        if not probe.is_dir():
+            raise ConfigError(f"--out must be a writable folder, got {str(out)!r} ({probe} is a file)")
         with tempfile.TemporaryFile(dir=probe):
             pass
     except OSError as exc:
         raise ConfigError(f"--out must be a writable folder, got {str(out)!r} ({exc.strerror})") from None
+
+
+@contextmanager
+def made_dirs(out: Path) -> Iterator[None]:
+    """Create ``out`` (and its missing parents) for the block; if the block raises, remove
+    again those of them that are still empty, so a refused or failed run leaves no empty folder."""
+    missing = []
+    p = out.absolute()
+    while not p.exists():
+        missing.append(p)
+        p = p.parent
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        yield
+    except BaseException:
+        remove_empty(missing)
+        raise
+
+
+def remove_empty(folders: list[Path]) -> None:
+    """Remove each of ``folders`` (deepest first) that is empty; keep the others."""
+    for d in sorted(folders, key=lambda q: len(q.parts), reverse=True):
+        try:
+            d.rmdir()
+        except OSError:
+            pass

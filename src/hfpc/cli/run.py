@@ -6,9 +6,16 @@ import argparse
 import sys
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
-from hfpc.cli.common import add_scenario_flags, check_out_dir, scenario_from_args
+from hfpc.cli.common import (
+    add_scenario_flags,
+    check_name,
+    check_out_dir,
+    check_path,
+    made_dirs,
+    scenario_from_args,
+)
 from hfpc.errors import ConfigError, check_positive
 from hfpc.presets import PRESETS
 from hfpc.scenario import Scenario
@@ -82,12 +89,28 @@ def options_from_args(args: argparse.Namespace) -> OutputOptions:
     return OutputOptions(
         live=live,
         port=check_port(port) if port is not None else DEFAULT_PORT,
-        rate=check_positive("--rate", rate) if rate is not None else None,
+        rate=check_rate(rate) if rate is not None else None,
         viewer=bool(getattr(args, "viewer", False)),
         video=video,
         video_fps=check_positive("--video-fps", fps, "1/s") if fps is not None else 30.0,
-        mp4=Path(mp4) if mp4 is not None else None,
+        mp4=check_path("--mp4", mp4) if mp4 is not None else None,
     )
+
+
+MIN_RATE: Final = 0.01
+"""Slowest --rate: 100 wall seconds per simulated second (a 15 s episode in 25 minutes)."""
+MAX_RATE: Final = 1e6
+
+
+def check_rate(text: object) -> float:
+    """--rate as a float in [MIN_RATE, MAX_RATE], else a one-line ConfigError."""
+    rate = check_positive("--rate", text)  # type: ignore[arg-type]
+    if not MIN_RATE <= rate <= MAX_RATE:
+        raise ConfigError(
+            f"--rate must be a number in [{MIN_RATE:g}, {MAX_RATE:g}] simulated seconds per wall second, "
+            f"got {text!r}"
+        )
+    return rate
 
 
 
@@ -113,41 +136,54 @@ def _default_name(s: Scenario) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    import signal
+
+    from hfpc.log.lock import check_not_in_use
+    from hfpc.log.writer import part_path
     from hfpc.presets import preset
     from hfpc.sim.build import make_sim
     from hfpc.sim.episode import run_episode
 
     preset(args.preset)  # the preset's name first, then its overrides
+    if args.scenario is not None:
+        check_path("--scenario", str(args.scenario))
     scenario = scenario_from_args(args, args.preset)
-    out = Path(args.out) if args.out is not None else Path("runs") / args.preset
-    name = args.name or _default_name(scenario)
-    if "/" in name or name in ("", ".", ".."):
-        raise ConfigError(f"--name must be a plain file name, got {name!r}")
+    out = check_path("--out", args.out) if args.out is not None else Path("runs") / args.preset
+    name = check_name(args.name) if args.name is not None else _default_name(scenario)
     log_path = out / f"{name}.mcap"
     check_out_dir(out)
+    check_not_in_use(log_path)  # a running episode's name is refused, whatever the flags
     if log_path.exists() and not args.force:
         raise ConfigError(f"log {log_path} already exists; pass --force to overwrite it")
+    if part_path(log_path).exists() and not args.force:
+        raise ConfigError(
+            f"{part_path(log_path)} is left by an unfinished run (hfpc plot reads it); "
+            "pass --force to overwrite it"
+        )
     make_sim(scenario)  # the model compiles and the controller builds, before any output
     outputs = open_outputs(args, scenario)  # --live / --viewer / --video: refused here, before any output
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        print(
-            f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
-            f"{scenario.duration:g} s at dt = {scenario.dt:g} s -> {log_path}"
-        )
-        kw = outputs.episode_kwargs()
-        result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=False, **kw)
+        with made_dirs(out):  # a refused run leaves no empty folder
+            print(
+                f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
+                f"{scenario.duration:g} s at dt = {scenario.dt:g} s -> {log_path}"
+            )
+            kw = outputs.episode_kwargs()
+            result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=False, **kw)
     finally:
         outputs.close()  # the live server stops when the episode ends, on error too
     print(result.metrics.table())
+    complete = result.log_path is not None and result.log_path.suffix == ".mcap"
     if result.log_path is not None:
-        print(f"log: {result.log_path}")
-    if not args.no_plot and result.log_path is not None:
+        print(f"log: {result.log_path}" + ("" if complete else " (unfinished: the readable prefix)"))
+    if not args.no_plot and complete and result.log_path is not None:
         from hfpc.view.plots import plot_paper_figures
 
         figs = plot_paper_figures(result.log_path, out / name)
         print(f"figures: {out / name}/ ({len(figs)} PNG)")
     if not result.ok:
         print(f"hfpc: episode {result.metrics.status}: {result.metrics.reason}", file=sys.stderr)
-        return 130 if result.metrics.status == "interrupted" else 1
+        if result.metrics.status == "interrupted":
+            return 128 + signal.SIGTERM if result.stop_signal == signal.SIGTERM else 130
+        return 1
     return 0

@@ -20,8 +20,9 @@ from typing import TYPE_CHECKING, Final
 import foxglove
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
-from hfpc.errors import ConfigError, HfpcError, check_positive
+from hfpc.errors import ConfigError, HfpcError, StorageError, check_positive
 from hfpc.log.channels import LEVELS, EpisodeChannels
+from hfpc.log.lock import NameLock
 from hfpc.log.scene import FORCE_ARROW_SCALE, ArmGeometry
 from hfpc.log.schema import SCHEMA_NAME
 
@@ -59,6 +60,73 @@ def end_level(status: str) -> str:
     return "error" if status == "error" else _END_LEVELS.get(status, "warning")
 
 
+class FileSink:
+    """The file-like object the SDK's MCAP writer writes into: the ``.part`` file, and the
+    first failed write.
+
+    foxglove-sdk 0.30 does not raise when a write fails: ``Channel.log`` prints
+    ``error logging message: McapError(Io(... StorageFull ...))`` to stderr, every later
+    message prints ``AttemptedWriteAfterFailure`` and the interpreter ends in a Rust panic
+    at exit. Through this sink the writer never sees a failure: the first OSError is kept
+    in :attr:`error`, and from then on nothing more reaches the disk (writes and seeks
+    only move a virtual position, so the writer's own bookkeeping stays consistent). The
+    file keeps what was written before the failure, a prefix that ``read_states(...,
+    recover=True)`` reads up to its last complete chunk.
+    """
+
+    def __init__(self, path: Path, overwrite: bool) -> None:
+        flags = os.O_WRONLY | os.O_CREAT | os.O_CLOEXEC | (os.O_TRUNC if overwrite else os.O_EXCL)
+        try:
+            self.fd: int | None = os.open(path, flags, 0o644)
+        except FileExistsError:
+            raise ConfigError(f"path must not exist unless overwrite=True, got existing '{path}'") from None
+        except OSError as exc:
+            raise StorageError(f"cannot create the log '{path}': {exc.strerror}") from None
+        self.path = path
+        self.pos = 0
+        self.end = 0
+        self.error: OSError | None = None
+        self.written = 0
+        """Bytes on disk, as far as this sink knows (the high-water mark before any failure)."""
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        n = len(view)
+        if self.error is None and self.fd is not None:
+            done = 0
+            try:
+                while done < n:
+                    done += os.pwrite(self.fd, view[done:], self.pos + done)
+            except OSError as exc:
+                self.error = exc
+            self.written = max(self.written, self.pos + done)
+        self.pos += n
+        self.end = max(self.end, self.pos)
+        return n
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        base = {os.SEEK_SET: 0, os.SEEK_CUR: self.pos, os.SEEK_END: self.end}[whence]
+        self.pos = base + offset
+        return self.pos
+
+    def tell(self) -> int:
+        return self.pos
+
+    def flush(self) -> None:
+        return None
+
+    def close(self) -> None:
+        if self.fd is not None:
+            fd, self.fd = self.fd, None
+            os.close(fd)
+
+    def failure(self) -> str:
+        """The failed write as one line (empty if none)."""
+        if self.error is None:
+            return ""
+        return f"{self.error.strerror or type(self.error).__name__} (errno {self.error.errno})"
+
+
 class EpisodeLog:
     """Context manager that streams one episode to ``path`` (see the module docstring).
 
@@ -68,6 +136,11 @@ class EpisodeLog:
     overwrite: replace an existing ``path`` (and a stale ``.part``); otherwise ConfigError.
     tf_rate_hz, scene_rate_hz: rates of /tf and /scene in simulation time [Hz].
     If an exception leaves the ``with`` block, close("error", its one-line reason) runs.
+    The log's name is locked (:class:`hfpc.log.lock.NameLock`) from before any file is
+    touched until close: a second EpisodeLog of the same path, in this process or
+    another, is refused whatever ``overwrite`` says. The first failed write (a full disk)
+    raises StorageError from the write that found it; nothing more is written and close
+    leaves the ``.part`` (the readable prefix) where it is.
     context: the foxglove Context to log into (default a new one). Pass one of the
     episode's own to give the same channels more sinks (a WebSocket server) or more
     channels (/camera/side); the MCAP file records every channel of that context.
@@ -91,25 +164,37 @@ class EpisodeLog:
         check_metadata(metadata, RESERVED_METADATA)
         check_attachments(attachments)
         part = part_path(path)
-        for p in (path, part):
-            if p.exists() and not overwrite:
-                raise ConfigError(f"path must not exist unless overwrite=True, got existing '{p}'")
         if not path.parent.is_dir():
             raise ConfigError(f"path must be in an existing folder, got '{path}'")
+        self._lock = NameLock(path).acquire()  # before anything is looked at or touched
+        try:
+            for p in (path, part):
+                if p.exists() and not overwrite:
+                    raise ConfigError(f"path must not exist unless overwrite=True, got existing '{p}'")
+            self._sink = FileSink(part, overwrite)
+        except BaseException:
+            self._lock.release()
+            raise
         self.path = path
         self.part = part
         self._overwrite = overwrite
         self._steps = 0
         self._closed = False
+        try:
+            self._open(geometry, metadata, attachments, tf_rate, scene_rate, context)
+        except BaseException:
+            self._abandon()
+            raise
+
+    def _open(self, geometry: ArmGeometry, metadata: dict[str, dict[str, str]], attachments: dict[str, bytes],
+              tf_rate: float, scene_rate: float, context: foxglove.Context | None) -> None:
         ctx = context if context is not None else foxglove.Context()
         self._ctx = ctx  # keep it alive: dropping the Context closes its channels
         options = MCAPWriteOptions(
             compression=MCAPCompression.Zstd, compression_level=ZSTD_LEVEL, chunk_size=CHUNK_SIZE,
             compression_threads=0,
         )
-        self._writer = foxglove.open_mcap(
-            part, allow_overwrite=overwrite, context=ctx, writer_options=options
-        )
+        self._writer = foxglove.open_mcap(self._sink, context=ctx, writer_options=options)
         self._channels = EpisodeChannels(ctx, geometry, tf_rate, scene_rate)
         settings = {
             "state_schema": SCHEMA_NAME,
@@ -125,6 +210,35 @@ class EpisodeLog:
         for name, data in attachments.items():
             media = mimetypes.guess_type(name)[0] or "application/octet-stream"
             self._writer.attach(log_time=0, create_time=0, name=name, media_type=media, data=bytes(data))
+        self._check_written()
+
+    def _abandon(self) -> None:
+        """Opening failed: close what was opened, remove the unusable ``.part``, unlock."""
+        writer = getattr(self, "_writer", None)
+        try:
+            if writer is not None:
+                writer.close()
+        finally:
+            self._closed = True
+            self._sink.close()
+            self.part.unlink(missing_ok=True)
+            self._lock.release()
+
+    def _check_written(self) -> None:
+        if self._sink.error is not None:
+            raise StorageError(
+                f"writing the log '{self.part}' failed: {self._sink.failure()}"
+            )
+
+    @property
+    def write_failed(self) -> str:
+        """Why a write failed, one line (empty while every write succeeded)."""
+        return self._sink.failure()
+
+    @property
+    def bytes_written(self) -> int:
+        """Bytes of the log on disk."""
+        return self._sink.written
 
     def __enter__(self) -> EpisodeLog:
         return self
@@ -144,8 +258,10 @@ class EpisodeLog:
         contact events."""
         if self._closed:
             raise HfpcError(f"write called after close() of '{self.path}'")
+        self._check_written()
         self._steps += len(steps)
         self._channels.write(steps)
+        self._check_written()
 
     def wall_moved(self, t: float, offset: float) -> None:
         """From t [s] on, /scene draws the wall ``offset`` [m] beyond its place (+x1): a
@@ -160,7 +276,9 @@ class EpisodeLog:
             raise HfpcError(f"event called after close() of '{self.path}'")
         if level not in LEVELS:
             raise ConfigError(f"level must be one of 'info', 'warning', 'error', got {level!r}")
+        self._check_written()
         self._channels.event(round(t * 1e9), level, message)
+        self._check_written()
 
     def close(self, status: str, reason: str) -> Path:
         """Log the end (status, reason), close the file, rename it to ``path`` and return that.
@@ -168,9 +286,22 @@ class EpisodeLog:
         The final /events message reads ``episode end: status=<status>: <reason>``, at the
         last step's time, with level :func:`end_level` (status); the "result" metadata record
         holds status, reason, steps and t_end_s. Calling close again returns the same path.
+        After a failed write nothing more is written: the ``.part`` stays, and its path is
+        returned.
         """
         if self._closed:
-            return self.path
+            return self.part if self._sink.error is not None else self.path
+        try:
+            return self._close(status, reason)
+        finally:
+            self._closed = True
+            self._sink.close()
+            self._lock.release()
+
+    def _close(self, status: str, reason: str) -> Path:
+        if self._sink.error is not None:
+            self._writer.close()  # into the sink, which writes nothing more
+            return self.part
         status = " ".join(str(status).split()) or "unknown"
         reason = " ".join(str(reason).split())
         t_ns = self._channels.t_ns
@@ -178,7 +309,8 @@ class EpisodeLog:
         result = {"status": status, "reason": reason, "steps": str(self._steps), "t_end_s": repr(t_ns / 1e9)}
         self._writer.write_metadata("result", result)
         self._writer.close()
-        self._closed = True
+        if self._sink.error is not None:
+            return self.part
         if self.path.exists() and not self._overwrite:
             raise HfpcError(f"path '{self.path}' appeared during the episode; the log stays at '{self.part}'")
         os.replace(self.part, self.path)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Final
 import numpy as np
 
 from hfpc.control.command import Array, Command
-from hfpc.errors import DivergedError
+from hfpc.errors import ConfigError, DivergedError, StorageError
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim
 from hfpc.sim.metrics import Metrics, MetricsAccumulator
@@ -38,7 +38,33 @@ DIVERGED_TORQUE: Final = 1.0e5
 """|tau_i| beyond this [N m] ends the episode as diverged (about 100 x the paper run's peak,
 922 N m; MuJoCo itself zeroes a control beyond 1e10 with mjWARN_BADCTRL)."""
 
+RECORD_BYTES_PER_STEP: Final = 3000
+"""Memory one step takes with record=True [bytes]: the kept Step and Command objects and the
+arrays :func:`series` makes of them (2.9 kB measured with tracemalloc on the paper episode)."""
+MAX_RECORD_BYTES: Final = 2 * 1024**3
+"""record=True is refused for an episode whose series would take more than this [bytes]."""
+
 OnStep = Callable[[Step], None]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt (hfpc.cli installs the handler)."""
+
+    signum = signal.SIGTERM
+
+
+SIGNAL_NAMES: Final = {signal.SIGINT: "Ctrl-C (SIGINT)", signal.SIGTERM: "SIGTERM"}
+
+
+def check_record_memory(scenario: Scenario) -> None:
+    """ConfigError if record=True would keep more than MAX_RECORD_BYTES in memory."""
+    need = scenario.n_steps * RECORD_BYTES_PER_STEP
+    if need > MAX_RECORD_BYTES:
+        raise ConfigError(
+            f"record=True would keep about {need / 1e9:.3g} GB of series for {scenario.n_steps} steps "
+            f"(limit {MAX_RECORD_BYTES / 1e9:.3g} GB); pass record=False (the log keeps them) "
+            f"or a shorter duration / larger dt"
+        )
 
 
 @dataclass
@@ -50,6 +76,8 @@ class EpisodeResult:
     series: dict[str, Array] = field(default_factory=dict)
     log_path: Path | None = None
     model_xml: str = ""
+    stop_signal: int | None = None
+    """The signal that interrupted the episode (SIGINT or SIGTERM), else None."""
 
     @property
     def ok(self) -> bool:
@@ -97,8 +125,13 @@ def run_episode(
     :mod:`hfpc.view.live` for one that also feeds a WebSocket server and /camera/side.
     record: keep the time series in memory (:func:`series`; the CLI does not, the log
     holds them). on_step: called with every Step. The episode never raises for a
-    failing simulation: the status says why.
+    failing simulation: the status says why (a failed log write, e.g. a full disk: status
+    "error", the reason says so, the log stops there and stays at its ``.part``).
+    SIGINT and SIGTERM end the episode cleanly with status "interrupted" (see
+    :class:`_StopFlag`); ``stop_signal`` says which.
     """
+    if record:
+        check_record_memory(scenario)
     sim = make_sim(scenario)
     acc = MetricsAccumulator()
     kept: list[Step] | None = [] if record else None
@@ -114,10 +147,17 @@ def run_episode(
             why = _loop(sim, scenario.n_steps, acc, kept, log, on_step, stop)
             if why is not None:
                 status, reason = "diverged", why
-    except KeyboardInterrupt:
-        status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+    except KeyboardInterrupt as exc:
+        signum = stop.signum or getattr(exc, "signum", signal.SIGINT)
+        stop.signum = signum
+        why = "interrupted by the user (Ctrl-C)" if signum == signal.SIGINT else "terminated by SIGTERM"
+        status, reason = "interrupted", why
     except DivergedError as exc:
         status, reason = "diverged", str(exc)
+    except StorageError as exc:
+        part = log.part if log is not None else None
+        status, reason = "error", (f"{exc} at t = {acc.t_end:.3f} s; nothing more was written, "
+                                   f"the partial log stays at {part} (hfpc plot reads it)")
     except Exception as exc:  # the simulation failed: record why, keep the log
         status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     finally:
@@ -128,6 +168,7 @@ def run_episode(
         series=series(kept) if kept is not None else {},
         log_path=final,
         model_xml=sim.model_xml,
+        stop_signal=stop.signum if status == "interrupted" else None,
     )
 
 
@@ -229,29 +270,41 @@ def series(steps: list[Step]) -> dict[str, Array]:
     }
 
 
+def raise_terminated(signum: int, frame: object) -> None:
+    """A SIGTERM handler that raises :class:`Terminated` (as SIGINT raises KeyboardInterrupt)."""
+    raise Terminated()
+
+
 class _StopFlag:
-    """Within the block, Ctrl-C (SIGINT) sets ``requested`` instead of raising at a random
-    point (inside the MuJoCo callback or the log writer): the episode loop checks it
-    once per step and ends cleanly with status "interrupted". A second Ctrl-C raises
-    KeyboardInterrupt as usual. Only in the main thread and only if Python's default
-    handler is installed; otherwise a no-op."""
+    """Within the block, Ctrl-C (SIGINT) and SIGTERM set ``requested`` instead of raising
+    at a random point (inside the MuJoCo callback or the log writer): the episode loop
+    checks it once per step and ends cleanly with status "interrupted"; ``signum`` says
+    which signal. A second signal raises as usual (KeyboardInterrupt, or Terminated /
+    the default action). Only in the main thread; SIGINT only if Python's default handler
+    is installed, SIGTERM if its handler is the default or :func:`raise_terminated`;
+    otherwise a no-op."""
 
     def __init__(self) -> None:
         self.requested = False
-        self._previous: object = None
+        self.signum: int | None = None
+        self._previous: dict[int, object] = {}
 
     def _handler(self, signum: int, frame: object) -> None:
         self.requested = True
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        self.signum = self.signum or signum
+        previous = self._previous.get(signum, signal.SIG_DFL)
+        signal.signal(signum, previous)  # type: ignore[arg-type]
 
     def __enter__(self) -> _StopFlag:
-        if threading.current_thread() is threading.main_thread() and (
-            signal.getsignal(signal.SIGINT) is signal.default_int_handler
-        ):
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._previous[signal.SIGINT] = signal.signal(signal.SIGINT, self._handler)
+        if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, raise_terminated):
+            self._previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, self._handler)
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)  # type: ignore[arg-type]
-            self._previous = None
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)  # type: ignore[arg-type]
+        self._previous = {}

@@ -27,6 +27,7 @@ the step. The parameters are the scenario's fault fields (validated there).
 
 from __future__ import annotations
 
+import math
 from typing import Final
 
 from hfpc.scenario import Scenario
@@ -66,8 +67,10 @@ class Faults:
             )
         out = DROPOUT_READING if dropout else reading
         if p.spike_amplitude != 0.0 and p.spike_period > 0.0 and t >= self._next_spike - 1e-12:
-            while self._next_spike <= t + 1e-12:
-                self._next_spike += p.spike_period
+            # the next multiple of the period after t, in one step (a loop adding the period
+            # could run for ever when the period is below the spacing of floats near t)
+            k = math.floor((t + 1e-12) / p.spike_period) + 1
+            self._next_spike = max(k * p.spike_period, math.nextafter(t, math.inf))
             self.notes.append((t, f"fault: force spike {p.spike_amplitude:+g} N"))
             out += p.spike_amplitude
         return out

@@ -46,14 +46,21 @@ class Metrics:
         return asdict(self)
 
     def table(self) -> str:
-        """Human-readable lines, one metric each."""
+        """Human-readable lines, one metric each; the late rows say when there is no late
+        window (the episode ended before t = 2 s) instead of showing nan."""
+        no_late = math.isnan(self.force_rms_late)
+
+        def late(text: str) -> str:
+            return f"no late window (the episode ended at t = {self.t_end:.3f} s < {LATE_START:g} s)" \
+                if no_late else text
+
         rows = [
             ("status", f"{self.status} ({self.reason})"),
             ("steps / end time", f"{self.steps} / {self.t_end:.3f} s"),
             ("force error RMS / max", f"{self.force_rms:.4g} / {self.force_max:.4g} N"),
-            ("force error RMS / max, t>=2 s", f"{self.force_rms_late:.4g} / {self.force_max_late:.4g} N"),
+            ("force error RMS / max, t>=2 s", late(f"{self.force_rms_late:.4g} / {self.force_max_late:.4g} N")),
             ("x2 error RMS / max", f"{self.x2_rms:.4g} / {self.x2_max:.4g} m"),
-            ("x2 error RMS / max, t>=2 s", f"{self.x2_rms_late:.4g} / {self.x2_max_late:.4g} m"),
+            ("x2 error RMS / max, t>=2 s", late(f"{self.x2_rms_late:.4g} / {self.x2_max_late:.4g} m")),
             ("time in contact", f"{100 * self.contact_fraction:.1f} %"),
             ("peak |tau|", f"{self.tau_peak:.4g} N m"),
             (
