@@ -67,7 +67,9 @@ def check_path(flag: str, text: str) -> Path:
     if b"\0" in raw:
         raise ConfigError(f"{flag} must not contain a NUL byte, got {text!r}")
     if len(raw) > MAX_PATH or any(len(part) > 255 for part in raw.split(b"/")):
-        raise ConfigError(f"{flag} is too long (at most {MAX_PATH} bytes, 255 per name), got {len(raw)} bytes")
+        raise ConfigError(
+            f"{flag} is too long (at most {MAX_PATH} bytes, 255 per name), got {len(raw)} bytes"
+        )
     return Path(text)
 
 
@@ -75,7 +77,9 @@ def check_name(text: str) -> str:
     """A ``--name``: a plain, non-empty file name of at most MAX_NAME bytes, no leading dot."""
     raw = os.fsencode(text) if _encodable(text) else None
     if raw is None or text.strip() == "" or "/" in text or "\0" in text or text.startswith("."):
-        raise ConfigError(f"--name must be a plain file name (not empty, no '/', no leading '.'), got {text!r}")
+        raise ConfigError(
+            f"--name must be a plain file name (not empty, no '/', no leading '.'), got {text!r}"
+        )
     if len(raw) > MAX_NAME:
         raise ConfigError(f"--name must be at most {MAX_NAME} bytes, got {len(raw)}")
     return text

@@ -4,7 +4,8 @@
              --preset paper,improved --controllers paper,raibert-craig --out runs/sweeps/demo
 
 Exit codes: 0 every episode completed, 1 some did not (the table says why),
-2 bad input (nothing was run), 130 interrupted.
+2 bad input (nothing was run), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM);
+on either signal or an error every worker process is stopped and reaped.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from hfpc.cli.common import check_out_dir
+from hfpc.cli.common import check_out_dir, check_path, made_dirs
 from hfpc.errors import ConfigError
 from hfpc.presets import PRESETS
 from hfpc.scenario import CONTROLLERS
@@ -65,7 +66,14 @@ def _workers(text: str | None) -> int | None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from hfpc.sim.sweep import parse_controllers, parse_grid, parse_presets, parse_set, run_sweep
+    from hfpc.sim.sweep import (
+        check_dask_address,
+        parse_controllers,
+        parse_grid,
+        parse_presets,
+        parse_set,
+        run_sweep,
+    )
 
     presets = parse_presets(args.preset)
     overrides: dict[str, Any] = dict(parse_set(s) for s in args.set)
@@ -76,14 +84,25 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     workers = _workers(args.workers)
     if args.serial and args.dask is not None:
         raise ConfigError("--serial and --dask exclude each other; give one")
-    out = Path(args.out) if args.out else Path("runs") / "sweeps" / f"{datetime.now():%Y%m%d-%H%M%S}"
+    if args.dask is not None:
+        check_dask_address(args.dask)
+    if workers is not None and (args.serial or args.dask is not None):
+        raise ConfigError("--workers is for the process pool; it does not go with --serial or --dask")
+    cores = os.cpu_count() or 1
+    if workers is not None and workers > cores:
+        print(f"hfpc sweep: --workers {workers} is more than the {cores} cores; "
+              f"at most {cores} processes run")
+        workers = cores
+    out = check_path("--out", args.out) if args.out else \
+        Path("runs") / "sweeps" / f"{datetime.now():%Y%m%d-%H%M%S}"
     check_out_dir(out)
-    result = run_sweep(
-        overrides, grid, presets, controllers, out=out, workers=workers, serial=args.serial,
-        dask_address=args.dask, mcap=args.mcap, quiet=args.quiet,
-    )
-    where = "serially" if args.serial else (f"on dask {args.dask}" if args.dask else
-                                             f"on {workers or os.cpu_count()} processes")
+    with made_dirs(out):  # a refused, failed or stopped sweep leaves no empty folder
+        result = run_sweep(
+            overrides, grid, presets, controllers, out=out, workers=workers, serial=args.serial,
+            dask_address=args.dask, mcap=args.mcap, quiet=args.quiet,
+        )
+    procs = f"on {result.workers} process{'es' if result.workers > 1 else ''}"
+    where = "serially" if args.serial else (f"on dask {args.dask}" if args.dask else procs)
     print(f"hfpc sweep: {len(result.table)} episodes {where}; {result.n_failed} did not complete")
     for f in result.files:
         if f.suffix != ".mcap":

@@ -89,7 +89,7 @@ class FileSink:
         self.written = 0
         """Bytes on disk, as far as this sink knows (the high-water mark before any failure)."""
 
-    def write(self, data: bytes) -> int:
+    def write(self, data: bytes | bytearray) -> int:
         view = memoryview(data)
         n = len(view)
         if self.error is None and self.fd is not None:

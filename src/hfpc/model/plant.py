@@ -74,9 +74,28 @@ def no_control_callback() -> Iterator[None]:
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(None)
     try:
-        yield
+        with collected_warnings():
+            yield
     finally:
         mujoco.set_mjcb_control(previous)
+
+
+WARNINGS: list[str] = []
+"""MuJoCo's warnings while a model was last parsed or compiled (see :func:`collected_warnings`)."""
+
+
+@contextmanager
+def collected_warnings() -> Iterator[list[str]]:
+    """Keep MuJoCo's warnings of a block in :data:`WARNINGS` instead of letting its default
+    handler print them and append them to ``MUJOCO_LOG.TXT`` in the current folder (e.g.
+    "Must provide extension or content_type" for a model file without ``.xml``)."""
+    previous = mujoco.get_mju_user_warning()
+    WARNINGS.clear()
+    mujoco.set_mju_user_warning(lambda text: WARNINGS.append(" ".join(str(text).split())))
+    try:
+        yield WARNINGS
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 def load_spec(path: Path) -> mujoco.MjSpec:

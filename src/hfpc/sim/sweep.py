@@ -170,16 +170,29 @@ _EPISODE_LOCK = threading.Lock()
 """One episode at a time per process: MuJoCo's control callback is process-global."""
 
 
+MAX_EPISODES = 10_000
+"""Most episodes one sweep may have (grid points x presets x controllers)."""
+REAP_GRACE_S = 5.0
+"""How long stopped workers get to close their episode logs before SIGKILL [s]."""
+
+
 def run_one(ep: EpisodeSpec) -> tuple[int, dict[str, Any]]:
     """Run one episode (in whatever process) -> (index, Metrics as a dict). Never raises."""
+    idx, metrics, _signal = _run(ep)
+    return idx, metrics
+
+
+def _run(ep: EpisodeSpec) -> tuple[int, dict[str, Any], int | None]:
+    """run_one, and the signal (SIGINT / SIGTERM) that interrupted the episode, if one did."""
     from hfpc.sim.episode import run_episode
 
     with _EPISODE_LOCK:
         try:
             result = run_episode(ep.scenario, log_path=ep.log_path, record=False)
-            return ep.index, result.metrics.to_dict()
+            return ep.index, result.metrics.to_dict(), result.stop_signal
         except Exception as exc:  # building the sim or opening the log failed
-            return ep.index, _failed(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
+            why = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            return ep.index, _failed(why), None
 
 
 def _failed(reason: str) -> dict[str, Any]:
@@ -195,11 +208,19 @@ def _progress(total: int, quiet: bool) -> Any:
 
 
 def run_serial(episodes: Sequence[EpisodeSpec], quiet: bool = False) -> list[dict[str, Any]]:
-    """Episodes one after another in this process, in order."""
+    """Episodes one after another in this process, in order. An episode interrupted by
+    SIGINT / SIGTERM stops the sweep (KeyboardInterrupt / Terminated)."""
+    import signal
+
+    from hfpc.sim.episode import Terminated
+
     out = []
     with _progress(len(episodes), quiet) as bar:
         for ep in episodes:
-            out.append(run_one(ep)[1])
+            _idx, metrics, stopped = _run(ep)
+            if stopped is not None:
+                raise Terminated() if stopped == signal.SIGTERM else KeyboardInterrupt()
+            out.append(metrics)
             bar.update(1)
     return out
 
@@ -211,27 +232,101 @@ def _mp_context() -> Any:
     return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
+def pool_size(workers: int | None, n_episodes: int) -> int:
+    """The processes a parallel sweep starts: ``workers`` (default os.cpu_count()), at most
+    the core count and the episode count."""
+    cores = os.cpu_count() or 1
+    return max(1, min(workers or cores, cores, n_episodes))
+
+
 def run_parallel(
     episodes: Sequence[EpisodeSpec], workers: int | None = None, quiet: bool = False
 ) -> list[dict[str, Any]]:
-    """Episodes in a pool of ``workers`` processes (default os.cpu_count()), results in order."""
+    """Episodes in a pool of :func:`pool_size` processes, results in order.
+
+    However the sweep ends (SIGINT, SIGTERM, an error), every worker is stopped and
+    reaped before this returns or raises (:func:`reap`), and the forkserver is stopped.
+    """
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    n = max(1, min(workers or os.cpu_count() or 1, len(episodes)))
+    n = pool_size(workers, len(episodes))
     results: dict[int, dict[str, Any]] = {}
-    with ProcessPoolExecutor(max_workers=n, mp_context=_mp_context()) as pool, _progress(
-        len(episodes), quiet
-    ) as bar:
-        futures = [pool.submit(run_one, ep) for ep in episodes]
-        for fut in as_completed(futures):
-            idx, metrics = fut.result()
-            results[idx] = metrics
-            bar.update(1)
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=_mp_context())
+    try:
+        with _progress(len(episodes), quiet) as bar:
+            futures = [pool.submit(run_one, ep) for ep in episodes]
+            for fut in as_completed(futures):
+                idx, metrics = fut.result()
+                results[idx] = metrics
+                bar.update(1)
+    except BaseException:
+        reap(pool)
+        raise
+    else:
+        pool.shutdown(wait=True)
+    finally:
+        stop_forkserver()
     return [results[ep.index] for ep in episodes]
+
+
+def reap(pool: Any, grace_s: float = REAP_GRACE_S) -> None:
+    """Stop every worker of a ProcessPoolExecutor: pending episodes are cancelled, running
+    ones get SIGTERM (each ends at its next step and closes its log), and any still alive
+    after ``grace_s`` gets SIGKILL; returns once all have exited."""
+    import signal
+    import time
+    from multiprocessing.connection import wait
+
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for sig, timeout in ((signal.SIGTERM, grace_s), (signal.SIGKILL, grace_s)):
+        alive = [p for p in procs if p.exitcode is None and p.pid is not None]
+        for p in alive:
+            try:
+                os.kill(p.pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + timeout
+        waiting = {p.sentinel: p for p in alive}
+        while waiting and time.monotonic() < deadline:
+            for s in wait(list(waiting), timeout=max(0.0, deadline - time.monotonic())):
+                waiting.pop(s)
+        if not waiting:
+            break
+
+
+def stop_forkserver() -> None:
+    """Stop multiprocessing's forkserver process, if this process started one."""
+    try:
+        from multiprocessing import forkserver
+
+        server: Any = forkserver._forkserver
+        if getattr(server, "_forkserver_pid", None) is not None:
+            server._stop()
+    except Exception:  # not started, or already gone
+        pass
+
+
+_DASK_ADDRESS = re.compile(
+    r"^(?:(?:tcp|tls|ws|wss|ucx)://)?(?:[A-Za-z0-9](?:[A-Za-z0-9.-]{0,251}[A-Za-z0-9])?|\[[0-9A-Fa-f:.]+\])"
+    r":(\d{1,5})$"
+)
+
+
+def check_dask_address(address: str) -> str:
+    """A dask scheduler address, ``[tcp|tls|ws|wss|ucx://]host:port``, or a one-line ConfigError."""
+    m = _DASK_ADDRESS.match(address)
+    if m is None or not 1 <= int(m.group(1)) <= 65535:
+        raise ConfigError(
+            f"--dask must be a scheduler address like tcp://127.0.0.1:8786 (host:port, port 1..65535), "
+            f"got {address!r}"
+        )
+    return address
 
 
 def run_dask(episodes: Sequence[EpisodeSpec], address: str, quiet: bool = False) -> list[dict[str, Any]]:
     """Episodes on the dask.distributed scheduler at ``address``, results in order."""
+    check_dask_address(address)
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -241,8 +336,9 @@ def run_dask(episodes: Sequence[EpisodeSpec], address: str, quiet: bool = False)
     results: dict[int, dict[str, Any]] = {}
     try:
         client = Client(address, timeout=10)
-    except OSError as exc:
-        raise ConfigError(f"--dask cannot reach a scheduler at {address!r}: {exc}") from None
+    except Exception as exc:  # OSError / TimeoutError when unreachable, ValueError when malformed
+        why = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(f"--dask cannot reach a scheduler at {address!r}: {why}") from None
     try:
         futures = client.map(run_one, list(episodes), pure=False)
         with _progress(len(episodes), quiet) as bar:
@@ -396,6 +492,8 @@ class SweepResult:
     controllers: tuple[str, ...]
     table: list[Row]
     files: list[Path]
+    workers: int = 1
+    """Processes the episodes ran in (1 serially; 0 on dask)."""
 
     @property
     def n_failed(self) -> int:
@@ -424,7 +522,15 @@ def run_sweep(
         raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
     if mcap and out is None:
         raise ConfigError("--mcap needs an output folder (--out)")
+    if dask_address is not None:
+        check_dask_address(dask_address)
     axes = make_axes(preset(names[0]).with_overrides(overrides), grid)
+    n_episodes = math.prod(len(a.values) for a in axes) * len(names) * len(labels)
+    if n_episodes > MAX_EPISODES:
+        raise ConfigError(
+            f"a sweep may have at most {MAX_EPISODES} episodes, got {n_episodes} "
+            f"(grid points x presets x controllers)"
+        )
     mcap_dir = out / "mcap" if (mcap and out is not None) else None
     episodes = build_episodes(overrides, axes, names, labels, mcap_dir)
     if mcap_dir is not None:
@@ -433,10 +539,11 @@ def run_sweep(
             raise ConfigError(f"log {existing[0]} already exists; choose another --out")
         mcap_dir.mkdir(parents=True, exist_ok=True)
     if dask_address is not None:
-        metrics = run_dask(episodes, dask_address, quiet)
+        metrics, used = run_dask(episodes, dask_address, quiet), 0
     elif serial:
-        metrics = run_serial(episodes, quiet)
+        metrics, used = run_serial(episodes, quiet), 1
     else:
+        used = pool_size(workers, len(episodes))
         metrics = run_parallel(episodes, workers, quiet)
     table = rows(axes, episodes, metrics)
     files: list[Path] = []
@@ -452,4 +559,4 @@ def run_sweep(
         if png is not None:
             files.append(png)
         files += [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
-    return SweepResult(axes, names, labels, table, files)
+    return SweepResult(axes, names, labels, table, files, used)

@@ -85,6 +85,11 @@ def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False) 
     states = read_states(Path(log_path), recover=recover)
     if len(states["t"]) == 0:
         raise HfpcError(f"log '{log_path}' has no /hfpc/state messages to plot")
+    return plot_states(states, out_dir)
+
+
+def plot_states(states: States, out_dir: Path) -> list[Path]:
+    """Figures 1-5 of the series ``states`` (what :func:`read_states` returns) into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
