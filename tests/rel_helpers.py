@@ -1,0 +1,86 @@
+"""What the reliability tests share: running hfpc in a subprocess (the checkout's code) or
+in-process through hfpc.cli.main, and the checks of a refusal."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+SRC = Path(os.environ.get("HFPC_TEST_SRC") or Path(__file__).resolve().parents[1] / "src")
+"""The hfpc source a subprocess runs (HFPC_TEST_SRC: another checkout's src, to see a test fail)."""
+
+
+@dataclass
+class Ran:
+    code: int
+    out: str
+    err: str
+
+    @property
+    def err_lines(self) -> list[str]:
+        return [line for line in self.err.splitlines() if line.strip()]
+
+
+def env() -> dict[str, str]:
+    """The environment of a subprocess: this checkout's src first on the path."""
+    e = dict(os.environ)
+    e["PYTHONPATH"] = str(SRC) + (os.pathsep + e["PYTHONPATH"] if e.get("PYTHONPATH") else "")
+    e.pop("RUST_BACKTRACE", None)
+    return e
+
+
+def cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hfpc", *args]
+
+
+def hfpc(*args: str, cwd: Path, timeout: float = 120.0) -> Ran:
+    """Run ``python -m hfpc ARGS`` in ``cwd`` and wait for it."""
+    p = subprocess.run(cmd(*args), cwd=cwd, env=env(), capture_output=True, text=True, timeout=timeout)
+    return Ran(p.returncode, p.stdout, p.stderr)
+
+
+def start(*args: str, cwd: Path) -> subprocess.Popen[str]:
+    """Start ``python -m hfpc ARGS`` in ``cwd`` (its own session, pipes for output)."""
+    return subprocess.Popen(cmd(*args), cwd=cwd, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+
+def wait_for(cond, timeout: float = 60.0, what: str = "condition") -> None:  # type: ignore[no-untyped-def]
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def inproc(*args: str) -> Ran:
+    """``hfpc.cli.main(ARGS)`` in this process (SystemExit from argparse counted as its code)."""
+    from hfpc.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    return Ran(code, out.getvalue(), err.getvalue())
+
+
+def assert_refused(r: Ran) -> None:
+    """Exit 2 with one stderr line, no traceback."""
+    assert r.code == 2, (r.code, r.out, r.err)
+    assert "Traceback" not in r.err, r.err
+    assert len(r.err_lines) == 1, r.err
+
+
+def assert_clean(r: Ran) -> None:
+    """No traceback, no Rust panic, no SDK error print."""
+    for bad in ("Traceback", "panicked", "PanicException", "error logging message", "McapError"):
+        assert bad not in r.err, r.err
