@@ -56,11 +56,12 @@ def read_small_file(path: Path, what: str, limit: int = MAX_TOML_BYTES) -> bytes
     except (OSError, ValueError) as exc:
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise ConfigError(f"{what} cannot be opened: {path} ({why})") from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise ConfigError(f"{what} must be a regular file, got {path} ({kind})")
     with os.fdopen(fd, "rb") as f:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
-            raise ConfigError(f"{what} must be a regular file, got {path} ({kind})")
         if st.st_size > limit:
             raise ConfigError(f"{what} must be at most {limit} bytes, got {path} ({st.st_size} bytes)")
         data = f.read(limit + 1)

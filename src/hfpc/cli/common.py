@@ -130,9 +130,11 @@ def made_dirs(out: Path) -> Iterator[None]:
 
 
 def remove_empty(folders: list[Path]) -> None:
-    """Remove each of ``folders`` (deepest first) that is empty; keep the others."""
+    """Remove each of ``folders`` that holds no file, with the empty folders inside it
+    (deepest first; rmdir never removes a folder with anything left in it)."""
     for d in sorted(folders, key=lambda q: len(q.parts), reverse=True):
-        try:
-            d.rmdir()
-        except OSError:
-            pass
+        for root, _dirs, _files in os.walk(d, topdown=False):
+            try:
+                os.rmdir(root)
+            except OSError:
+                pass
