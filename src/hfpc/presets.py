@@ -64,7 +64,10 @@ def read_small_file(path: Path, what: str, limit: int = MAX_TOML_BYTES) -> bytes
     with os.fdopen(fd, "rb") as f:
         if st.st_size > limit:
             raise ConfigError(f"{what} must be at most {limit} bytes, got {path} ({st.st_size} bytes)")
-        data = f.read(limit + 1)
+        try:
+            data = f.read(limit + 1)
+        except OSError as exc:
+            raise ConfigError(f"{what} cannot be read: {path} ({exc.strerror or exc})") from None
     if len(data) > limit:
         raise ConfigError(f"{what} must be at most {limit} bytes, got {path} (it grew while read)")
     return data

@@ -96,8 +96,7 @@ class Scenario:
     sensor_noise: float = _p(0.0, "std of additive force-sensor noise (seeded)", "N", 0.0, 1e4)
     sensor_bias: float = _p(0.0, "force-sensor bias", "N", -1e4, 1e4)
     # the controller's belief
-    nominal_stiffness: float = _p(1.0e4, "the controller's kappa in P, P+ (paper 1e4)", "N/m", 0.0, 1e7,
-                                  gt=True)
+    nominal_stiffness: float = _p(1.0e4, "the controller's kappa in P, P+ (paper 1e4)", "N/m", 1.0, 1e7)
     mass_scale: float = _p(1.0, "controller's link masses and inertias / true ones (1 = exact)", "",
                            0.0, 100.0, gt=True)
     # the paper's controller

@@ -73,7 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command; return its exit code (SystemExit from argparse for --help and usage errors)."""
     from hfpc.sim.episode import Terminated, raise_terminated
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_values(parser, args)
     previous = None
     if threading.current_thread() is threading.main_thread():
         # SIGTERM (timeout, systemd, batch schedulers) is handled like Ctrl-C
@@ -95,6 +97,20 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+APPEND_FLAGS = ("grid", "set")
+"""Destinations of repeatable flags (lists of strings); every other value is a string or a flag."""
+
+
+def check_values(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse what argparse lets through as a list: ``--out=--`` parses to [] (CPython's
+    argparse), which no command expects."""
+    for key, value in vars(args).items():
+        if not isinstance(value, list):
+            continue
+        if key not in APPEND_FLAGS or any(not isinstance(v, str) for v in value):
+            parser.error(f"--{key.removeprefix('sc_').replace('_', '-')} needs a value other than '--'")
 
 
 def one_line(exc: BaseException) -> str:

@@ -16,7 +16,7 @@ from hfpc.cli.common import (
     made_dirs,
     scenario_from_args,
 )
-from hfpc.errors import ConfigError, check_positive
+from hfpc.errors import ConfigError, HfpcError, check_positive
 from hfpc.presets import PRESETS
 from hfpc.scenario import Scenario
 from hfpc.view import LAYOUT
@@ -160,7 +160,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"{part_path(log_path)} is left by an unfinished run (hfpc plot reads it); "
             "pass --force to overwrite it"
         )
-    make_sim(scenario)  # the model compiles and the controller builds, before any output
+    try:
+        make_sim(scenario)  # the model compiles and the controller builds, before any output
+    except HfpcError:
+        raise
+    except Exception as exc:  # numbers the bounds let through but the controller cannot use
+        first = (str(exc).strip().splitlines() or [""])[0]
+        raise ConfigError(f"the scenario cannot be built: {type(exc).__name__}: {first}") from None
     outputs = open_outputs(args, scenario)  # --live / --viewer / --video: refused here, before any output
     try:
         with made_dirs(out):  # a refused run leaves no empty folder
