@@ -42,14 +42,15 @@ def cmd(*args: str) -> list[str]:
 
 def hfpc(*args: str, cwd: Path, timeout: float = 120.0) -> Ran:
     """Run ``python -m hfpc ARGS`` in ``cwd`` and wait for it."""
-    p = subprocess.run(cmd(*args), cwd=cwd, env=env(), capture_output=True, text=True, timeout=timeout)
+    p = subprocess.run(cmd(*args), cwd=cwd, env=env(), capture_output=True, text=True, errors="replace",
+                       timeout=timeout)
     return Ran(p.returncode, p.stdout, p.stderr)
 
 
 def start(*args: str, cwd: Path) -> subprocess.Popen[str]:
     """Start ``python -m hfpc ARGS`` in ``cwd`` (its own session, pipes for output)."""
     return subprocess.Popen(cmd(*args), cwd=cwd, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, errors="replace", start_new_session=True)
 
 
 def wait_for(cond, timeout: float = 60.0, what: str = "condition") -> None:  # type: ignore[no-untyped-def]

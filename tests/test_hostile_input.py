@@ -229,3 +229,17 @@ def test_malformed_dask_address_refused(tmp_path: Path, address: str) -> None:
     assert_refused(r)
     assert "--dask" in r.err
     _nothing_left(tmp_path)
+
+
+@pytest.mark.parametrize("flags", [("--name", "\udcff\udcfe"), ("--out", "o\udcff"),
+                                   ("--model", "\udcff.xml"), ("--scenario", "\udcff.toml"),
+                                   ("--wall-x", "\udcff")])
+def test_undecodable_bytes_in_arguments(tmp_path: Path, flags: tuple[str, ...]) -> None:
+    """Bytes that are not UTF-8 (a file name from another system): run or refuse, no traceback;
+    the log's metadata keeps them escaped."""
+    r = hfpc("run", "paper", "--duration", "0.05", "--no-plot", "--out", "o", *flags, cwd=tmp_path)
+    assert r.code in (0, 2), r.err
+    assert "Traceback" not in r.err
+    if r.code == 2:
+        assert len(r.err_lines) == 1
+        _nothing_left(tmp_path)

@@ -48,6 +48,12 @@ def part_path(path: Path) -> Path:
     return path.with_name(path.name + PART_SUFFIX)
 
 
+def utf8(text: str) -> str:
+    """``text`` as valid UTF-8 for the MCAP file: a lone surrogate (an undecodable byte of a
+    command-line argument or a file name) becomes its ``\\udcXX`` escape."""
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
 def one_line(exc: BaseException) -> str:
     """``Type: first line of the message`` of an exception."""
     text = str(exc).strip().splitlines()
@@ -206,7 +212,7 @@ class EpisodeLog:
         }
         self._writer.write_metadata("log", settings)
         for name, record in metadata.items():
-            self._writer.write_metadata(name, dict(record))
+            self._writer.write_metadata(utf8(name), {utf8(k): utf8(v) for k, v in record.items()})
         for name, data in attachments.items():
             media = mimetypes.guess_type(name)[0] or "application/octet-stream"
             self._writer.attach(log_time=0, create_time=0, name=name, media_type=media, data=bytes(data))
@@ -277,7 +283,7 @@ class EpisodeLog:
         if level not in LEVELS:
             raise ConfigError(f"level must be one of 'info', 'warning', 'error', got {level!r}")
         self._check_written()
-        self._channels.event(round(t * 1e9), level, message)
+        self._channels.event(round(t * 1e9), level, utf8(message))
         self._check_written()
 
     def close(self, status: str, reason: str) -> Path:
@@ -305,8 +311,9 @@ class EpisodeLog:
         status = " ".join(str(status).split()) or "unknown"
         reason = " ".join(str(reason).split())
         t_ns = self._channels.t_ns
-        self._channels.event(t_ns, end_level(status), f"episode end: status={status}: {reason}")
-        result = {"status": status, "reason": reason, "steps": str(self._steps), "t_end_s": repr(t_ns / 1e9)}
+        self._channels.event(t_ns, end_level(status), utf8(f"episode end: status={status}: {reason}"))
+        result = {"status": utf8(status), "reason": utf8(reason), "steps": str(self._steps),
+                  "t_end_s": repr(t_ns / 1e9)}
         self._writer.write_metadata("result", result)
         self._writer.close()
         if self._sink.error is not None:
