@@ -123,7 +123,11 @@ def test_sweep_flag(flag: str, value: str) -> None:
             assume(False)  # a well-formed address waits for its scheduler (10 s timeout)
     serial = () if flag in ("--dask", "--workers") else ("--serial",)
     if flag == "--workers":
-        assume(not value.strip().isdigit() or int(value) < 1)  # a real pool: tested in test_signals
+        try:
+            n = int(value, 10)
+        except ValueError:
+            n = 0
+        assume(n < 1)  # a real pool takes seconds to start: tested in test_signals and test_hostile_input
     with _cwd() as here:
         _check(inproc("sweep", *serial, "--duration", "0.01", "--out", "sw", "--quiet", f"{flag}={value}"),
                here, set())

@@ -172,6 +172,7 @@ def test_refused_sweep_makes_no_folder(tmp_path: Path, flags: tuple[str, ...]) -
     _nothing_left(tmp_path)
 
 
+@pytest.mark.slow  # the dask client waits 10 s for a scheduler
 def test_unreachable_dask_makes_no_folder(tmp_path: Path) -> None:
     r = inproc("sweep", "--out", "deep/sw", "--mcap", "--duration", "0.05", "--dask", "tcp://127.0.0.1:9")
     assert_refused(r)
