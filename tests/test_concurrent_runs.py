@@ -102,3 +102,17 @@ def test_cli_refuses_running_name_in_process(tmp_path: Path) -> None:
                    "--no-plot")
     assert_refused(r)
     assert sorted(p.name for p in out.iterdir()) == []
+
+
+def test_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path: Path) -> None:
+    mcap = tmp_path / "sw" / "mcap"
+    mcap.mkdir(parents=True)
+    from hfpc.log.writer import part_path
+    from hfpc.sim.sweep import build_episodes
+
+    first = build_episodes({"duration": 0.05}, (), ["paper"], ["paper"], mcap)[0].log_path
+    assert first is not None
+    part_path(first).write_bytes(b"")  # what a running sweep's episode leaves
+    r = inproc("sweep", "--out", str(tmp_path / "sw"), "--mcap", "--serial", "--duration", "0.05")
+    assert_refused(r)
+    assert "running or unfinished sweep" in r.err

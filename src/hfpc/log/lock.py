@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from types import TracebackType
 
-from hfpc.errors import ConfigError
+from hfpc.errors import ConfigError, StorageError
 
 
 def lock_path(path: Path) -> Path:
@@ -35,7 +35,10 @@ class NameLock:
     def acquire(self) -> NameLock:
         """Take the lock, or raise ConfigError naming the running episode's pid."""
         for _ in range(100):
-            fd = os.open(self.file, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+            try:
+                fd = os.open(self.file, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+            except OSError as exc:
+                raise StorageError(f"cannot create the lock file '{self.file}': {exc.strerror}") from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:

@@ -534,9 +534,13 @@ def run_sweep(
     mcap_dir = out / "mcap" if (mcap and out is not None) else None
     episodes = build_episodes(overrides, axes, names, labels, mcap_dir)
     if mcap_dir is not None:
-        existing = [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
+        from hfpc.log.writer import part_path
+
+        existing = [p for ep in episodes if ep.log_path is not None
+                    for p in (ep.log_path, part_path(ep.log_path)) if p.exists()]
         if existing:
-            raise ConfigError(f"log {existing[0]} already exists; choose another --out")
+            what = "of a running or unfinished sweep " if existing[0].suffix == ".part" else ""
+            raise ConfigError(f"log {existing[0]} {what}already exists; choose another --out")
         mcap_dir.mkdir(parents=True, exist_ok=True)
     if dask_address is not None:
         metrics, used = run_dask(episodes, dask_address, quiet), 0
