@@ -128,3 +128,18 @@ def test_run_episode_sigterm_in_process(tmp_path: Path) -> None:
         timer.cancel()
     assert r.metrics.status == "interrupted" and r.stop_signal == signal.SIGTERM
     assert "SIGTERM" in read_events(tmp_path / "t.mcap")[-1].message
+
+
+def test_serial_sweep_stops_at_sigterm(tmp_path: Path) -> None:
+    """--serial: the running episode ends cleanly and no later one starts; exit 143."""
+    p = start("sweep", "--serial", "--grid", "mass_scale=0.8,0.9,1.0", "--mcap", "--quiet",
+              "--out", str(tmp_path / "sw"), cwd=tmp_path)
+    wait_for(lambda: any((tmp_path / "sw" / "mcap").glob("*.part")) if (tmp_path / "sw" / "mcap").exists()
+             else False, timeout=60, what="the first episode")
+    time.sleep(0.2)
+    p.send_signal(signal.SIGTERM)
+    _out, err = _communicate(p)
+    assert p.returncode == 143, err
+    logs = sorted((tmp_path / "sw" / "mcap").iterdir())
+    assert len(logs) == 1 and logs[0].suffix == ".mcap", logs
+    assert read_metadata(logs[0])["result"]["status"] == "interrupted"

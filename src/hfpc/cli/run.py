@@ -16,7 +16,7 @@ from hfpc.cli.common import (
     made_dirs,
     scenario_from_args,
 )
-from hfpc.errors import ConfigError, HfpcError, check_positive
+from hfpc.errors import ConfigError, HfpcError, StorageError, check_positive
 from hfpc.presets import PRESETS
 from hfpc.scenario import Scenario
 from hfpc.view import LAYOUT
@@ -185,7 +185,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.no_plot and complete and result.log_path is not None:
         from hfpc.view.plots import plot_paper_figures
 
-        figs = plot_paper_figures(result.log_path, out / name)
+        try:
+            figs = plot_paper_figures(result.log_path, out / name)
+        except OSError as exc:  # a full disk after the log was closed
+            raise StorageError(f"cannot write the figures to {str(out / name)!r}: {exc.strerror or exc}") \
+                from None
         print(f"figures: {out / name}/ ({len(figs)} PNG)")
     if not result.ok:
         print(f"hfpc: episode {result.metrics.status}: {result.metrics.reason}", file=sys.stderr)

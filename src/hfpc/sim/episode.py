@@ -136,32 +136,33 @@ def run_episode(
     acc = MetricsAccumulator()
     kept: list[Step] | None = [] if record else None
     log = None
-    if log_path is not None:
-        from hfpc.log.metadata import open_episode_log
-
-        log = open_episode_log(scenario, sim.model_xml, log_path, overwrite, context=context)
     status, reason = "completed", f"reached t = {scenario.duration:g} s"
     stop = _StopFlag()
-    try:
-        with sim.running(), stop:
-            why = _loop(sim, scenario.n_steps, acc, kept, log, on_step, stop)
-            if why is not None:
-                status, reason = "diverged", why
-    except KeyboardInterrupt as exc:
-        signum = stop.signum or getattr(exc, "signum", signal.SIGINT)
-        stop.signum = signum
-        why = "interrupted by the user (Ctrl-C)" if signum == signal.SIGINT else "terminated by SIGTERM"
-        status, reason = "interrupted", why
-    except DivergedError as exc:
-        status, reason = "diverged", str(exc)
-    except StorageError as exc:
-        part = log.part if log is not None else None
-        status, reason = "error", (f"{exc} at t = {acc.t_end:.3f} s; nothing more was written, "
-                                   f"the partial log stays at {part} (hfpc plot reads it)")
-    except Exception as exc:  # the simulation failed: record why, keep the log
-        status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-    finally:
-        final: Path | None = log.close(status, reason) if log is not None else None
+    with stop:  # from before the log opens: a signal from here on ends the episode cleanly
+        if log_path is not None:
+            from hfpc.log.metadata import open_episode_log
+
+            log = open_episode_log(scenario, sim.model_xml, log_path, overwrite, context=context)
+        try:
+            with sim.running():
+                why = _loop(sim, scenario.n_steps, acc, kept, log, on_step, stop)
+                if why is not None:
+                    status, reason = "diverged", why
+        except KeyboardInterrupt as exc:
+            signum = stop.signum or getattr(exc, "signum", signal.SIGINT)
+            stop.signum = signum
+            why = "interrupted by the user (Ctrl-C)" if signum == signal.SIGINT else "terminated by SIGTERM"
+            status, reason = "interrupted", why
+        except DivergedError as exc:
+            status, reason = "diverged", str(exc)
+        except StorageError as exc:
+            part = log.part if log is not None else None
+            status, reason = "error", (f"{exc} at t = {acc.t_end:.3f} s; nothing more was written, "
+                                       f"the partial log stays at {part} (hfpc plot reads it)")
+        except Exception as exc:  # the simulation failed: record why, keep the log
+            status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+        finally:
+            final: Path | None = log.close(status, reason) if log is not None else None
     return EpisodeResult(
         scenario=scenario,
         metrics=acc.result(status, reason),

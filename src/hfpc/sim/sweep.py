@@ -25,7 +25,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from hfpc.errors import ConfigError
+from hfpc.errors import ConfigError, StorageError
 from hfpc.presets import PRESETS, preset
 from hfpc.scenario import CONTROLLERS, FIELDS, Scenario, coerce, label
 from hfpc.sim.metrics import Metrics
@@ -182,13 +182,22 @@ def run_one(ep: EpisodeSpec) -> tuple[int, dict[str, Any]]:
     return idx, metrics
 
 
+_STOPPED: list[int] = []
+"""The signal that stopped an episode of this process: no later episode starts here (a
+worker stopped by the sweep's SIGTERM does not go on with episodes already queued to it)."""
+
+
 def _run(ep: EpisodeSpec) -> tuple[int, dict[str, Any], int | None]:
     """run_one, and the signal (SIGINT / SIGTERM) that interrupted the episode, if one did."""
     from hfpc.sim.episode import run_episode
 
     with _EPISODE_LOCK:
+        if _STOPPED:
+            return ep.index, _failed("not run: the sweep was stopped"), _STOPPED[0]
         try:
             result = run_episode(ep.scenario, log_path=ep.log_path, record=False)
+            if result.stop_signal is not None:
+                _STOPPED.append(result.stop_signal)
             return ep.index, result.metrics.to_dict(), result.stop_signal
         except Exception as exc:  # building the sim or opening the log failed
             why = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
@@ -215,13 +224,17 @@ def run_serial(episodes: Sequence[EpisodeSpec], quiet: bool = False) -> list[dic
     from hfpc.sim.episode import Terminated
 
     out = []
-    with _progress(len(episodes), quiet) as bar:
-        for ep in episodes:
-            _idx, metrics, stopped = _run(ep)
-            if stopped is not None:
-                raise Terminated() if stopped == signal.SIGTERM else KeyboardInterrupt()
-            out.append(metrics)
-            bar.update(1)
+    _STOPPED.clear()
+    try:
+        with _progress(len(episodes), quiet) as bar:
+            for ep in episodes:
+                _idx, metrics, stopped = _run(ep)
+                if stopped is not None:
+                    raise Terminated() if stopped == signal.SIGTERM else KeyboardInterrupt()
+                out.append(metrics)
+                bar.update(1)
+    finally:
+        _STOPPED.clear()  # this process runs later sweeps
     return out
 
 
@@ -274,10 +287,23 @@ def reap(pool: Any, grace_s: float = REAP_GRACE_S) -> None:
     ones get SIGTERM (each ends at its next step and closes its log), and any still alive
     after ``grace_s`` gets SIGKILL; returns once all have exited."""
     import signal
+
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    main = threading.current_thread() is threading.main_thread()
+    # a second Ctrl-C / SIGTERM waits until every worker is gone (it is delivered then)
+    masked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM}) if main else None
+    try:
+        _stop_workers(pool, procs, grace_s)
+    finally:
+        if masked is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, masked)
+
+
+def _stop_workers(pool: Any, procs: list[Any], grace_s: float) -> None:
+    import signal
     import time
     from multiprocessing.connection import wait
 
-    procs = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for sig, timeout in ((signal.SIGTERM, grace_s), (signal.SIGKILL, grace_s)):
         alive = [p for p in procs if p.exitcode is None and p.pid is not None]
@@ -552,15 +578,26 @@ def run_sweep(
     table = rows(axes, episodes, metrics)
     files: list[Path] = []
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        cols = columns(axes)
-        write_csv(out / "results.csv", table, cols)
-        (out / "results.md").write_text(markdown(table, cols))
-        files += [out / "results.csv", out / "results.md"]
-        several = len(names) > 1
-        panels = [f"{p}/{c}" if several else c for p in names for c in labels] if several else list(labels)
-        png = heatmaps(out / "heatmap.png", axes, panels, table)
-        if png is not None:
-            files.append(png)
+        try:
+            files += write_results(out, axes, names, labels, table)
+        except OSError as exc:  # a full disk: one line, exit 1
+            raise StorageError(f"cannot write the sweep's results to {str(out)!r}: {exc.strerror or exc}") \
+                from None
         files += [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
     return SweepResult(axes, names, labels, table, files, used)
+
+
+def write_results(out: Path, axes: Sequence[GridAxis], names: Sequence[str], labels: Sequence[str],
+                  table: Sequence[Row]) -> list[Path]:
+    """results.csv, results.md and heatmap.png (when the grid has an axis) in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    cols = columns(axes)
+    write_csv(out / "results.csv", table, cols)
+    (out / "results.md").write_text(markdown(table, cols))
+    files = [out / "results.csv", out / "results.md"]
+    several = len(names) > 1
+    panels = [f"{p}/{c}" if several else c for p in names for c in labels] if several else list(labels)
+    png = heatmaps(out / "heatmap.png", axes, panels, table)
+    if png is not None:
+        files.append(png)
+    return files
