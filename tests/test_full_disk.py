@@ -90,3 +90,18 @@ def test_injected_write_error_stops_the_episode(tmp_path: Path, monkeypatch: pyt
     assert part.stat().st_size <= 300_000
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["inj.mcap.part"]
     _check_partial(part, 15.0)
+
+
+def test_disk_full_before_the_first_step(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The very first write fails (the header): one line, exit 1, no unusable .part, no empty folder."""
+    import hfpc.log.writer as writer
+
+    def pwrite(fd: int, data: bytes, offset: int) -> int:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(writer.os, "pwrite", pwrite)
+    r = inproc("run", "paper", "--out", str(tmp_path / "new" / "o"), "--name", "x", "--duration", "0.1")
+    monkeypatch.undo()
+    assert r.code == 1, r.err
+    assert len(r.err_lines) == 1 and "No space left on device" in r.err, r.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
