@@ -105,3 +105,22 @@ def test_disk_full_before_the_first_step(tmp_path: Path, monkeypatch: pytest.Mon
     assert r.code == 1, r.err
     assert len(r.err_lines) == 1 and "No space left on device" in r.err, r.err
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_disk_full_at_the_close(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The last writes (end event, summary) fail: not "completed", exit 1, the .part stays."""
+    import hfpc.log.writer as writer
+
+    real_close = writer.EpisodeLog._close
+
+    def failing_close(self: writer.EpisodeLog, status: str, reason: str) -> Path:
+        monkeypatch.setattr(writer.os, "pwrite", lambda fd, data, offset: (_ for _ in ()).throw(
+            OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))))
+        return real_close(self, status, reason)
+
+    monkeypatch.setattr(writer.EpisodeLog, "_close", failing_close)
+    r = inproc("run", "paper", "--out", str(tmp_path / "o"), "--name", "c", "--duration", "0.5")
+    monkeypatch.undo()
+    assert r.code == 1, (r.out, r.err)
+    assert len(r.err_lines) == 1 and "failed at its close" in r.err, r.err
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["c.mcap.part"]

@@ -124,7 +124,11 @@ class FileSink:
     def close(self) -> None:
         if self.fd is not None:
             fd, self.fd = self.fd, None
-            os.close(fd)
+            try:
+                os.close(fd)
+            except OSError as exc:
+                if self.error is None:
+                    self.error = exc
 
     def failure(self) -> str:
         """The failed write as one line (empty if none)."""
@@ -316,6 +320,7 @@ class EpisodeLog:
                   "t_end_s": repr(t_ns / 1e9)}
         self._writer.write_metadata("result", result)
         self._writer.close()
+        self._sink.close()  # a delayed write error (NFS, quota) shows here, before the rename
         if self._sink.error is not None:
             return self.part
         if self.path.exists() and not self._overwrite:

@@ -163,6 +163,9 @@ def run_episode(
             status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         finally:
             final: Path | None = log.close(status, reason) if log is not None else None
+    if log is not None and log.write_failed and status != "error":  # the disk filled at the very end
+        status, reason = "error", (f"writing the log '{log.part}' failed at its close: {log.write_failed}; "
+                                   f"the partial log stays at {log.part} (hfpc plot reads it)")
     return EpisodeResult(
         scenario=scenario,
         metrics=acc.result(status, reason),
