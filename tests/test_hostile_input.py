@@ -244,3 +244,19 @@ def test_undecodable_bytes_in_arguments(tmp_path: Path, flags: tuple[str, ...]) 
     if r.code == 2:
         assert len(r.err_lines) == 1
         _nothing_left(tmp_path)
+
+
+def test_stdout_closed_early(tmp_path: Path) -> None:
+    """``hfpc run ... | head -1``: the reader goes away; no BrokenPipeError traceback."""
+    import subprocess
+
+    from rel_helpers import cmd, env
+
+    p = subprocess.Popen(cmd("run", "paper", "--duration", "0.2", "--out", "o", "--name", "p"), cwd=tmp_path,
+                         env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.close()  # nobody reads what hfpc prints
+    err = p.stderr.read().decode(errors="replace")
+    p.stderr.close()
+    assert p.wait(timeout=120) in (0, 1)
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

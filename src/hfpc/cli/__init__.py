@@ -15,6 +15,7 @@ Exit codes: 0 the episode completed, 1 it diverged or failed (a failed write too
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -88,6 +89,14 @@ def main(argv: list[str] | None = None) -> int:
     except HfpcError as exc:
         print(f"hfpc: error: {one_line(exc)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # stdout closed early (hfpc ... | head): stop quietly
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # the flush at exit must not fail again
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):  # stdout is not a file (redirected in-process)
+            pass
+        return 1
     except Terminated:
         print("hfpc: terminated (SIGTERM)", file=sys.stderr)
         return 128 + signal.SIGTERM

@@ -53,9 +53,6 @@ class Terminated(KeyboardInterrupt):
     signum = signal.SIGTERM
 
 
-SIGNAL_NAMES: Final = {signal.SIGINT: "Ctrl-C (SIGINT)", signal.SIGTERM: "SIGTERM"}
-
-
 def check_record_memory(scenario: Scenario) -> None:
     """ConfigError if record=True would keep more than MAX_RECORD_BYTES in memory."""
     need = scenario.n_steps * RECORD_BYTES_PER_STEP
