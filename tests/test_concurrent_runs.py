@@ -116,3 +116,22 @@ def test_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path: Path) ->
     r = inproc("sweep", "--out", str(tmp_path / "sw"), "--mcap", "--serial", "--duration", "0.05")
     assert_refused(r)
     assert "running or unfinished sweep" in r.err
+
+
+def test_simultaneous_starts_one_wins(tmp_path: Path) -> None:
+    """Two runs started at the same moment, both with --force: they never write one file
+    together; the loser (if they overlap) is refused with exit 2, the log is complete."""
+    out = tmp_path / "runs"
+    for _ in range(3):
+        procs = [start("run", "paper", "--name", "race", "--out", str(out), "--duration", "1", "--rate", "4",
+                       "--no-plot", "--force", cwd=tmp_path) for _ in range(2)]
+        results = [(p.returncode, err) for p in procs for _out, err in [p.communicate(timeout=120)]]
+        codes = sorted(code for code, _err in results)
+        assert codes in ([0, 0], [0, 2]), results
+        for code, err in results:
+            if code == 2:
+                assert "in use by a running episode" in err and len(err.strip().splitlines()) == 1, err
+        log = out / "race.mcap"
+        assert read_metadata(log)["result"]["status"] == "completed"
+        assert read_states(log)["t"][-1] == pytest.approx(1.0, abs=2e-3)
+        assert sorted(p.name for p in out.iterdir()) == ["race.mcap"]
