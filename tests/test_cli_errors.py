@@ -23,9 +23,9 @@ CASES = [
     (["--wall-stiffness", "0"], "wall_stiffness must be a finite number > 0"),
     (["--duration", "0"], "duration must be a finite number > 0"),
     (["--duration", "1e-5"], "duration must be >= dt"),
-    (["--dt", "0.02"], "dt must be a finite number > 0 and <= 0.01 [s], got 0.02"),
+    (["--dt", "0.02"], "dt must be a finite number >= 1e-06 and <= 0.01 [s], got 0.02"),
     (["--dt", "0.005", "--wall-stiffness", "1e6"], "wall_stiffness must be <= 1.136e+05 N/m at dt = 0.005 s"),
-    (["--dt", "-0.001"], "dt must be a finite number > 0"),
+    (["--dt", "-0.001"], "dt must be a finite number >= 1e-06"),
     (["--controller", "pid"], "controller must be one of"),
     (["--plant", "gazebo"], "plant must be one of"),
     (["--integrator", "euler"], "integrator must be one of"),
@@ -41,7 +41,7 @@ CASES = [
     (["--sensor-noise", "-1"], "sensor_noise must be a finite number >= 0"),
     (["--lam", "0"], "lam must be a finite number > 0"),
     (["--wall-stiffness", "1e400"], "wall_stiffness must be a finite number > 0 and <= 1e+07 [N/m], got inf"),
-    (["--nominal-stiffness=-1e4"], "nominal_stiffness must be a finite number > 0"),
+    (["--nominal-stiffness=-1e4"], "nominal_stiffness must be a finite number >= 1"),
     (["--kd=-inf"], "kd must be a finite number"),
     (["--singular-sigma", "-0.01"], "singular_sigma must be a finite number >= 0"),
     (["--dropout-start", "2", "--dropout-end", "1"], "dropout_end must be >= dropout_start = 2 s"),
@@ -137,7 +137,7 @@ def test_no_traceback_from_subprocess(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=120, env=ENV,
     )
     assert proc.returncode == 2
-    assert proc.stderr.strip() == "hfpc: error: dt must be a finite number > 0 and <= 0.01 [s], got nan"
+    assert proc.stderr.strip() == "hfpc: error: dt must be a finite number >= 1e-06 and <= 0.01 [s], got nan"
     assert not (tmp_path / "o").exists()
 
 
@@ -193,6 +193,6 @@ def test_existing_log_and_stale_part(tmp_path: Path, capsys: pytest.CaptureFixtu
     part_path(log).write_bytes(b"stale")
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert "must not exist" in err and ".part" in err and len(err.strip().splitlines()) == 1
+    assert "--force" in err and ".part" in err and len(err.strip().splitlines()) == 1
     assert part_path(log).read_bytes() == b"stale" and not log.exists()
     assert main([*argv, "--force"]) == 0 and log.exists() and not part_path(log).exists()

@@ -8,21 +8,24 @@
   hfpc params                            every scenario parameter, its unit and bounds
   hfpc info                              the compiled model
 
-Exit codes: 0 the episode completed, 1 it diverged or failed, 2 bad input,
-130 interrupted.
+Exit codes: 0 the episode completed, 1 it diverged or failed (a failed write too),
+2 bad input (nothing was run), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import threading
 from typing import NoReturn
 
 import hfpc
 from hfpc.cli.plot import add_plot_parser
 from hfpc.cli.run import add_run_parser
 from hfpc.cli.sweep import add_sweep_parser
-from hfpc.errors import HfpcError
+from hfpc.errors import HfpcError, StorageError
 
 
 class Parser(argparse.ArgumentParser):
@@ -68,12 +71,57 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; return its exit code (SystemExit from argparse for --help and usage errors)."""
+    from hfpc.sim.episode import Terminated, raise_terminated
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_values(parser, args)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM (timeout, systemd, batch schedulers) is handled like Ctrl-C
+        previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
         return int(args.func(args))
+    except StorageError as exc:
+        print(f"hfpc: error: {one_line(exc)}", file=sys.stderr)
+        return 1
     except HfpcError as exc:
-        print(f"hfpc: error: {exc}", file=sys.stderr)
+        print(f"hfpc: error: {one_line(exc)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # stdout closed early (hfpc ... | head): stop quietly
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # the flush at exit must not fail again
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):  # stdout is not a file (redirected in-process)
+            pass
+        return 1
+    except Terminated:
+        print("hfpc: terminated (SIGTERM)", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print("hfpc: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+APPEND_FLAGS = ("grid", "set")
+"""Destinations of repeatable flags (lists of strings); every other value is a string or a flag."""
+
+
+def check_values(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse what argparse lets through as a list: ``--out=--`` parses to [] (CPython's
+    argparse), which no command expects."""
+    for key, value in vars(args).items():
+        if not isinstance(value, list):
+            continue
+        if key not in APPEND_FLAGS or any(not isinstance(v, str) for v in value):
+            parser.error(f"--{key.removeprefix('sc_').replace('_', '-')} needs a value other than '--'")
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (its lines joined)."""
+    return " ".join(str(exc).split())
