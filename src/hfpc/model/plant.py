@@ -19,6 +19,7 @@ from hfpc.errors import ModelError
 from hfpc.model.contact import solref_solimp
 
 if TYPE_CHECKING:
+    from hfpc.model.arm import TwoLinkArm
     from hfpc.scenario import Scenario
 
 TIP_BODY = "link2"
@@ -121,6 +122,7 @@ def _build(s: Scenario) -> Plant:
         tip = spec.site(TIP_SITE)
         body = spec.body(TIP_BODY).add_body(name="payload", pos=list(tip.pos))
         body.mass = s.payload
+        body.ipos = [0.0, 0.0, 0.0]  # at the tip (MjSpec's add_body does not reset it)
         body.inertia = [1e-6, 1e-6, 1e-6]
         body.explicitinertial = True
     try:
@@ -151,3 +153,65 @@ def _build(s: Scenario) -> Plant:
         pair=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PAIR, CONTACT_PAIR),
         inv_weight=inv_weight, lengths=lengths,
     )  # fmt: skip
+
+
+def compiled_arm(plant: Plant) -> TwoLinkArm:
+    """The closed-form arm of the COMPILED MuJoCo model, everything it simulates included
+    (a tip payload, body inertias, armature): each link's bodies lumped into one rigid
+    body (mass, centre of mass, rotational inertia about the hinge axis through it), read
+    at q = 0. The plant's truth for the unknown torque; ModelError if it is not the planar
+    two-link arm of :class:`~hfpc.model.arm.TwoLinkArm`."""
+    from hfpc.model.arm import TwoLinkArm
+
+    m = plant.model
+    d = mujoco.MjData(m)
+    with no_control_callback():
+        mujoco.mj_kinematics(m, d)
+    hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    if len(hinges) != 2 or m.nv != 2:
+        raise ModelError(f"compiled model must have 2 hinge joints and nv = 2, got {len(hinges)}, {m.nv}")
+    b1, b2 = (int(m.jnt_bodyid[j]) for j in hinges)
+    for j in hinges:
+        if np.abs(m.jnt_pos[j]).max() > 1e-12:
+            raise ModelError("hinge joints must sit at their body's origin")
+
+    def subtree(root: int) -> set[int]:
+        out = {root}
+        for b in range(root + 1, m.nbody):
+            if int(m.body_parentid[b]) in out:
+                out.add(b)
+        return out
+
+    def lump(bodies: set[int], frame: int) -> tuple[float, float, float]:
+        R, p = d.xmat[frame].reshape(3, 3), d.xpos[frame]
+        mass = float(sum(m.body_mass[b] for b in bodies))
+        coms = {b: R.T @ (d.xipos[b] - p) for b in bodies}
+        c = sum(m.body_mass[b] * coms[b] for b in bodies) / mass
+        inertia = np.zeros((3, 3))
+        for b in bodies:
+            Rb = R.T @ d.ximat[b].reshape(3, 3)
+            dv = coms[b] - c
+            inertia += Rb @ np.diag(m.body_inertia[b]) @ Rb.T
+            inertia += m.body_mass[b] * (float(dv @ dv) * np.eye(3) - np.outer(dv, dv))
+        if abs(c[1]) > 1e-9 or abs(c[2]) > 1e-9:
+            raise ModelError(f"link's centre of mass {c.tolist()} is off its x axis")
+        return mass, float(c[0]), float(inertia[1, 1])
+
+    link2 = subtree(b2)
+    m1, lc1, a1 = lump(subtree(b1) - link2, b1)
+    m2, lc2, a2 = lump(link2, b2)
+    R1 = d.xmat[b1].reshape(3, 3)
+    l1 = float((R1.T @ (d.xpos[b2] - d.xpos[b1]))[0])
+    R2 = d.xmat[b2].reshape(3, 3)
+    lt = float((R2.T @ (d.site_xpos[plant.tip_site] - d.xpos[b2]))[0])
+    dof1, dof2 = (int(m.jnt_dofadr[j]) for j in hinges)
+    x0 = d.xpos[b1]
+    return TwoLinkArm(m1=m1, m2=m2, lc1=lc1, lc2=lc2, l1=l1, lt=lt, a1=a1, a2=a2,
+                      r1=float(m.dof_armature[dof1]), r2=float(m.dof_armature[dof2]),
+                      g=float(-m.opt.gravity[2]), x0=(float(x0[0]), float(x0[2])))  # fmt: skip
+
+
+def joint_damping(plant: Plant) -> tuple[float, float]:
+    """The compiled model's viscous joint damping [N m s/rad] (the paper's friction F_e)."""
+    dmp = plant.model.dof_damping.tolist()
+    return (float(dmp[0]), float(dmp[1]))
