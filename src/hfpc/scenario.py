@@ -21,6 +21,7 @@ from hfpc.errors import ConfigError
 from hfpc.model.files import SCENE
 
 PLANTS: Final = ("mujoco", "ideal")
+RBF_CENTRES: Final = ("random", "reference", "reference-random")
 CONTROLLERS: Final = ("paper", "model", "model+nn", "model+bound", "raibert-craig")
 INTEGRATORS: Final = ("Euler", "RK4", "implicit", "implicitfast")
 LIGHTEST_TIP_MASS: Final = 11.36
@@ -104,6 +105,21 @@ class Scenario:
     n_centres: int = _p(10, "RBF centres N (paper 10)", "", 1, 10_000)
     centre_range: float = _p(2.0, "centres uniform in [-c, c]^7 (paper 2)", "", 0.0, 1e6, gt=True)
     sigma: float = _p(0.2, "RBF width sigma in exp(-|y - c|^2 / sigma) (paper 0.2)", "", 0.0, 1e12, gt=True)
+    # the network sized from the signals (defaults: the literal paper)
+    rbf_centres: str = _p("random", "deviation: RBF centres: uniform in [-c, c]^7 (paper), or at the "
+                          "scaled y of the nominal arm tracking the reference exactly (r = 0), at N "
+                          "equally spaced times in [0, duration] (reference) or at N seeded uniform "
+                          "random times there (reference-random)", choices=RBF_CENTRES)
+    rbf_scale_r: float = _p(1.0, "deviation: divisor of r in the RBF input (paper 1)", "rad/s", 0.0, BIG,
+                            gt=True)
+    rbf_scale_force: float = _p(1.0, "deviation: divisor of F in the RBF input; 0 = |force_mean| "
+                                "(paper 1)", "N", 0.0, BIG)
+    rbf_scale_q: float = _p(1.0, "deviation: divisor of q in the RBF input (paper 1)", "rad", 0.0, BIG,
+                            gt=True)
+    rbf_scale_dq: float = _p(1.0, "deviation: divisor of dq in the RBF input (paper 1)", "rad/s", 0.0,
+                             BIG, gt=True)
+    rbf_width: float = _p(0.0, "deviation: sigma = (rbf_width d)^2, d the median spacing of consecutive "
+                          "scaled centres; 0 = use sigma (paper 0)", "spacings", 0.0, 1e6)
     # deviations from the paper (defaults: the literal paper)
     input_norm: bool = _p(False, "deviation: scale the RBF input y by [1 rad/s, 1 rad/s, F_mean N, "
                           "1 rad, 1 rad, 1 rad/s, 1 rad/s] (paper false)")

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hfpc.control.command import Array, Command
-from hfpc.control.rbf import RbfLayer, random_centres, rbf_layer
+from hfpc.control.rbf import RbfLayer, centre_spacing, random_centres, rbf_layer, reference_inputs
 from hfpc.control.reference import PaperReference
 from hfpc.control.singular import damped_errors
 from hfpc.model.arm import TwoLinkArm
@@ -87,10 +87,31 @@ class Law(NamedTuple):
 
 
 def rbf_input_scale(s: Scenario) -> tuple[float, ...] | None:
-    """Divisors of y = [r, F, q, dq] with ``input_norm``: 1 rad/s, |F_mean| N, 1 rad, 1 rad/s."""
-    if not s.input_norm:
-        return None
-    return (1.0, 1.0, max(abs(s.force_mean), 1.0), 1.0, 1.0, 1.0, 1.0)
+    """Divisors of y = [r, F, q, dq]: rbf_scale_r, rbf_scale_force (0: |F_mean|, at least
+    1 N), rbf_scale_q, rbf_scale_dq; ``input_norm`` sets F's to |F_mean| (at least 1 N).
+    None (y unscaled, the paper) when every divisor is 1."""
+    f_mean = max(abs(s.force_mean), 1.0)
+    sf = f_mean if (s.input_norm or s.rbf_scale_force == 0.0) else s.rbf_scale_force
+    scale = (s.rbf_scale_r, s.rbf_scale_r, sf, s.rbf_scale_q, s.rbf_scale_q, s.rbf_scale_dq, s.rbf_scale_dq)
+    return None if all(v == 1.0 for v in scale) else scale
+
+
+def rbf_of(s: Scenario, arm: TwoLinkArm) -> RbfLayer:
+    """The RBF layer of scenario ``s``: its centres (in scaled y), width and input scale."""
+    scale = rbf_input_scale(s)
+    if s.rbf_centres == "random":
+        centres = random_centres(s.n_centres, s.centre_range, s.seed)
+    else:
+        if s.rbf_centres == "reference":
+            times = np.linspace(0.0, s.duration, s.n_centres)
+        else:  # reference-random
+            times = np.sort(np.random.default_rng(s.seed).uniform(0.0, s.duration, s.n_centres))
+        y = reference_inputs(times, PaperReference.of(s), arm, s.nominal_stiffness)
+        centres = y / np.asarray(scale if scale is not None else (1.0,) * y.shape[1])
+    sigma = s.sigma if s.rbf_width == 0.0 else (s.rbf_width * centre_spacing(centres)) ** 2
+    if not sigma > 0.0:
+        sigma = s.sigma
+    return rbf_layer(centres, sigma, scale)
 
 
 def make_law(s: Scenario, arm: TwoLinkArm) -> Law:
@@ -101,8 +122,7 @@ def make_law(s: Scenario, arm: TwoLinkArm) -> Law:
     pp = float(np.linalg.solve(np.array([[kappa * kappa]]), np.array([[kappa]]))[0, 0])
     gains = Gains(s.lam, use_model, use_network, use_bound, s.boundary_layer, s.gamma_phi, s.phi_leakage,
                   s.gamma_w, kappa, pp, s.singular_sigma, s.kd)  # fmt: skip
-    layer = rbf_layer(random_centres(s.n_centres, s.centre_range, s.seed), s.sigma, rbf_input_scale(s))
-    return Law(gains, layer, arm, PaperReference.of(s))
+    return Law(gains, rbf_of(s, arm), arm, PaperReference.of(s))
 
 
 def initial_state(law: Law) -> LawState:

@@ -42,6 +42,31 @@ def random_centres(n_centres: int, centre_range: float, seed: int) -> Array:
     return np.random.default_rng(seed).uniform(-centre_range, centre_range, size=(n_centres, INPUTS))
 
 
+def reference_inputs(times: Array, reference: object, arm: object, kappa: float) -> Array:
+    """y = [r, F, q, dq] (len(times), 7), unscaled, of the nominal arm tracking the reference
+    exactly at those times [s]: r = 0, F = F_s, x = (x1e + F_s / kappa, x2s) through the
+    arm's inverse kinematics, dq = H^-1 (dF_s / kappa, dx2s). Only what the controller
+    knows (its nominal arm and stiffness, its references) enters."""
+    out = np.zeros((len(times), INPUTS))
+    for k, t in enumerate(np.asarray(times, dtype=float).tolist()):
+        x1s, x2s, dx2s, _dd, Fs, dFs, _ddF = reference(t)  # type: ignore[operator]
+        q1, q2 = arm.inverse_kinematics(x1s + Fs / kappa, x2s)  # type: ignore[attr-defined]
+        e = arm.eval(q1, q2, 0.0, 0.0)  # type: ignore[attr-defined]
+        det = e.h11 * e.h22 - e.h12 * e.h21
+        v1, v2 = dFs / kappa, dx2s
+        dq1, dq2 = (e.h22 * v1 - e.h12 * v2) / det, (e.h11 * v2 - e.h21 * v1) / det
+        out[k] = (0.0, 0.0, Fs, q1, q2, dq1, dq2)
+    return out
+
+
+def centre_spacing(centres: Array) -> float:
+    """The median distance between consecutive centres (rows), the spacing along the
+    curve they were placed on; the median nearest-neighbour distance for fewer than 2."""
+    if centres.shape[0] < 2:
+        return 1.0
+    return float(np.median(np.linalg.norm(np.diff(centres, axis=0), axis=1)))
+
+
 def rbf_layer(centres: Array, sigma: float, scale: tuple[float, ...] | None) -> RbfLayer:
     """The layer of these centres (N, 7), width sigma and input divisors."""
     c_sq = np.einsum("ij,ij->i", centres, centres)

@@ -37,6 +37,9 @@ STATE_FIELDS: Final[tuple[tuple[str, str, str], ...]] = (
     ("w_norm", "d", "-"),
     ("zeta_max", "d", "-"),
     ("contact", "?", "-"),
+    ("unknown_torque", "2d", "N m"),  # u = (h - h^) + F_e dq + T_d, from the plant's truth
+    ("nn_out", "2d", "N m"),  # W^T zeta, the network's torque
+    ("robust", "2d", "N m"),  # -beta r / (|r| + eps), the bound term
 )
 """The fields of hfpc.State in field-number order (number = index + 1)."""
 
@@ -62,21 +65,36 @@ def state_file_descriptor_set() -> bytes:
 
 
 _NUMBER: Final = {name: n for n, (name, _k, _u) in enumerate(STATE_FIELDS, start=1)}
-_SCALARS: Final = tuple(name for name, kind, _u in STATE_FIELDS if kind != "2d")
-_ARRAYS: Final = tuple(name for name, kind, _u in STATE_FIELDS if kind == "2d")
-assert max(_NUMBER.values()) <= 15, "one-byte tags only"  # noqa: S101
+_FIRST: Final = STATE_FIELDS[:14]
+"""Fields 1-14 (one-byte tags); 15 has a one-byte tag too, 16 and later two-byte tags."""
+_SCALARS: Final = tuple(name for name, kind, _u in _FIRST if kind != "2d")
+_ARRAYS: Final = tuple(name for name, kind, _u in _FIRST if kind == "2d")
+_LATER: Final = tuple(name for name, _k, _u in STATE_FIELDS[14:])
+assert all(k == "2d" for _n, k, _u in STATE_FIELDS[14:]), "fields 15+ are (2,) arrays"  # noqa: S101
+assert len(STATE_FIELDS) <= 2047, "tags of at most two bytes"  # noqa: S101
 
-# Tag byte = (field_number << 3) | wire_type; wire type 1 = 64-bit, 2 = length-delimited,
-# 0 = varint. Packed (2,) double arrays come first on the wire, then the scalars, all in
-# one struct: protobuf decoders accept fields in any order.
+
+def _tag_bytes(number: int, wire_type: int) -> tuple[int, ...]:
+    """The varint bytes of tag (number << 3) | wire_type."""
+    v = number << 3 | wire_type
+    return (v,) if v < 0x80 else (v & 0x7F | 0x80, v >> 7)
+
+
+# Tag = (field_number << 3) | wire_type; wire type 1 = 64-bit, 2 = length-delimited,
+# 0 = varint. Packed (2,) double arrays of fields 1-14 come first on the wire, then the
+# scalars, then the (2,) arrays of fields 15 on, all in one struct: protobuf decoders
+# accept fields in any order.
+_LATER_TAGS: Final = tuple(_tag_bytes(_NUMBER[n], 2) for n in _LATER)
 _ROW: Final = struct.Struct(
     "<" + "BB2d" * len(_ARRAYS)
-    + "".join("B?" if k == "?" else "Bd" for n, k, _u in STATE_FIELDS if k != "2d")
+    + "".join("B?" if k == "?" else "Bd" for n, k, _u in _FIRST if k != "2d")
+    + "".join("B" * len(tag) + "B2d" for tag in _LATER_TAGS)
 )
 _PACK_ROW = _ROW.pack
 _A_Q, _A_QD, _A_X, _A_XD, _A_TAU, _A_R = (_NUMBER[n] << 3 | 2 for n in _ARRAYS)
 _T_T, _T_F, _T_FD, _T_FE, _T_B, _T_W, _T_Z = (_NUMBER[n] << 3 | 1 for n in _SCALARS[:-1])
 _T_C = _NUMBER["contact"] << 3 | 0
+(_U0,), (_N0, _N1), (_R0, _R1) = _LATER_TAGS
 
 STATE_MESSAGE_SIZE: Final = _ROW.size
 """Bytes in one encoded hfpc.State message."""
@@ -84,8 +102,8 @@ STATE_MESSAGE_SIZE: Final = _ROW.size
 
 def encode_state(st: Step) -> bytes:
     """The hfpc.State message of one step (STATE_MESSAGE_SIZE bytes, float64 exact):
-    x_des and force_des are the command's reference, r, beta_hat, w_norm and zeta_max
-    its diagnostics."""
+    x_des and force_des are the command's reference, r, beta_hat, w_norm, zeta_max,
+    nn_out and robust its diagnostics; unknown_torque is the step's u."""
     c = st.cmd
     f, fd = st.force, c.F_s
     return _PACK_ROW(
@@ -93,4 +111,5 @@ def encode_state(st: Step) -> bytes:
         _A_XD, 16, c.x_s1, c.x_s2, _A_TAU, 16, st.tau1, st.tau2, _A_R, 16, c.r1, c.r2,
         _T_T, st.t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, c.beta_hat, _T_W, c.w_norm,
         _T_Z, c.zeta_max, _T_C, bool(st.contact),
+        _U0, 16, st.u1, st.u2, _N0, _N1, 16, c.nn_out1, c.nn_out2, _R0, _R1, 16, c.robust1, c.robust2,
     )  # fmt: skip

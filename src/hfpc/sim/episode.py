@@ -17,7 +17,7 @@ from hfpc.control.command import Array, Command
 from hfpc.errors import DivergedError
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim
-from hfpc.sim.metrics import Metrics, MetricsAccumulator
+from hfpc.sim.metrics import ACTIVE_ZETA, Metrics, MetricsAccumulator
 from hfpc.sim.step import Sim, Step
 
 if TYPE_CHECKING:
@@ -29,6 +29,10 @@ LOG_BATCH: Final = 200
 """Steps gathered before metrics and the log take them at once (one tight loop each).
 With an on_step hook (live view, video, pacing) every step is handed over at once, so
 what the hook shows or logs comes after the state it belongs to."""
+
+INERT_COVERAGE: Final = 0.01
+"""A network whose largest activation exceeds ACTIVE_ZETA on fewer than this share of the
+steps is inert: W^ (moved by zeta r^T) cannot learn; the episode warns."""
 
 DIVERGED_FORCE: Final = 1.0e4
 """|F| beyond this [N] ends the episode as diverged (500 x the paper's reference)."""
@@ -50,6 +54,8 @@ class EpisodeResult:
     series: dict[str, Array] = field(default_factory=dict)
     log_path: Path | None = None
     model_xml: str = ""
+    warnings: list[str] = field(default_factory=list)
+    """Warnings about the episode (also on the log's /events), e.g. an inert network."""
 
     @property
     def ok(self) -> bool:
@@ -79,6 +85,22 @@ def singular_event(cmd: Command) -> tuple[str, str]:
             f"damped least-squares inverse, mu = {cmd.damping:.3g} m/rad"
         )
     return "info", f"H regular again: sigma_min = {cmd.sigma_min:.3g} m/rad; exact inverse"
+
+
+NETWORK_CONTROLLERS: Final = ("paper", "model+nn")
+"""The controllers whose torque includes the RBF network's W^T zeta."""
+
+
+def inert_warning(scenario: Scenario, m: Metrics) -> str | None:
+    """The warning text when the scenario's network is inert (see INERT_COVERAGE), else None."""
+    if scenario.controller not in NETWORK_CONTROLLERS or m.steps == 0 or m.coverage >= INERT_COVERAGE:
+        return None
+    return (
+        f"RBF network inert: its largest activation exceeded {ACTIVE_ZETA:g} on "
+        f"{100 * m.coverage:.2f} % of the steps (largest {m.zeta_peak:.3g}); W^ cannot learn "
+        f"(final |W^| = {m.w_norm:.3g}). Size the network from the signals: rbf_centres, "
+        f"rbf_scale_*, rbf_width (the 'learning' preset)."
+    )
 
 
 def run_episode(
@@ -121,10 +143,16 @@ def run_episode(
     except Exception as exc:  # the simulation failed: record why, keep the log
         status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
     finally:
+        metrics = acc.result(status, reason)
+        notes = [w for w in (inert_warning(scenario, metrics),) if w is not None]
+        if log is not None:
+            for w in notes:
+                log.event(metrics.t_end, "warning", w)
         final: Path | None = log.close(status, reason) if log is not None else None
     return EpisodeResult(
         scenario=scenario,
-        metrics=acc.result(status, reason),
+        metrics=metrics,
+        warnings=notes,
         series=series(kept) if kept is not None else {},
         log_path=final,
         model_xml=sim.model_xml,

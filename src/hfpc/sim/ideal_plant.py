@@ -21,7 +21,7 @@ from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
 from hfpc.sim.faults import Faults
 from hfpc.sim.step import Step
-from hfpc.sim.unknowns import Disturbance, ForceSensor
+from hfpc.sim.unknowns import Disturbance, ForceSensor, unknown_torque
 
 State = tuple[float, float, float, float]
 """(q1, q2, dq1, dq2) [rad, rad/s]."""
@@ -114,7 +114,11 @@ class IdealSim:
         self._s = self._rk4(t, s, tau1, tau2)
         self.t = t + dt
         self.controller.advance(cmd, dt)
-        return Step(t, q1, q2, dq1, dq2, x1, x2, force, measured, force > 0.0, tau1, tau2, cmd)
+        td1, td2 = self.disturbance(t)
+        fr1, fr2 = self.friction
+        u1, u2 = unknown_torque(e, dq1, dq2, cmd.dq_r1, cmd.dq_r2, cmd.ddq_r1, cmd.ddq_r2,
+                                cmd.h_hat1, cmd.h_hat2, fr1, fr2, td1, td2)
+        return Step(t, q1, q2, dq1, dq2, x1, x2, force, measured, force > 0.0, tau1, tau2, cmd, u1, u2)
 
     def warnings(self) -> list[str]:
         return []

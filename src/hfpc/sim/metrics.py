@@ -10,6 +10,10 @@ from hfpc.sim.step import Step
 
 LATE_START = 2.0
 """Start of the 'late' window [s]: metrics after the initial transient."""
+LEARNED_START = 10.0
+"""Start of the window [s] of the share of the unknown torque the network cancels."""
+ACTIVE_ZETA = 0.01
+"""A step counts as covered by the RBF network when its largest activation exceeds this."""
 
 STATUSES = ("completed", "diverged", "error", "interrupted")
 
@@ -21,6 +25,10 @@ class Metrics:
     force_*: F - F_s [N]; x2_*: x2 - x2s [m]; *_late: over t >= 2 s.
     contact_fraction: share of steps with the tip on the wall. tau_peak: max
     |tau_i| [N m]. beta_hat [N m], w_norm, zeta_max: final adaptive state.
+    u_rms: RMS of |u| [N m], the unknown torque (both joints), over t >= 10 s;
+    nn_share: share of u the network cancels there, 1 - RMS(nn_out - u) / RMS(u)
+    (NaN without steps there or with u = 0); coverage: share of steps whose largest
+    RBF activation exceeds 0.01; zeta_peak: the largest activation of the episode.
     status: completed | diverged | error | interrupted; reason: why it ended.
     """
 
@@ -41,6 +49,10 @@ class Metrics:
     beta_hat: float
     w_norm: float
     zeta_max: float
+    u_rms: float = math.nan
+    nn_share: float = math.nan
+    coverage: float = 0.0
+    zeta_peak: float = 0.0
 
     def to_dict(self) -> dict[str, float | int | str]:
         return asdict(self)
@@ -60,6 +72,12 @@ class Metrics:
                 "final beta_hat, |W|, max zeta",
                 f"{self.beta_hat:.4g} N m, {self.w_norm:.4g}, {self.zeta_max:.3g}",
             ),
+            ("RBF coverage (max zeta > 0.01)",
+             f"{100 * self.coverage:.1f} % of steps (largest activation {self.zeta_peak:.3g})"),
+            (
+                "network cancels of u, t>=10 s",
+                f"{100 * self.nn_share:.1f} % (RMS |u| = {self.u_rms:.4g} N m)",
+            ),
         ]
         width = max(len(k) for k, _ in rows)
         return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
@@ -78,6 +96,10 @@ class MetricsAccumulator:
         self.tau_peak = 0.0
         self.t_end = 0.0
         self.final = (0.0, 0.0, 0.0)
+        self.n_learned = 0
+        self.n_covered = 0
+        self.su = self.sdu = 0.0
+        self.zeta_peak = 0.0
 
     def add(self, steps: Sequence[Step]) -> None:
         """Steps in time order: force error F - F_s [N], x2 error [m], contact, max |tau_i|
@@ -89,6 +111,9 @@ class MetricsAccumulator:
         sf, sx, sf_late, sx_late = self.sf, self.sx, self.sf_late, self.sx_late
         mf, mx, mf_late, mx_late = self.mf, self.mx, self.mf_late, self.mx_late
         tau_peak = self.tau_peak
+        n_learned, n_covered, su, sdu = self.n_learned, self.n_covered, self.su, self.sdu
+        learned_start = LEARNED_START - 1e-12
+        zeta_peak = self.zeta_peak
         for st in steps:
             c = st.cmd
             f_err = st.force - c.F_s
@@ -115,12 +140,27 @@ class MetricsAccumulator:
                 tau_peak = a1
             if a2 > tau_peak:
                 tau_peak = a2
+            z = c.zeta_max
+            if z > ACTIVE_ZETA:
+                n_covered += 1
+                if z > zeta_peak:
+                    zeta_peak = z
+            elif z > zeta_peak:
+                zeta_peak = z
+            if st.t >= learned_start:
+                n_learned += 1
+                u1, u2 = st.u1, st.u2
+                d1, d2 = c.nn_out1 - u1, c.nn_out2 - u2
+                su += u1 * u1 + u2 * u2
+                sdu += d1 * d1 + d2 * d2
         n += len(steps)
         last = steps[-1]
         self.n, self.n_late, self.n_contact = n, n_late, n_contact
         self.sf, self.sx, self.sf_late, self.sx_late = sf, sx, sf_late, sx_late
         self.mf, self.mx, self.mf_late, self.mx_late = mf, mx, mf_late, mx_late
         self.tau_peak, self.t_end = tau_peak, last.t
+        self.n_learned, self.n_covered, self.su, self.sdu = n_learned, n_covered, su, sdu
+        self.zeta_peak = zeta_peak
         self.final = (last.cmd.beta_hat, last.cmd.w_norm, last.cmd.zeta_max)
 
     def result(self, status: str, reason: str) -> Metrics:
@@ -146,4 +186,8 @@ class MetricsAccumulator:
             beta_hat=self.final[0],
             w_norm=self.final[1],
             zeta_max=self.final[2],
+            u_rms=rms(self.su, self.n_learned),
+            nn_share=1.0 - math.sqrt(self.sdu / self.su) if self.su > 0.0 else math.nan,
+            coverage=self.n_covered / self.n if self.n else 0.0,
+            zeta_peak=self.zeta_peak,
         )

@@ -29,10 +29,10 @@ import mujoco
 from hfpc.control.command import Command, Controller
 from hfpc.errors import DivergedError
 from hfpc.model.contact import solref_solimp
-from hfpc.model.plant import Plant, no_control_callback
+from hfpc.model.plant import Plant, compiled_arm, joint_damping, no_control_callback
 from hfpc.sim.faults import Faults
 from hfpc.sim.step import Step
-from hfpc.sim.unknowns import Disturbance, ForceSensor
+from hfpc.sim.unknowns import Disturbance, ForceSensor, unknown_torque
 
 _new = tuple.__new__  # a NamedTuple without its generated (Python-level) __new__
 
@@ -96,7 +96,11 @@ class MujocoSim:
         self._force_prev = float(d.sensordata[self._adr])  # the contact force at t0
         self._measured = self._force_prev
         self._pending: Command | None = None
-        self._at = (0.0, 0.0, 0.0, 0.0, 0.0)
+        self._at = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        # the truth for the unknown torque u: the compiled model (payload included), its
+        # joint damping and the applied T_d
+        self._true_eval = compiled_arm(plant).eval
+        self._damping = joint_damping(plant)
         self._installed = False
         self.warning_texts: list[str] = []
         self._warn_count = d.warning.number  # a live view of MuJoCo's warning counters
@@ -122,7 +126,7 @@ class MujocoSim:
         qfrc[1] = -td2
         if self._pending is None:  # the step's first call: the state at the step's start
             self._pending = cmd
-            self._at = (t, q1, q2, dq1, dq2)
+            self._at = (t, q1, q2, dq1, dq2, td1, td2)
 
     @contextmanager
     def running(self) -> Iterator[MujocoSim]:
@@ -160,7 +164,7 @@ class MujocoSim:
         cmd = self._pending
         if cmd is None:  # pragma: no cover - mj_step always runs the callback
             raise RuntimeError("the control callback did not run during mj_step")
-        t, q1, q2, dq1, dq2 = self._at  # what the callback read at the step's start
+        t, q1, q2, dq1, dq2, td1, td2 = self._at  # what the callback read at the step's start
         if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1) and math.isfinite(dq2)):
             raise DivergedError(f"non-finite state at t = {t:.4f} s")
         self.controller.advance(cmd, self.dt)
@@ -169,8 +173,11 @@ class MujocoSim:
         self._force_prev = force
         x1, _, x2 = self._tip_xpos.tolist()
         tau1, tau2 = self._views[2].tolist()
+        fr1, fr2 = self._damping
+        u1, u2 = unknown_torque(self._true_eval(q1, q2, dq1, dq2), dq1, dq2, cmd.dq_r1, cmd.dq_r2,
+                                cmd.ddq_r1, cmd.ddq_r2, cmd.h_hat1, cmd.h_hat2, fr1, fr2, td1, td2)
         return _new(Step, (t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0,
-                           tau1, tau2, cmd))  # fmt: skip
+                           tau1, tau2, cmd, u1, u2))  # fmt: skip
 
     def warnings(self) -> list[str]:
         if self._warn_count.tobytes() == self._no_warning:

@@ -16,7 +16,9 @@ class Step(NamedTuple):
     normal force at that state [N] (the truth, not the controller's delayed
     or noisy reading); measured: what the controller was given [N]; contact:
     tip on the wall; tau1, tau2: torque applied [N m] (after any saturation);
-    cmd: the controller's command of this step (reference, diagnostics, rates).
+    cmd: the controller's command of this step (reference, diagnostics, rates);
+    u1, u2: the unknown torque u = (h - h^) + F_e dq + T_d [N m] of the step's state,
+    from the plant's true parameters (:func:`hfpc.sim.unknowns.unknown_torque`).
     """
 
     t: float
@@ -32,6 +34,8 @@ class Step(NamedTuple):
     tau1: float
     tau2: float
     cmd: Command
+    u1: float = 0.0
+    u2: float = 0.0
 
 
 class Sim(Protocol):

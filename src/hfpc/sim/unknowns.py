@@ -31,3 +31,21 @@ class ForceSensor:
     def error(self) -> float:
         """This step's sensor error [N]."""
         return self.bias + (float(self._rng.normal(0.0, self.noise)) if self.noise > 0 else 0.0)
+
+
+def unknown_torque(e: tuple[float, ...], dq1: float, dq2: float, dqr1: float, dqr2: float,
+                   ddqr1: float, ddqr2: float, hh1: float, hh2: float, fr1: float, fr2: float,
+                   td1: float, td2: float) -> tuple[float, float]:
+    """u = (h(y) - h^(y)) + F_e dq + T_d [N m]: what the law does not know, from (22) and (29).
+
+    e: the TRUE arm's :class:`~hfpc.model.arm.ArmTerms` at (q, dq); h = M ddq_r + C dq_r + G
+    with C = h [[dq2, dq1 + dq2], [-dq1, 0]]; hh: the command's h^; fr: the true viscous
+    friction [N m s/rad]; td: the applied T_d [N m]. With r = dq - dq_r the plant (1) and
+    the torque (29) give the closed loop M r' = -(K_d + C) r + W^T zeta - beta r/|r| - u
+    (plus the contact term's mismatch H^T [F, 0] - H^^T [F_meas, 0], zero when the
+    kinematics are exact and F is read without delay or noise).
+    """
+    m11, m12, m22, hc, g1, g2 = e[0], e[1], e[2], e[3], e[4], e[5]
+    h1 = m11 * ddqr1 + m12 * ddqr2 + (hc * dq2 * dqr1 + hc * (dq1 + dq2) * dqr2) + g1
+    h2 = m12 * ddqr1 + m22 * ddqr2 + (-hc * dq1 * dqr1) + g2
+    return (h1 - hh1 + fr1 * dq1 + td1, h2 - hh2 + fr2 * dq2 + td2)
