@@ -21,11 +21,26 @@ IMPROVED: Final[dict[str, Any]] = {
     "boundary_layer": 0.1,
     "phi_leakage": 0.001,
 }
-"""The ``improved`` preset's deviations from ``paper`` (each measured on its own, see README)."""
+"""The former ``improved`` preset's deviations from ``paper`` (retired: it tuned the bound
+and the gains around an inert network; 2.11 N late force RMS on MuJoCo, worse than
+Raibert-Craig's 1.73 N, and 1573 N m peak torque). Kept for ``scripts/ablation.py`` and
+``docs/ablation.md``; ``--set`` reproduces it on any preset."""
+
+LEARNING: Final[dict[str, Any]] = {
+    "rbf_centres": "reference",  # centres on the path the episode visits, not in [-2, 2]^7
+    "rbf_span": 15.0,  # ... over the paper's 15 s, whatever the episode's duration
+    "n_centres": 50,  # 10 points cannot cover that path with overlapping widths
+    "rbf_scale_force": 0.0,  # F by its mean (20 N): y's entries of comparable size
+    "rbf_scale_r": 10.0,  # r is the error, not the state: keep zeta on the path while r is large
+    "rbf_width": 3.0,  # sigma = (3 spacings)^2: neighbours overlap (zeta = 0.89 one spacing away)
+    "gamma_w": 1.0e4,  # W^ must follow an 80 N m torque turning at 2 rad/s within the first second
+}
+"""The ``learning`` preset's deviations from ``paper``: the network sized from the signals
+(README, "Making the network learn": each one's reason and measured effect)."""
 
 PRESETS: Final[dict[str, Scenario]] = {
     "paper": Scenario(),
-    "improved": Scenario(name="improved", **IMPROVED),
+    "learning": Scenario(name="learning", **LEARNING),
 }
 
 

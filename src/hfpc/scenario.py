@@ -107,9 +107,11 @@ class Scenario:
     sigma: float = _p(0.2, "RBF width sigma in exp(-|y - c|^2 / sigma) (paper 0.2)", "", 0.0, 1e12, gt=True)
     # the network sized from the signals (defaults: the literal paper)
     rbf_centres: str = _p("random", "deviation: RBF centres: uniform in [-c, c]^7 (paper), or at the "
-                          "scaled y of the nominal arm tracking the reference exactly (r = 0), at N "
-                          "equally spaced times in [0, duration] (reference) or at N seeded uniform "
-                          "random times there (reference-random)", choices=RBF_CENTRES)
+                          "scaled y of the nominal arm tracking the reference exactly (r = 0) over "
+                          "[0, rbf_span], N points equally spaced along its arc length (reference) or "
+                          "N seeded uniform random points along it (reference-random)", choices=RBF_CENTRES)
+    rbf_span: float = _p(0.0, "deviation: the reference centres cover its times [0, span]; 0 = duration",
+                         "s", 0.0, 3600.0)
     rbf_scale_r: float = _p(1.0, "deviation: divisor of r in the RBF input (paper 1)", "rad/s", 0.0, BIG,
                             gt=True)
     rbf_scale_force: float = _p(1.0, "deviation: divisor of F in the RBF input; 0 = |force_mean| "

@@ -1,7 +1,7 @@
 """``hfpc sweep``: a grid of episodes, in parallel, to a CSV/Markdown table and heatmaps.
 
   hfpc sweep --grid wall_stiffness=5e3,1e4,2e4 --grid mass_scale=0.8,1.0,1.2 \\
-             --preset paper,improved --controllers paper,raibert-craig --out runs/sweeps/demo
+             --preset paper,learning --controllers paper,raibert-craig --out runs/sweeps/demo
 
 Exit codes: 0 every episode completed, 1 some did not (the table says why),
 2 bad input (nothing was run), 130 interrupted.

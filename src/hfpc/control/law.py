@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hfpc.control.command import Array, Command
-from hfpc.control.rbf import RbfLayer, centre_spacing, random_centres, rbf_layer, reference_inputs
+from hfpc.control.rbf import INPUTS, RbfLayer, centre_spacing, random_centres, rbf_layer, reference_inputs
 from hfpc.control.reference import PaperReference
 from hfpc.control.singular import damped_errors
 from hfpc.model.arm import TwoLinkArm
@@ -102,12 +102,18 @@ def rbf_of(s: Scenario, arm: TwoLinkArm) -> RbfLayer:
     if s.rbf_centres == "random":
         centres = random_centres(s.n_centres, s.centre_range, s.seed)
     else:
-        if s.rbf_centres == "reference":
-            times = np.linspace(0.0, s.duration, s.n_centres)
-        else:  # reference-random
-            times = np.sort(np.random.default_rng(s.seed).uniform(0.0, s.duration, s.n_centres))
-        y = reference_inputs(times, PaperReference.of(s), arm, s.nominal_stiffness)
-        centres = y / np.asarray(scale if scale is not None else (1.0,) * y.shape[1])
+        ref, div = PaperReference.of(s), np.asarray(scale if scale is not None else (1.0,) * INPUTS)
+        # the scaled reference on a fine time grid, and its arc length
+        span = s.rbf_span if s.rbf_span > 0.0 else s.duration
+        fine = np.linspace(0.0, span, max(2, int(round(span / 0.01)) + 1))
+        path = reference_inputs(fine, ref, arm, s.nominal_stiffness) / div
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        if s.rbf_centres == "reference":  # equally spaced along the arc
+            at = np.linspace(0.0, arc[-1], s.n_centres)
+        else:  # reference-random: seeded uniform along the arc
+            at = np.sort(np.random.default_rng(s.seed).uniform(0.0, arc[-1], s.n_centres))
+        times = np.interp(at, arc, fine)
+        centres = reference_inputs(times, ref, arm, s.nominal_stiffness) / div
     sigma = s.sigma if s.rbf_width == 0.0 else (s.rbf_width * centre_spacing(centres)) ** 2
     if not sigma > 0.0:
         sigma = s.sigma

@@ -227,7 +227,7 @@ def series(steps: list[Step]) -> dict[str, Array]:
     """The time series of an episode's steps, one row per step.
 
     t [s], q [rad], dq [rad/s], x, x_des [m], force, measured, force_des [N], tau,
-    h_hat, nn_out, robust [N m], r [rad/s], beta_hat [N m], w_norm, zeta_max,
+    h_hat, nn_out, robust, u (the unknown torque) [N m], r [rad/s], beta_hat [N m], w_norm, zeta_max,
     lyapunov [J], contact (0/1).
     """
     c = [st.cmd for st in steps]
@@ -249,6 +249,7 @@ def series(steps: list[Step]) -> dict[str, Array]:
         "h_hat": pair([k.h_hat1 for k in c], [k.h_hat2 for k in c]),
         "nn_out": pair([k.nn_out1 for k in c], [k.nn_out2 for k in c]),
         "robust": pair([k.robust1 for k in c], [k.robust2 for k in c]),
+        "u": pair([st.u1 for st in steps], [st.u2 for st in steps]),
         "beta_hat": np.array([k.beta_hat for k in c]),
         "w_norm": np.array([k.w_norm for k in c]),
         "zeta_max": np.array([k.zeta_max for k in c]),
