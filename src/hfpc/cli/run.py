@@ -1,4 +1,4 @@
-"""``hfpc run PRESET``: one episode, logged to MCAP, its metrics printed, Figures 1-5 drawn."""
+"""``hfpc run PRESET``: one episode, logged to MCAP, its metrics printed, Figures 1-6 drawn."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def add_run_parser(sub: Any) -> None:
         "run",
         help="run an episode, log it to MCAP and plot it",
         description="Run one episode of a preset; write runs/<preset>/<name>.mcap "
-        "and Figures 1-5 beside it; print the metrics.",
+        "and Figures 1-6 beside it; print the metrics.",
     )
     run.add_argument("preset", help=f"scenario preset: {' | '.join(sorted(PRESETS))}")
     run.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/<preset>)")

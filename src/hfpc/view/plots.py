@@ -1,4 +1,5 @@
-"""The paper's Figures 1-5, regenerated from an episode log alone.
+"""The paper's Figures 1-5, regenerated from an episode log alone, and Fig. 6 (the network's
+output against the unknown torque it must cancel, and |W^|; not in the paper).
 
 Uses matplotlib's object API with the Agg canvas (no pyplot, no display, no
 global figure registry: each figure is freed once saved).
@@ -66,6 +67,19 @@ def _pair(name: str, unit: str) -> Callable[[Figure, States], None]:
     return draw
 
 
+def _fig6(fig: Figure, s: States) -> None:
+    """nn_out against the unknown torque u, per joint, and |W^| over time."""
+    ax1, ax2, axw = fig.subplots(3, 1, sharex=True)
+    for ax, j in ((ax1, 0), (ax2, 1)):
+        ax.plot(s["t"], s["unknown_torque"][:, j], label=f"$u_{j + 1}$ (unknown torque)")
+        ax.plot(s["t"], s["nn_out"][:, j], "--", label=f"$(\\hat W^T \\zeta)_{j + 1}$ (network)")
+        ax.set_ylabel(f"joint {j + 1} [N m]")
+        ax.legend(loc="upper right", fontsize=7)
+    axw.plot(s["t"], s["w_norm"], color="C2")
+    axw.set_ylabel(r"$|\hat W|$")
+    axw.set_xlabel("time [s]")
+
+
 FIGURES: tuple[tuple[str, str, Callable[[Figure, States], None]], ...] = (
     ("fig1_trajectory.png", "Fig. 1. End-effector trajectory tracking", _fig1),
     ("fig2_force_error.png", "Fig. 2. Force tracking error", _fig2),
@@ -73,12 +87,13 @@ FIGURES: tuple[tuple[str, str, Callable[[Figure, States], None]], ...] = (
     ("fig4_joint_trajectory.png", "Fig. 4. Joint trajectory with proposed controller",
      _pair("q", "rad")),
     ("fig5_joint_velocity.png", "Fig. 5. Joint velocity", _pair("qd", "rad/s")),
+    ("fig6_network.png", "Fig. 6. Network output against the unknown torque u, and |W^|", _fig6),
 )  # fmt: skip
 """(file name, title after the paper's caption, drawing function) per figure."""
 
 
 def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False) -> list[Path]:
-    """Write Figures 1-5 as PNG into ``out_dir`` (created if missing); return their paths.
+    """Write Figures 1-6 as PNG into ``out_dir`` (created if missing); return their paths.
 
     recover=True reads an unclosed ``.part`` log up to its last complete chunk.
     """

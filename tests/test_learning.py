@@ -1,0 +1,157 @@
+"""Issue 13: the unknown torque u, the network's coverage and the ``learning`` preset.
+
+u = (h(y) - h^(y)) + F_e dq + T_d with h = M ddq_r + C dq_r + G of the plant's
+TRUE arm and h^ the command's. Here the true and nominal terms are computed
+independently of :func:`hfpc.sim.unknowns.unknown_torque`, as matrices from
+:meth:`TwoLinkArm.eval`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hfpc.control.law import PaperController, make_law
+from hfpc.log.reader import read_events, read_states
+from hfpc.model.arm import TwoLinkArm
+from hfpc.model.plant import build_plant, compiled_arm
+from hfpc.presets import preset
+from hfpc.scenario import Scenario
+from hfpc.sim.build import make_sim, nominal, true_arm
+from hfpc.sim.episode import run_episode
+from hfpc.sim.step import Step
+from hfpc.sim.unknowns import Disturbance
+
+QUIET = {"friction1": 0.0, "friction2": 0.0, "disturbance": 0.0}
+"""No friction, no T_d: with an exact nominal model nothing is unknown."""
+
+
+def steps_of(s: Scenario, n: int, controller: PaperController | None = None) -> list[Step]:
+    sim = make_sim(s, controller)
+    with sim.running():
+        return [sim.step() for _ in range(n)]
+
+
+def h_terms(arm: TwoLinkArm, st: Step) -> np.ndarray:
+    """M ddq_r + C dq_r + G of ``arm`` at the step's state, as matrices."""
+    e = arm.eval(st.q1, st.q2, st.dq1, st.dq2)
+    M = np.array([[e.m11, e.m12], [e.m12, e.m22]])
+    C = e.h * np.array([[st.dq2, st.dq1 + st.dq2], [-st.dq1, 0.0]])
+    c = st.cmd
+    return M @ np.array([c.ddq_r1, c.ddq_r2]) + C @ np.array([c.dq_r1, c.dq_r2]) + np.array([e.g1, e.g2])
+
+
+def u_of(st: Step) -> np.ndarray:
+    return np.array([st.u1, st.u2])
+
+
+def test_u_is_zero_with_an_exact_model_on_mujoco() -> None:
+    # the nominal arm (Pinocchio, arm.xml) and the compiled model describe the same arm
+    s = preset("paper").with_overrides({"plant": "mujoco", **QUIET})
+    steps = steps_of(s, 3000)
+    worst = max(float(np.abs(u_of(st)).max()) for st in steps)
+    assert worst < 1e-9
+    # ... and h^ itself is far from zero, so u = 0 is a cancellation, not an absence
+    assert max(abs(st.cmd.h_hat1) for st in steps) > 10.0
+
+
+def test_u_is_zero_with_an_exact_model_on_the_ideal_plant() -> None:
+    s = preset("paper").with_overrides({"plant": "ideal", **QUIET})
+    exact = PaperController(make_law(s, true_arm(build_plant(s))))  # nominal = the plant's arm
+    steps = steps_of(s, 3000, exact)
+    assert max(float(np.abs(u_of(st)).max()) for st in steps) < 1e-9
+
+
+@pytest.mark.parametrize("mass_scale", [0.6, 1.2])
+def test_u_on_the_ideal_plant_is_true_minus_nominal(mass_scale: float) -> None:
+    s = preset("paper").with_overrides({"plant": "ideal", "mass_scale": mass_scale})
+    plant = build_plant(s)
+    true, nom = true_arm(plant), nominal(s, plant)
+    td = Disturbance(s.disturbance, s.disturbance_freq)
+    fr = np.array([s.friction1, s.friction2])
+    steps = steps_of(s, 2000)
+    for st in steps[::97]:
+        expected = (h_terms(true, st) - h_terms(nom, st) + fr * np.array([st.dq1, st.dq2])
+                    + np.array(td(st.t)))  # fmt: skip
+        # the command's h^ is the nominal arm's terms
+        np.testing.assert_allclose([st.cmd.h_hat1, st.cmd.h_hat2], h_terms(nom, st), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(u_of(st), expected, rtol=0, atol=1e-9)
+    assert max(float(np.abs(u_of(st)).max()) for st in steps) > 50.0
+
+
+@pytest.mark.parametrize("plant_name", ["mujoco", "ideal"])
+def test_payload_adds_its_own_terms(plant_name: str) -> None:
+    payload = 3.0
+    s = preset("paper").with_overrides({"plant": plant_name, "payload": payload, **QUIET})
+    bare = build_plant(s.with_overrides({"payload": 0.0}))
+    bare_arm = compiled_arm(bare) if plant_name == "mujoco" else true_arm(bare)
+    l1, l2 = bare.lengths
+    # the payload alone: a point mass at the tip; MuJoCo's body also has its 1e-6 kg m^2 inertia
+    own = 1e-6 if plant_name == "mujoco" else 0.0
+    tip_mass = TwoLinkArm(m1=0.0, m2=payload, lc1=l1, lc2=l2, l1=l1, lt=l2, a2=own, g=bare_arm.g)
+    steps = steps_of(s, 2000)
+    for st in steps[::89]:
+        without = h_terms(bare_arm, st) - np.array([st.cmd.h_hat1, st.cmd.h_hat2])
+        np.testing.assert_allclose(u_of(st) - without, h_terms(tip_mass, st), rtol=0, atol=1e-9)
+    # the payload's gravity alone is payload g l2 at the least: u is not zero any more
+    assert min(float(np.abs(u_of(st)).max()) for st in steps) > 0.5 * payload * 9.8 * l2 * 0.1
+
+
+def test_the_compiled_arm_is_what_mujoco_simulates() -> None:
+    import mujoco
+
+    plant = build_plant(preset("paper").with_overrides({"payload": 4.0}))
+    arm = compiled_arm(plant)
+    d = mujoco.MjData(plant.model)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v = rng.uniform(-2.0, 2.0, 2), rng.uniform(-2.0, 2.0, 2)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(plant.model, d)
+        M = np.zeros((2, 2))
+        mujoco.mj_fullM(plant.model, d, M)
+        e = arm.eval(*q, *v)
+        np.testing.assert_allclose(M, [[e.m11, e.m12], [e.m12, e.m22]], rtol=0, atol=1e-12)
+        bias = [e.h * v[1] * v[0] + e.h * (v[0] + v[1]) * v[1] + e.g1, -e.h * v[0] * v[0] + e.g2]
+        np.testing.assert_allclose(d.qfrc_bias, bias, rtol=0, atol=1e-12)
+
+
+def test_logged_u_nn_out_and_robust(tmp_path: Path) -> None:
+    s = preset("learning").with_overrides({"plant": "ideal", "duration": 0.5})
+    result = run_episode(s, log_path=tmp_path / "a.mcap")
+    states = read_states(tmp_path / "a.mcap")
+    np.testing.assert_array_equal(states["unknown_torque"], result.series["u"])
+    np.testing.assert_array_equal(states["nn_out"], result.series["nn_out"])
+    np.testing.assert_array_equal(states["robust"], result.series["robust"])
+    assert np.abs(states["nn_out"]).max() > 1.0
+
+
+@pytest.mark.parametrize("name, inert", [("paper", True), ("learning", False)])
+def test_inert_warning(tmp_path: Path, name: str, inert: bool) -> None:
+    s = preset(name).with_overrides({"plant": "ideal"})
+    result = run_episode(s, log_path=tmp_path / "a.mcap", record=False)
+    warned = [e for e in read_events(tmp_path / "a.mcap") if "RBF network inert" in e.message]
+    assert bool(result.warnings) is inert
+    assert bool(warned) is inert
+    if inert:
+        assert warned[0].level == "warning"
+        assert result.metrics.coverage < 0.01
+    else:
+        assert result.metrics.coverage > 0.5
+
+
+def test_learning_beats_its_network_switched_off_on_the_ideal_plant() -> None:
+    base = preset("learning").with_overrides({"plant": "ideal"})
+    full = run_episode(base, record=False).metrics
+    off = run_episode(base.with_overrides({"controller": "model+bound"}), record=False).metrics
+    assert full.status == off.status == "completed"
+    assert full.force_rms_late < off.force_rms_late
+    assert full.nn_share > off.nn_share  # the network is what cancels u
+
+
+def test_paper_preset_stays_literal() -> None:
+    p = preset("paper")
+    assert p == Scenario()
+    assert (p.rbf_centres, p.rbf_width, p.n_centres, p.sigma, p.gamma_w) == ("random", 0.0, 10, 0.2, 10.0)
