@@ -27,16 +27,16 @@ Raibert-Craig's 1.73 N, and 1573 N m peak torque). Kept for ``scripts/ablation.p
 ``docs/ablation.md``; ``--set`` reproduces it on any preset."""
 
 LEARNING: Final[dict[str, Any]] = {
-    "rbf_centres": "reference",  # centres on the path the episode visits, not in [-2, 2]^7
-    "rbf_span": 15.0,  # ... over the paper's 15 s, whatever the episode's duration
-    "n_centres": 50,  # 10 points cannot cover that path with overlapping widths
-    "rbf_scale_force": 0.0,  # F by its mean (20 N): y's entries of comparable size
-    "rbf_scale_r": 10.0,  # r is the error, not the state: keep zeta on the path while r is large
-    "rbf_width": 3.0,  # sigma = (3 spacings)^2: neighbours overlap (zeta = 0.89 one spacing away)
     "gamma_w": 1.0e4,  # W^ must follow an 80 N m torque turning at 2 rad/s within the first second
+    "rbf_centres": "reference",  # centres on the path the episode visits, not in [-2, 2]^7
+    "rbf_scale_force": 0.0,  # F by its mean (20 N): y's entries of comparable size
+    "n_centres": 50,  # 10 points on that path are 0.6 apart (scaled): too coarse for sigma = 0.2
+    "rbf_span": 15.0,  # the centres cover the paper's 15 s whatever the duration (same network at 60 s)
 }
 """The ``learning`` preset's deviations from ``paper``: the network sized from the signals
-(README, "Making the network learn": each one's reason and measured effect)."""
+(README, "Making the network learn": each one's reason and measured effect). The paper's
+sigma = 0.2 stays: in the scaled y it is a width of 0.45 against a centre spacing of 0.12
+(about 3.8 spacings); ``rbf_width`` (sigma from the spacing) was measured and not kept."""
 
 PRESETS: Final[dict[str, Scenario]] = {
     "paper": Scenario(),
