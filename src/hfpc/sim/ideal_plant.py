@@ -116,8 +116,7 @@ class IdealSim:
         self.controller.advance(cmd, dt)
         td1, td2 = self.disturbance(t)
         fr1, fr2 = self.friction
-        u1, u2 = unknown_torque(e, dq1, dq2, cmd.dq_r1, cmd.dq_r2, cmd.ddq_r1, cmd.ddq_r2,
-                                cmd.h_hat1, cmd.h_hat2, fr1, fr2, td1, td2)
+        u1, u2 = unknown_torque(e, dq1, dq2, cmd, fr1, fr2, td1, td2)
         return Step(t, q1, q2, dq1, dq2, x1, x2, force, measured, force > 0.0, tau1, tau2, cmd, u1, u2)
 
     def warnings(self) -> list[str]:

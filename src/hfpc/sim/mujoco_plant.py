@@ -174,8 +174,7 @@ class MujocoSim:
         x1, _, x2 = self._tip_xpos.tolist()
         tau1, tau2 = self._views[2].tolist()
         fr1, fr2 = self._damping
-        u1, u2 = unknown_torque(self._true_eval(q1, q2, dq1, dq2), dq1, dq2, cmd.dq_r1, cmd.dq_r2,
-                                cmd.ddq_r1, cmd.ddq_r2, cmd.h_hat1, cmd.h_hat2, fr1, fr2, td1, td2)
+        u1, u2 = unknown_torque(self._true_eval(q1, q2, dq1, dq2), dq1, dq2, cmd, fr1, fr2, td1, td2)
         return _new(Step, (t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0,
                            tau1, tau2, cmd, u1, u2))  # fmt: skip
 

@@ -7,6 +7,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hfpc.control.command import Command
+
 
 class Disturbance(NamedTuple):
     """T_d(t) = amplitude [cos(w t), sin(w t)] [N m], w = freq [rad/s] (the paper: 80, 2)."""
@@ -33,19 +35,24 @@ class ForceSensor:
         return self.bias + (float(self._rng.normal(0.0, self.noise)) if self.noise > 0 else 0.0)
 
 
-def unknown_torque(e: tuple[float, ...], dq1: float, dq2: float, dqr1: float, dqr2: float,
-                   ddqr1: float, ddqr2: float, hh1: float, hh2: float, fr1: float, fr2: float,
+_RATES = ("dq_r1", "dq_r2", "ddq_r1", "ddq_r2", "h_hat1", "h_hat2")
+assert Command._fields[4:10] == _RATES, "unknown_torque reads Command[4:10] by position"  # noqa: S101
+
+
+def unknown_torque(e: tuple[float, ...], dq1: float, dq2: float, cmd: Command, fr1: float, fr2: float,
                    td1: float, td2: float) -> tuple[float, float]:
     """u = (h(y) - h^(y)) + F_e dq + T_d [N m]: what the law does not know, from (22) and (29).
 
-    e: the TRUE arm's :class:`~hfpc.model.arm.ArmTerms` at (q, dq); h = M ddq_r + C dq_r + G
-    with C = h [[dq2, dq1 + dq2], [-dq1, 0]]; hh: the command's h^; fr: the true viscous
-    friction [N m s/rad]; td: the applied T_d [N m]. With r = dq - dq_r the plant (1) and
-    the torque (29) give the closed loop M r' = -(K_d + C) r + W^T zeta - beta r/|r| - u
-    (plus the contact term's mismatch H^T [F, 0] - H^^T [F_meas, 0], zero when the
-    kinematics are exact and F is read without delay or noise).
+    e: the TRUE arm's :class:`~hfpc.model.arm.ArmTerms` at (q, dq) [rad, rad/s]; h = M ddq_r
+    + C dq_r + G with C = h [[dq2, dq1 + dq2], [-dq1, 0]] and the command's dq_r, ddq_r;
+    h^: the command's; fr: the true viscous friction [N m s/rad]; td: the applied T_d
+    [N m]. With r = dq - dq_r the plant (1) and the torque (29) give the closed loop
+    M r' = -(K_d + C) r + W^T zeta - beta r/|r| - u (plus the contact term's mismatch
+    H^T [F, 0] - H^^T [F_meas, 0], zero when the kinematics are exact and F is read
+    without delay or noise).
     """
-    m11, m12, m22, hc, g1, g2 = e[0], e[1], e[2], e[3], e[4], e[5]
+    m11, m12, m22, hc, g1, g2 = e[:6]
+    dqr1, dqr2, ddqr1, ddqr2, hh1, hh2 = cmd[4:10]
     h1 = m11 * ddqr1 + m12 * ddqr2 + (hc * dq2 * dqr1 + hc * (dq1 + dq2) * dqr2) + g1
     h2 = m12 * ddqr1 + m22 * ddqr2 + (-hc * dq1 * dqr1) + g2
     return (h1 - hh1 + fr1 * dq1 + td1, h2 - hh2 + fr2 * dq2 + td2)
