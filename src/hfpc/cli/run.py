@@ -140,8 +140,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         outputs.close()  # the live server stops when the episode ends, on error too
     print(result.metrics.table())
-    for w in result.warnings:
-        print(f"hfpc: warning: {w}", file=sys.stderr)
+    for w in result.warnings:  # with the report on stdout: stderr carries only the one-line errors
+        print(f"warning: {w}")
     if result.log_path is not None:
         print(f"log: {result.log_path}")
     if not args.no_plot and result.log_path is not None:

@@ -99,7 +99,7 @@ def inert_warning(scenario: Scenario, m: Metrics) -> str | None:
         f"RBF network inert: its largest activation exceeded {ACTIVE_ZETA:g} on "
         f"{100 * m.coverage:.2f} % of the steps (largest {m.zeta_peak:.3g}); W^ cannot learn "
         f"(final |W^| = {m.w_norm:.3g}). Size the network from the signals: rbf_centres, "
-        f"rbf_scale_*, rbf_width (the 'learning' preset)."
+        f"rbf_scale_force, n_centres, gamma_w (as the 'learning' preset does)."
     )
 
 
