@@ -114,7 +114,7 @@ class Scenario:
                          "s", 0.0, 3600.0)
     rbf_scale_r: float = _p(1.0, "deviation: divisor of r in the RBF input (paper 1)", "rad/s", 0.0, BIG,
                             gt=True)
-    rbf_scale_force: float = _p(1.0, "deviation: divisor of F in the RBF input; 0 = |force_mean| "
+    rbf_scale_force: float = _p(1.0, "deviation: divisor of F in the RBF input; 0 = abs(force_mean) "
                                 "(paper 1)", "N", 0.0, BIG)
     rbf_scale_q: float = _p(1.0, "deviation: divisor of q in the RBF input (paper 1)", "rad", 0.0, BIG,
                             gt=True)
