@@ -34,8 +34,10 @@ def variants(plant: str) -> list[tuple[str, Scenario]]:
     rows += [(f"learning without {k} (paper's {getattr(default, k)!r})",
               learning.with_overrides({k: getattr(default, k)})) for k in LEARNING]
     rows += [
-        ("learning, network off (--controller model+bound)", learning.with_overrides({"controller": "model+bound"})),
-        ("learning, bound off (--controller model+nn)", learning.with_overrides({"controller": "model+nn"})),
+        ("learning, network off (--controller model+bound)",
+         learning.with_overrides({"controller": "model+bound"})),
+        ("learning, bound off (--controller model+nn)",
+         learning.with_overrides({"controller": "model+nn"})),
         ("raibert-craig", paper.with_overrides({"controller": "raibert-craig"})),
     ]
     return rows
@@ -54,7 +56,8 @@ def main() -> int:
           "| nn cancels u, t>=10 s [%] | coverage [%] | final beta_hat [N m] | status |")
     print("|---|---|---|---|---|---|---|---|---|")
     for (label, _), m in zip(rows, ms, strict=True):
-        print(f"| {label} | {m['force_rms_late']:.4g} | {m['x2_rms_late']:.3g} | {100 * m['contact_fraction']:.1f} "
+        print(f"| {label} | {m['force_rms_late']:.4g} | {m['x2_rms_late']:.3g} "
+              f"| {100 * m['contact_fraction']:.1f} "
               f"| {m['tau_peak']:.4g} | {100 * m['nn_share']:.1f} | {100 * m['coverage']:.1f} "
               f"| {m['beta_hat']:.4g} | {m['status']} |")
     return 0
