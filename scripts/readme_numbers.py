@@ -47,16 +47,16 @@ CONTROLLERS = ("paper", "model", "model+nn", "model+bound", "raibert-craig")
 
 
 def controller_table() -> str:
-    """Every controller on the paper preset, and the improved preset, MuJoCo, 15 s
+    """Every controller on the paper preset, and the learning preset, MuJoCo, 15 s
     (`hfpc sweep --controllers paper,model,model+nn,model+bound,raibert-craig` and
-    `hfpc run improved`)."""
+    `hfpc run learning`)."""
     rows = [(c, metrics("paper", controller=c)) for c in CONTROLLERS]
-    rows.append(("improved (preset)", metrics("improved")))
+    rows.append(("learning (preset)", metrics("learning")))
     body = []
     for label, m in rows:
         beta = "-" if label == "raibert-craig" else f"{m.beta_hat:.1f}"
         body.append([
-            label, f"{m.force_rms_late:.2f} / {m.force_max_late:.2f}", f"{m.x2_rms_late:.2e}",
+            label, f"{m.force_rms_late:.3g} / {m.force_max_late:.3g}", f"{m.x2_rms_late:.2e}",
             f"{100 * m.contact_fraction:.1f} %", f"{m.tau_peak:.1f}", beta,
         ])  # fmt: skip
     head = ["controller", "late force RMS / max [N]", "late x2 RMS [m]", "contact", "peak \\|tau\\| [N m]",

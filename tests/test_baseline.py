@@ -19,7 +19,7 @@ from hfpc.scenario import CONTROLLERS, Scenario
 from hfpc.sim.build import make_controller
 from hfpc.sim.episode import run_episode
 
-LABELS = [*(("paper", c) for c in CONTROLLERS), ("improved", "paper")]
+LABELS = [*(("paper", c) for c in CONTROLLERS), ("learning", "paper")]
 
 
 @pytest.mark.parametrize(("name", "controller"), LABELS, ids=[f"{p}-{c}" for p, c in LABELS])

@@ -42,6 +42,8 @@ def test_each_figure_plots_the_logged_series(log: Path) -> None:
         "fig3_force.png": [s["force"], s["force_des"]],
         "fig4_joint_trajectory.png": [s["q"][:, 0], s["q"][:, 1]],
         "fig5_joint_velocity.png": [s["qd"][:, 0], s["qd"][:, 1]],
+        "fig6_network.png": [s["unknown_torque"][:, 0], s["nn_out"][:, 0], s["unknown_torque"][:, 1],
+                             s["nn_out"][:, 1], s["w_norm"]],
     }
     drawn = dict(draw_figures(s))
     assert list(drawn) == [name for name, _title, _draw in FIGURES] == list(expected)

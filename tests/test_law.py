@@ -22,12 +22,14 @@ from hfpc.model.arm import TwoLinkArm
 from hfpc.model.files import ARM
 from hfpc.model.nominal import arm_from_pinocchio, load_pinocchio, nominal_arm
 from hfpc.model.plant import build_plant
-from hfpc.presets import preset
+from hfpc.presets import IMPROVED
+from hfpc.presets import preset as hfpc_preset
 from hfpc.scenario import FIELDS, Scenario
 from hfpc.sim.build import make_controller
 from hfpc.sim.episode import run_episode
 from hfpc.sim.step import Step
 from oracle import Command as OracleCommand
+from oracle.rbf import RbfNetwork
 from oracle import (
     HfpcParams,
     HybridForcePositionController,
@@ -54,7 +56,7 @@ def _close(a: object, b: object, what: str, floor: float = 1e-3) -> None:
     a_, b_ = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     assert a_.shape == b_.shape, what
     bad = np.abs(a_ - b_) > RTOL * (np.abs(b_) + floor)
-    assert not bad.any(), f"{what}: product {a_[bad]} vs oracle {b_[bad]}"
+    assert not bad.any(), f"{what}: product {a_[bad]!r} vs oracle {b_[bad]!r}"
 
 
 # -- the closed-form nominal arm -----------------------------------------------------
@@ -191,8 +193,13 @@ def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionCont
         dyn = PinocchioArm(load_pinocchio(ARM, s.mass_scale, GRAVITY))
     oracle = HybridForcePositionController(oracle_params(s), dyn, oracle_reference(s))
     product = PaperController(make_law(s, arm))
-    np.testing.assert_array_equal(product.law.rbf.centres, oracle.network.centres)
-    np.testing.assert_array_equal(random_centres(s.n_centres, s.centre_range, s.seed), oracle.network.centres)
+    if s.rbf_centres == "random":
+        np.testing.assert_array_equal(product.law.rbf.centres, oracle.network.centres)
+        np.testing.assert_array_equal(random_centres(s.n_centres, s.centre_range, s.seed), oracle.network.centres)
+    else:  # centres placed along the reference: the oracle takes the product's, and its width
+        rbf = product.law.rbf
+        sigma = float(-1.0 / rbf.exponent_rows[0, -1])  # the rows' last column is -1 / sigma
+        oracle.network = RbfNetwork(centres=rbf.centres, sigma=sigma, input_scale=np.array(rbf.scale))
     return oracle, product
 
 
@@ -203,9 +210,14 @@ SCALARS = ("beta_hat", "w_norm", "lyapunov", "sigma_min", "damping")
 def compare(b: Command, a: OracleCommand, oracle: HybridForcePositionController, obs: Observation) -> None:
     """Every number of the product's command ``b`` against the oracle's ``a`` at ``obs``."""
     d, t = a.diagnostics, obs.t
+    # h^ and tau are sums whose summands can be 400 times larger than the sum near a
+    # singularity (M ddq_r against G): measured against the summands, not the sum
+    T = oracle.dynamics.terms(obs.q, obs.dq)
+    summands = float(np.max(np.abs(T.M) @ np.abs(d.ddq_r) + np.abs(T.C) @ np.abs(d.dq_r) + np.abs(T.G)))
     for name in VECTORS:
         want = a.tau if name == "tau" else getattr(d, name)
-        _close((getattr(b, name + "1"), getattr(b, name + "2")), want, f"{name} at t = {t}")
+        floor = max(1e-3, summands) if name in ("tau", "h_hat") else 1e-3
+        _close((getattr(b, name + "1"), getattr(b, name + "2")), want, f"{name} at t = {t}", floor=floor)
     for name in SCALARS:
         _close(getattr(b, name), getattr(d, name), f"{name} at t = {t}")
     _close([b.force_error], d.force_error, f"force_error at t = {t}")
@@ -274,7 +286,14 @@ def test_episode_commands_equal_the_oracle(episode: list[Step]) -> None:
     assert oracle.phi.any()  # the bound did adapt
 
 
-PRESETS = ("paper", "improved")
+PRESETS = ("paper", "improved", "learning")
+
+
+def preset(name: str) -> Scenario:
+    """A preset, or ``improved``: the paper with the former improved preset's deviations."""
+    if name == "improved":
+        return hfpc_preset("paper").with_overrides({**IMPROVED, "name": "improved"})
+    return hfpc_preset(name)
 
 
 @pytest.mark.parametrize("controller", list(SWITCHES))

@@ -64,7 +64,8 @@ def state_value(st: Step, name: str) -> object:
     command's reference and diagnostics."""
     c = st.cmd
     pairs = {"q": (st.q1, st.q2), "qd": (st.dq1, st.dq2), "x": (st.x1, st.x2), "x_des": (c.x_s1, c.x_s2),
-             "tau": (st.tau1, st.tau2), "r": (c.r1, c.r2)}  # fmt: skip
+             "tau": (st.tau1, st.tau2), "r": (c.r1, c.r2), "unknown_torque": (st.u1, st.u2),
+             "nn_out": (c.nn_out1, c.nn_out2), "robust": (c.robust1, c.robust2)}  # fmt: skip
     if name in pairs:
         return pairs[name]
     if name in ("beta_hat", "w_norm", "zeta_max"):

@@ -18,7 +18,7 @@ from hfpc.control.raibert_craig import RaibertCraigController
 from hfpc.errors import ConfigError
 from hfpc.model.contact import solref_solimp
 from hfpc.model.plant import build_plant
-from hfpc.presets import IMPROVED, PRESETS, load_toml, preset
+from hfpc.presets import LEARNING, PRESETS, load_toml, preset
 from hfpc.scenario import FIELDS, PARAMS, Scenario
 from hfpc.sim.build import initial_q, make_controller, make_sim
 from hfpc.sim.mujoco_plant import MujocoSim
@@ -135,10 +135,10 @@ def test_new_fields_from_cli_flags_and_toml(tmp_path: Path) -> None:
     s = scenario_from_args(args, "paper")
     assert (s.input_norm, s.boundary_layer, s.controller, s.rc_kd_pos) == (True, 0.02, "raibert-craig", 900.0)
     f = tmp_path / "s.toml"
-    f.write_text('preset = "improved"\ninput_norm = false\nphi_leakage = 0.5\n')
+    f.write_text('preset = "learning"\ninput_norm = false\nphi_leakage = 0.5\n')
     t = load_toml(f, preset("paper"))
-    assert t.name == "improved" and t.input_norm is False and t.phi_leakage == 0.5
-    assert t.gamma_phi == IMPROVED["gamma_phi"]
+    assert t.name == "learning" and t.input_norm is False and t.phi_leakage == 0.5
+    assert t.gamma_w == LEARNING["gamma_w"]
     f.write_text("input_norm = 2\n")
     with pytest.raises(ConfigError, match="input_norm must be true or false"):
         load_toml(f, preset("paper"))
@@ -147,11 +147,12 @@ def test_new_fields_from_cli_flags_and_toml(tmp_path: Path) -> None:
         load_toml(f, preset("paper"))
 
 
-def test_improved_preset_is_paper_plus_its_deviations() -> None:
-    imp, paper = PRESETS["improved"], PRESETS["paper"]
-    assert imp.controller == "paper" and imp.name == "improved"
-    differing = {k for k, v in imp.to_dict().items() if v != paper.to_dict()[k]}
-    assert differing == set(IMPROVED) | {"name"}
+def test_learning_preset_is_paper_plus_its_deviations() -> None:
+    learning, paper = PRESETS["learning"], PRESETS["paper"]
+    assert learning.controller == "paper" and learning.name == "learning"
+    differing = {k for k, v in learning.to_dict().items() if v != paper.to_dict()[k]}
+    assert differing == set(LEARNING) | {"name"}
+    assert set(PRESETS) == {"paper", "learning"}  # improved is retired: IMPROVED keeps its values
 
 
 @pytest.mark.parametrize(

@@ -27,12 +27,12 @@ def _write_log(path: Path, n: int = 300) -> Path:
         return log.close("ok", "done")
 
 
-def test_five_nonempty_pngs(tmp_path: Path) -> None:
+def test_six_nonempty_pngs(tmp_path: Path) -> None:
     log = _write_log(tmp_path / "ep.mcap")
     paths = plot_paper_figures(log, tmp_path / "figs")
     assert [p.name for p in paths] == [name for name, _t, _d in FIGURES]
     assert [p.name for p in paths][0] == "fig1_trajectory.png"
-    assert paths[-1].name == "fig5_joint_velocity.png"
+    assert paths[-1].name == "fig6_network.png" and len(paths) == 6
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, p
@@ -46,4 +46,5 @@ def test_titles_follow_the_paper_captions() -> None:
         "Fig. 3. Desired and actual force tracking",
         "Fig. 4. Joint trajectory with proposed controller",
         "Fig. 5. Joint velocity",
+        "Fig. 6. Network output against the unknown torque u, and |W^|",  # not in the paper
     ]

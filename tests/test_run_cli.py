@@ -49,7 +49,7 @@ def test_run_writes_log_and_figures(tmp_path: Path, capsys: pytest.CaptureFixtur
     log = tmp_path / "short.mcap"
     assert log.is_file() and not (tmp_path / "short.mcap.part").exists()
     figs = sorted((tmp_path / "short").glob("fig*.png"))
-    assert len(figs) == 5 and all(f.stat().st_size > 10_000 for f in figs)
+    assert len(figs) == 6 and all(f.stat().st_size > 10_000 for f in figs)
     meta = read_metadata(log)
     assert float(meta["scenario"]["wall_stiffness"]) == 2e4
     assert float(meta["scenario"]["mass_scale"]) == 0.8
@@ -58,7 +58,7 @@ def test_run_writes_log_and_figures(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "<mujoco" in xml and "tip_wall" in xml
     # hfpc plot regenerates the figures from the log alone
     code = main(["plot", str(log), "--out", str(tmp_path / "again")])
-    assert code == 0 and len(list((tmp_path / "again").glob("fig*.png"))) == 5
+    assert code == 0 and len(list((tmp_path / "again").glob("fig*.png"))) == 6
 
 
 def test_log_equals_episode(tmp_path: Path) -> None:

@@ -11,7 +11,7 @@ import pytest
 
 from hfpc.cli import main
 from hfpc.errors import ConfigError
-from hfpc.presets import IMPROVED, preset
+from hfpc.presets import LEARNING, preset
 from hfpc.scenario import label
 from hfpc.sim.sweep import (
     build_episodes,
@@ -95,24 +95,24 @@ def test_one_axis_sweep_and_mcap_logs(tmp_path: Path) -> None:
 
 
 def test_episodes_are_validated_and_ordered() -> None:
-    """Grid points in row-major order, then presets, then controllers; ``improved`` is a
+    """Grid points in row-major order, then presets, then controllers; ``learning`` is a
     preset (its deviations under every controller), no longer a controller label."""
     axes = make_axes(BASE, GRID)
-    eps = build_episodes(OVER, axes, ("paper", "improved"), ("paper", "model"))
+    eps = build_episodes(OVER, axes, ("paper", "learning"), ("paper", "model"))
     assert [e.index for e in eps] == list(range(16))
     assert [(e.preset, e.controller) for e in eps[:4]] == [
-        ("paper", "paper"), ("paper", "model"), ("improved", "paper"), ("improved", "model")
+        ("paper", "paper"), ("paper", "model"), ("learning", "paper"), ("learning", "model")
     ]
-    assert eps[0].scenario.controller == "paper" and eps[0].scenario.boundary_layer == 0
-    assert eps[1].scenario.controller == "model" and eps[1].scenario.boundary_layer == 0
-    assert eps[2].scenario.controller == "paper" and eps[2].scenario.boundary_layer > 0  # improved
-    assert eps[3].scenario.controller == "model" and eps[3].scenario.boundary_layer > 0
+    assert eps[0].scenario.controller == "paper" and eps[0].scenario.gamma_w == 10.0
+    assert eps[1].scenario.controller == "model" and eps[1].scenario.gamma_w == 10.0
+    assert eps[2].scenario.controller == "paper" and eps[2].scenario.gamma_w > 10.0  # learning
+    assert eps[3].scenario.controller == "model" and eps[3].scenario.gamma_w > 10.0
     for e in eps[2:4]:
-        assert e.scenario.name == "improved"
-        assert {k: getattr(e.scenario, k) for k in IMPROVED} == IMPROVED
+        assert e.scenario.name == "learning"
+        assert {k: getattr(e.scenario, k) for k in LEARNING} == LEARNING
     assert all(e.scenario.duration == 0.3 for e in eps)  # --set reaches every preset
     assert eps[-1].scenario.wall_stiffness == 2e4 and eps[-1].scenario.mass_scale == 1.2
-    assert (eps[-1].preset, eps[-1].controller) == ("improved", "model")
+    assert (eps[-1].preset, eps[-1].controller) == ("learning", "model")
     assert columns(axes)[:4] == ["wall_stiffness", "mass_scale", "preset", "controller"]
     assert label("wall_stiffness") == "wall_stiffness [N/m]"
     assert label("mass_scale") == "mass_scale [-]"
@@ -153,11 +153,11 @@ def test_parse_grid_errors(text: str, msg: str) -> None:
 def test_parse_controllers_and_presets() -> None:
     assert parse_controllers("paper,raibert-craig,model") == ("paper", "raibert-craig", "model")
     for bad, msg in (("pid", "--controllers must list names from"), ("", "must list one or more"),
-                     ("paper,paper", "twice"), ("paper,improved", "got 'improved'")):  # improved: a preset
+                     ("paper,paper", "twice"), ("paper,learning", "got 'learning'")):  # learning: a preset
         with pytest.raises(ConfigError, match=msg):
             parse_controllers(bad)
-    assert parse_presets("paper,improved") == ("paper", "improved")
-    for bad, msg in (("nope", "--preset must list names from improved, paper, got 'nope'"),
+    assert parse_presets("paper,learning") == ("paper", "learning")
+    for bad, msg in (("nope", "--preset must list names from learning, paper, got 'nope'"),
                      ("", "must list one or more"), ("paper,paper", "twice"), ("model", "got 'model'")):
         with pytest.raises(ConfigError, match=msg) as info:
             parse_presets(bad)
@@ -171,11 +171,11 @@ def test_parse_controllers_and_presets() -> None:
         (["--grid", "mass_scale=0.8,x"], "mass_scale must be a finite number > 0 and <= 100, got 'x'"),
         (["--grid", "mass_scale="], "--grid mass_scale must list one or more"),
         (["--controllers", "paper,pid"], "--controllers must list names from"),
-        (["--controllers", "improved"], "--controllers must list names from paper, model"),
+        (["--controllers", "learning"], "--controllers must list names from paper, model"),
         (["--set", "wall_stiffness=-1"], "wall_stiffness must be a finite number > 0"),
         (["--workers", "0"], "--workers must be an integer >= 1"),
-        (["--preset", "nope"], "--preset must list names from improved, paper, got 'nope'"),
-        (["--preset", "paper,model"], "--preset must list names from improved, paper, got 'model'"),
+        (["--preset", "nope"], "--preset must list names from learning, paper, got 'nope'"),
+        (["--preset", "paper,model"], "--preset must list names from learning, paper, got 'model'"),
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line(
@@ -200,10 +200,10 @@ def test_cli_sweep_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
 
 
 def test_cli_sweep_presets_times_controllers(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """--preset paper,improved --controllers paper,model: four episodes per grid point, in
-    preset-then-controller order, with a preset column; the improved preset's deviations
+    """--preset paper,learning --controllers paper,model: four episodes per grid point, in
+    preset-then-controller order, with a preset column; the learning preset's deviations
     reach its episodes (different results than paper's under the same controller)."""
-    code = main(["sweep", "--grid", "wall_stiffness=5e3,2e4", "--preset", "paper,improved",
+    code = main(["sweep", "--grid", "wall_stiffness=5e3,2e4", "--preset", "paper,learning",
                  "--controllers", "paper,model", "--serial", "--duration", "0.2", "--out", str(tmp_path),
                  "--quiet"])  # fmt: skip
     out = capsys.readouterr().out
@@ -212,11 +212,11 @@ def test_cli_sweep_presets_times_controllers(tmp_path: Path, capsys: pytest.Capt
     rows = _read(tmp_path / "results.csv")
     assert list(rows[0])[:3] == ["wall_stiffness", "preset", "controller"]
     assert [(r["wall_stiffness"], r["preset"], r["controller"]) for r in rows] == [
-        (k, p, c) for k in ("5000.0", "20000.0") for p in ("paper", "improved") for c in ("paper", "model")
+        (k, p, c) for k in ("5000.0", "20000.0") for p in ("paper", "learning") for c in ("paper", "model")
     ]
     assert all(r["status"] == "completed" and r["steps"] == "200" for r in rows)
     by = {(r["wall_stiffness"], r["preset"], r["controller"]): r["force_rms"] for r in rows}
-    assert by[("5000.0", "paper", "paper")] != by[("5000.0", "improved", "paper")]
+    assert by[("5000.0", "paper", "paper")] != by[("5000.0", "learning", "paper")]
     md = (tmp_path / "results.md").read_text().splitlines()
     assert md[0].startswith("| wall_stiffness | preset | controller | status |") and len(md) == 2 + 8
     assert (tmp_path / "heatmap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -22,11 +22,26 @@ IMPROVED: Final[dict[str, Any]] = {
     "boundary_layer": 0.1,
     "phi_leakage": 0.001,
 }
-"""The ``improved`` preset's deviations from ``paper`` (each measured on its own, see README)."""
+"""The former ``improved`` preset's deviations from ``paper`` (retired: it tuned the bound
+and the gains around an inert network; 2.11 N late force RMS on MuJoCo, worse than
+Raibert-Craig's 1.73 N, and 1573 N m peak torque). Kept for ``scripts/ablation.py`` and
+``docs/ablation.md``; ``--set`` reproduces it on any preset."""
+
+LEARNING: Final[dict[str, Any]] = {
+    "gamma_w": 1.0e4,  # W^ must follow an 80 N m torque turning at 2 rad/s within the first second
+    "rbf_centres": "reference",  # centres on the path the episode visits, not in [-2, 2]^7
+    "rbf_scale_force": 0.0,  # F by its mean (20 N): y's entries of comparable size
+    "n_centres": 50,  # 10 points on that path are 0.6 apart (scaled): too coarse for sigma = 0.2
+    "rbf_span": 15.0,  # the centres cover the paper's 15 s whatever the duration (same network at 60 s)
+}
+"""The ``learning`` preset's deviations from ``paper``: the network sized from the signals
+(README, "Making the network learn": each one's reason and measured effect). The paper's
+sigma = 0.2 stays: in the scaled y it is a width of 0.45 against a centre spacing of 0.12
+(about 3.8 spacings); ``rbf_width`` (sigma from the spacing) was measured and not kept."""
 
 PRESETS: Final[dict[str, Scenario]] = {
     "paper": Scenario(),
-    "improved": Scenario(name="improved", **IMPROVED),
+    "learning": Scenario(name="learning", **LEARNING),
 }
 
 

@@ -3,7 +3,7 @@
   hfpc run paper                         the paper scenario in MuJoCo, log + figures
   hfpc run paper --plant ideal           on the paper's own analytic plant
   hfpc run paper --wall-stiffness 2e4 --mass-scale 0.8
-  hfpc plot runs/paper/NAME.mcap         Figures 1-5 from a log
+  hfpc plot runs/paper/NAME.mcap         Figures 1-6 from a log
   hfpc sweep --grid mass_scale=0.8,1,1.2 --controllers paper,raibert-craig
   hfpc params                            every scenario parameter, its unit and bounds
   hfpc info                              the compiled model

@@ -1,4 +1,4 @@
-"""``hfpc plot LOG.mcap``: the paper's Figures 1-5 from a log alone.
+"""``hfpc plot LOG.mcap``: the paper's Figures 1-5 and Fig. 6 from a log alone.
 
 Anything but a complete hfpc log is refused in one line with exit code 2 (a missing
 file, a directory, an empty file, a file that is not MCAP, an MCAP file without hfpc's
@@ -20,7 +20,7 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 def add_plot_parser(sub: Any) -> None:
-    plot = sub.add_parser("plot", help="regenerate the paper's Figures 1-5 from a log")
+    plot = sub.add_parser("plot", help="regenerate the paper's Figures 1-5 and Fig. 6 from a log")
     plot.add_argument("log", metavar="LOG.mcap")
     plot.add_argument("--out", default=None, metavar="DIR",
                       help="folder for the PNGs (default: LOG without .mcap)")

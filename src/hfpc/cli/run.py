@@ -1,4 +1,4 @@
-"""``hfpc run PRESET``: one episode, logged to MCAP, its metrics printed, Figures 1-5 drawn."""
+"""``hfpc run PRESET``: one episode, logged to MCAP, its metrics printed, Figures 1-6 drawn."""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ def add_run_parser(sub: Any) -> None:
         "run",
         help="run an episode, log it to MCAP and plot it",
         description="Run one episode of a preset; write runs/<preset>/<name>.mcap "
-        "and Figures 1-5 beside it; print the metrics.",
+        "and Figures 1-6 beside it; print the metrics.",
     )
     run.add_argument("preset", help=f"scenario preset: {' | '.join(sorted(PRESETS))}")
     run.add_argument("--out", default=None, metavar="DIR", help="output folder (default runs/<preset>)")
@@ -181,6 +181,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         outputs.close()  # the live server stops when the episode ends, on error too
     print(result.metrics.table())
     complete = result.log_path is not None and result.log_path.suffix == ".mcap"
+    for w in result.warnings:  # with the report on stdout: stderr carries only the one-line errors
+        print(f"warning: {w}")
     if result.log_path is not None:
         print(f"log: {result.log_path}" + ("" if complete else " (unfinished: the readable prefix)"))
     if not args.no_plot and complete and result.log_path is not None:

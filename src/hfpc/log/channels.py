@@ -73,7 +73,7 @@ class EpisodeChannels:
         t_ns = self.t_ns
         try:
             for st in steps:
-                t, q1, q2, _dq1, _dq2, x1, x2, force, _measured, contact, _tau1, _tau2, c = st
+                t, q1, q2, _dq1, _dq2, x1, x2, force, _measured, contact, _tau1, _tau2, c, _u1, _u2 = st
                 t_ns = round(t * 1e9)
                 log_state(encode_state(st), t_ns)
                 if contact != was_contact:

@@ -17,7 +17,7 @@ from hfpc.control.command import Array, Command
 from hfpc.errors import ConfigError, DivergedError, StorageError
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim
-from hfpc.sim.metrics import Metrics, MetricsAccumulator
+from hfpc.sim.metrics import ACTIVE_ZETA, Metrics, MetricsAccumulator
 from hfpc.sim.step import Sim, Step
 
 if TYPE_CHECKING:
@@ -29,6 +29,10 @@ LOG_BATCH: Final = 200
 """Steps gathered before metrics and the log take them at once (one tight loop each).
 With an on_step hook (live view, video, pacing) every step is handed over at once, so
 what the hook shows or logs comes after the state it belongs to."""
+
+INERT_COVERAGE: Final = 0.01
+"""A network whose largest activation exceeds ACTIVE_ZETA on fewer than this share of the
+steps is inert: W^ (moved by zeta r^T) cannot learn; the episode warns."""
 
 DIVERGED_FORCE: Final = 1.0e4
 """|F| beyond this [N] ends the episode as diverged (500 x the paper's reference)."""
@@ -75,6 +79,8 @@ class EpisodeResult:
     model_xml: str = ""
     stop_signal: int | None = None
     """The signal that interrupted the episode (SIGINT or SIGTERM), else None."""
+    warnings: list[str] = field(default_factory=list)
+    """Warnings about the episode (also on the log's /events), e.g. an inert network."""
 
     @property
     def ok(self) -> bool:
@@ -83,7 +89,7 @@ class EpisodeResult:
 
 def divergence(st: Step) -> str | None:
     """Why this step counts as diverged, or None."""
-    t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, _contact, tau1, tau2, cmd = st
+    t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, _contact, tau1, tau2, cmd, _u1, _u2 = st
     a1, a2 = abs(tau1), abs(tau2)
     tau_abs = a2 if a2 > a1 else a1
     x_err = x2 - cmd.x_s2
@@ -107,6 +113,22 @@ def singular_event(cmd: Command) -> tuple[str, str]:
             f"damped least-squares inverse, mu = {cmd.damping:.3g} m/rad"
         )
     return "info", f"H regular again: sigma_min = {cmd.sigma_min:.3g} m/rad; exact inverse"
+
+
+NETWORK_CONTROLLERS: Final = ("paper", "model+nn")
+"""The controllers whose torque includes the RBF network's W^T zeta."""
+
+
+def inert_warning(scenario: Scenario, m: Metrics) -> str | None:
+    """The warning text when the scenario's network is inert (see INERT_COVERAGE), else None."""
+    if scenario.controller not in NETWORK_CONTROLLERS or m.steps == 0 or m.coverage >= INERT_COVERAGE:
+        return None
+    return (
+        f"RBF network inert: its largest activation exceeded {ACTIVE_ZETA:g} on "
+        f"{100 * m.coverage:.2f} % of the steps (largest {m.zeta_peak:.3g}); W^ cannot learn "
+        f"(final |W^| = {m.w_norm:.3g}). Size the network from the signals: rbf_centres, "
+        f"rbf_scale_force, n_centres, gamma_w (as the 'learning' preset does)."
+    )
 
 
 def run_episode(
@@ -162,13 +184,21 @@ def run_episode(
         except Exception as exc:  # the simulation failed: record why, keep the log
             status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         finally:
+            notes = [w for w in (inert_warning(scenario, acc.result(status, reason)),) if w is not None]
+            try:
+                for w in notes if log is not None and not log.write_failed else ():
+                    log.event(acc.t_end, "warning", w)  # type: ignore[union-attr]
+            except StorageError:
+                pass  # the log keeps what was written; close() ends it
             final: Path | None = log.close(status, reason) if log is not None else None
     if log is not None and log.write_failed and status != "error":  # the disk filled at the very end
         status, reason = "error", (f"writing the log '{log.part}' failed at its close: {log.write_failed}; "
                                    f"the partial log stays at {log.part} (hfpc plot reads it)")
+    metrics = acc.result(status, reason)
     return EpisodeResult(
         scenario=scenario,
-        metrics=acc.result(status, reason),
+        metrics=metrics,
+        warnings=notes,
         series=series(kept) if kept is not None else {},
         log_path=final,
         model_xml=sim.model_xml,
@@ -244,7 +274,7 @@ def series(steps: list[Step]) -> dict[str, Array]:
     """The time series of an episode's steps, one row per step.
 
     t [s], q [rad], dq [rad/s], x, x_des [m], force, measured, force_des [N], tau,
-    h_hat, nn_out, robust [N m], r [rad/s], beta_hat [N m], w_norm, zeta_max,
+    h_hat, nn_out, robust, u (the unknown torque) [N m], r [rad/s], beta_hat [N m], w_norm, zeta_max,
     lyapunov [J], contact (0/1).
     """
     c = [st.cmd for st in steps]
@@ -266,6 +296,7 @@ def series(steps: list[Step]) -> dict[str, Array]:
         "h_hat": pair([k.h_hat1 for k in c], [k.h_hat2 for k in c]),
         "nn_out": pair([k.nn_out1 for k in c], [k.nn_out2 for k in c]),
         "robust": pair([k.robust1 for k in c], [k.robust2 for k in c]),
+        "u": pair([st.u1 for st in steps], [st.u2 for st in steps]),
         "beta_hat": np.array([k.beta_hat for k in c]),
         "w_norm": np.array([k.w_norm for k in c]),
         "zeta_max": np.array([k.zeta_max for k in c]),
