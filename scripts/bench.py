@@ -16,7 +16,7 @@ episodes alike; the 1- and 2-process sweeps take turns in the same way.
 Targets (checked here, never by timed tests): logged paper episode >= 40x
 real time and <= 10x the bare loop; RSS(10x longer) <= 1.2 RSS(short);
 2-process sweep >= 1.8x the 1-process throughput; the Raibert-Craig episode
-within 1.5x of the paper controller's.
+within 1.5x of the paper controller's; the logged learning episode >= 40x real time.
 
 ``--baseline OLD_SRC`` also times the logged and unlogged paper episodes of
 another checkout (its ``src`` folder, e.g. a git worktree of the previous
@@ -45,6 +45,7 @@ from typing import Any
 import mujoco
 
 from hfpc.model.plant import build_plant, no_control_callback
+from hfpc.presets import preset
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim
 from hfpc.sim.episode import run_episode
@@ -454,6 +455,8 @@ def main(argv: list[str] | None = None) -> int:
             episode("(c) paper episode, full MCAP logging", paper, Path(tmp)),
             episode("(d) ideal plant, no logging", replace(paper, plant="ideal")),
             episode("(f) raibert-craig episode, no logging", replace(paper, controller="raibert-craig")),
+            episode("(g) learning episode, full MCAP logging", replace(preset("learning"), duration=duration),
+                    Path(tmp)),
         ]
         if args.baseline is not None:
             cases += [

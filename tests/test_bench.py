@@ -27,9 +27,9 @@ def test_bench_quick_reports_every_case(
     assert bench.main(argv) == 0
     res = json.loads(out.read_text())
     cases = [r["case"][:4] for r in res["rows"]]
-    assert cases == ["(a) ", "(a')", "(b) ", "(c) ", "(d) ", "(f) "]
+    assert cases == ["(a) ", "(a')", "(b) ", "(c) ", "(d) ", "(f) ", "(g) "]
     steps = [r["steps"] for r in res["rows"]]
-    assert steps == [bench.BLOCKS_FLOOR * 3000, bench.BLOCKS_REPLAY * 3000, 3000, 3000, 3000, 3000]
+    assert steps == [bench.BLOCKS_FLOOR * 3000, bench.BLOCKS_REPLAY * 3000, 3000, 3000, 3000, 3000, 3000]
     for r in res["rows"]:
         assert math.isfinite(r["us_per_step"]) and r["us_per_step"] > 0
         assert "status" not in r["note"]  # every episode completed
@@ -42,6 +42,6 @@ def test_bench_quick_reports_every_case(
     assert parts[0] == by_case["(a')"] and parts[1] == inside["compute_us"] > 0.0
     assert parts[2] == inside["advance_us"] and parts[4] == by_case["(c) "] - by_case["(b) "]
     assert 0.0 < res["controller_in_episode"]["rbf_evaluated_fraction"] < 1.0
-    assert res["ratios"]["(f)/(b)"] == by_case["(f) "] / by_case["(b) "]
+    assert res["ratios"]["(f)/(b)"] == pytest.approx(by_case["(f) "] / by_case["(b) "], rel=1e-12)
     printed = capsys.readouterr().out
     assert "| (c) paper episode, full MCAP logging |" in printed and "where a logged step's" in printed

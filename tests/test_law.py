@@ -29,7 +29,6 @@ from hfpc.sim.build import make_controller
 from hfpc.sim.episode import run_episode
 from hfpc.sim.step import Step
 from oracle import Command as OracleCommand
-from oracle.rbf import RbfNetwork
 from oracle import (
     HfpcParams,
     HybridForcePositionController,
@@ -39,6 +38,7 @@ from oracle import (
     Terms,
     planar_two_link,
 )
+from oracle.rbf import RbfNetwork
 
 RTOL = 1e-9
 DT = 1e-3
@@ -195,7 +195,8 @@ def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionCont
     product = PaperController(make_law(s, arm))
     if s.rbf_centres == "random":
         np.testing.assert_array_equal(product.law.rbf.centres, oracle.network.centres)
-        np.testing.assert_array_equal(random_centres(s.n_centres, s.centre_range, s.seed), oracle.network.centres)
+        drawn = random_centres(s.n_centres, s.centre_range, s.seed)
+        np.testing.assert_array_equal(drawn, oracle.network.centres)
     else:  # centres placed along the reference: the oracle takes the product's, and its width
         rbf = product.law.rbf
         sigma = float(-1.0 / rbf.exponent_rows[0, -1])  # the rows' last column is -1 / sigma
