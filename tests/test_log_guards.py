@@ -1,0 +1,52 @@
+"""The log never replaces a file it was not asked to: existing logs, stale .part files, and a
+log path that appears while the episode runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from helpers import GEOM, synthetic_steps
+from hfpc.errors import ConfigError, HfpcError
+from hfpc.log.writer import EpisodeLog, part_path
+
+
+def _open(path: Path, overwrite: bool = False) -> EpisodeLog:
+    return EpisodeLog(path, GEOM, metadata={}, attachments={}, overwrite=overwrite)
+
+
+def test_path_that_appears_during_the_episode_is_kept(tmp_path: Path) -> None:
+    path = tmp_path / "ep.mcap"
+    log = _open(path)
+    log.write(synthetic_steps(20))
+    path.write_bytes(b"someone else's file")
+    with pytest.raises(HfpcError, match="appeared during the episode; the log stays at"):
+        log.close("completed", "test")
+    assert path.read_bytes() == b"someone else's file"
+    assert part_path(path).stat().st_size > 1000  # the episode's log, closed, beside it
+
+
+def test_existing_log_and_stale_part_are_refused_unless_overwrite(tmp_path: Path) -> None:
+    path = tmp_path / "ep.mcap"
+    path.write_bytes(b"old log")
+    with pytest.raises(ConfigError, match="must not exist unless overwrite"):
+        _open(path)
+    assert path.read_bytes() == b"old log"
+    path.unlink()
+    part_path(path).write_bytes(b"stale")
+    with pytest.raises(ConfigError, match="must not exist unless overwrite"):
+        _open(path)
+    assert part_path(path).read_bytes() == b"stale"
+    log = _open(path, overwrite=True)
+    log.write(synthetic_steps(5))
+    assert log.close("completed", "test") == path and not part_path(path).exists()
+
+
+def test_overwrite_replaces_a_path_that_appeared(tmp_path: Path) -> None:
+    path = tmp_path / "ep.mcap"
+    log = _open(path, overwrite=True)
+    log.write(synthetic_steps(5))
+    path.write_bytes(b"in the way")
+    assert log.close("completed", "test") == path
+    assert path.read_bytes()[:8] == b"\x89MCAP0\r\n"
