@@ -96,3 +96,16 @@ def synthetic_steps(n: int, seed: int = 0) -> list[Step]:
         out.append(Step(t, float(q[0]), float(q[1]), float(qd[0]), float(qd[1]), float(x[0]), float(x[1]),
                         force, force, contact, float(tau[0]) * 50, float(tau[1]) * 50, cmd))  # fmt: skip
     return out
+
+
+def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Any:
+    """The closed form's terms as the oracle's matrices (C = h [[dq2, dq1 + dq2], [-dq1, 0]])."""
+    from oracle import Terms
+
+    e = arm.terms(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
+    return Terms(
+        M=np.array([[e.m11, e.m12], [e.m12, e.m22]]),
+        C=e.h * np.array([[dq[1], dq[0] + dq[1]], [-dq[0], 0.0]]),
+        G=np.array([e.g1, e.g2]), x=np.array([e.x1, e.x2]),
+        H=np.array([[e.h11, e.h12], [e.h21, e.h22]]), dH=np.array([[e.dh11, e.dh12], [e.dh21, e.dh22]]),
+    )  # fmt: skip

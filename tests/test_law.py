@@ -14,11 +14,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from helpers import closed_form_terms
 from hfpc.control.command import Command
 from hfpc.control.law import SWITCHES, PaperController, make_law, rbf_input_scale
 from hfpc.control.rbf import random_centres
 from hfpc.errors import ModelError
-from hfpc.model.arm import TwoLinkArm
 from hfpc.model.files import ARM
 from hfpc.model.nominal import arm_from_pinocchio, load_pinocchio, nominal_arm
 from hfpc.model.plant import build_plant
@@ -60,17 +60,6 @@ def _close(a: object, b: object, what: str, floor: float = 1e-3) -> None:
 
 
 # -- the closed-form nominal arm -----------------------------------------------------
-
-
-def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Terms:
-    """The product's ArmTerms as matrices (C = h [[dq2, dq1 + dq2], [-dq1, 0]])."""
-    e = arm.terms(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
-    return Terms(
-        M=np.array([[e.m11, e.m12], [e.m12, e.m22]]),
-        C=e.h * np.array([[dq[1], dq[0] + dq[1]], [-dq[0], 0.0]]),
-        G=np.array([e.g1, e.g2]), x=np.array([e.x1, e.x2]),
-        H=np.array([[e.h11, e.h12], [e.h21, e.h22]]), dH=np.array([[e.dh11, e.dh12], [e.dh21, e.dh22]]),
-    )  # fmt: skip
 
 
 def _same_terms(b: Terms, a: Terms, tol: float, what: str) -> None:

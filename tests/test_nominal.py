@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from helpers import PAPER_ARM, new_data
+from helpers import PAPER_ARM, closed_form_terms, new_data
 from hfpc.control.law import PaperController
 from hfpc.errors import ConfigError, ModelError
 from hfpc.model.arm import TwoLinkArm
@@ -18,7 +18,7 @@ from hfpc.model.nominal import load_pinocchio, nominal_arm
 from hfpc.model.plant import Plant
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim
-from oracle import PinocchioArm, PlanarArm, PointMassArm, Terms
+from oracle import PinocchioArm, PlanarArm, PointMassArm
 
 ROT_INERTIA = 1e-6  # kg m^2, each link's (negligible) inertia about its mass point in the MJCF
 
@@ -26,17 +26,6 @@ ROT_INERTIA = 1e-6  # kg m^2, each link's (negligible) inertia about its mass po
 def _random_states(n: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
     rng = np.random.default_rng(seed)
     return [(rng.uniform(-np.pi, np.pi, 2), rng.uniform(-4.0, 4.0, 2)) for _ in range(n)]
-
-
-def closed(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Terms:
-    """The closed form's terms as matrices."""
-    e = arm.terms(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
-    return Terms(
-        M=np.array([[e.m11, e.m12], [e.m12, e.m22]]),
-        C=e.h * np.array([[dq[1], dq[0] + dq[1]], [-dq[0], 0.0]]),
-        G=np.array([e.g1, e.g2]), x=np.array([e.x1, e.x2]),
-        H=np.array([[e.h11, e.h12], [e.h21, e.h22]]), dH=np.array([[e.dh11, e.dh12], [e.dh21, e.dh22]]),
-    )  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +64,7 @@ def test_pinocchio_equals_mujoco(plant: Plant, nominal: TwoLinkArm, pinocchio_ar
         mujoco.mj_fullM(m, d, full_m)
         mujoco.mj_jacSite(m, d, jac, None, plant.tip_site)
         mujoco.mj_jacDot(m, d, jac_dot, None, d.site_xpos[plant.tip_site], plant.tip_body)
-        for t in (pinocchio_arm.terms(q, dq), closed(nominal, q, dq)):
+        for t in (pinocchio_arm.terms(q, dq), closed_form_terms(nominal, q, dq)):
             np.testing.assert_allclose(t.M, full_m, rtol=0, atol=1e-9)
             np.testing.assert_allclose(t.C @ dq + t.G, d.qfrc_bias, rtol=0, atol=1e-9)
             np.testing.assert_allclose(t.H, jac[[0, 2]], rtol=0, atol=1e-9)
@@ -103,13 +92,13 @@ def test_pinocchio_equals_point_mass_formulas(nominal: TwoLinkArm, pinocchio_arm
             ]
         )
         a = arm.terms(q, dq)
-        for t in (pinocchio_arm.terms(q, dq), closed(nominal, q, dq)):
+        for t in (pinocchio_arm.terms(q, dq), closed_form_terms(nominal, q, dq)):
             np.testing.assert_allclose(t.M, formula + rot, atol=1e-9)
             np.testing.assert_allclose(t.G, gq, atol=1e-9)
             np.testing.assert_allclose(t.C @ dq, a.C @ dq, atol=1e-9)  # rotational inertia adds none
             np.testing.assert_allclose(t.H, a.H, atol=1e-9)
             np.testing.assert_allclose(t.dH, a.dH, atol=1e-9)
-        for t in (a, closed(PAPER_ARM, q, dq)):  # the point-mass arm itself
+        for t in (a, closed_form_terms(PAPER_ARM, q, dq)):  # the point-mass arm itself
             np.testing.assert_allclose(t.M, formula, atol=1e-9)
             np.testing.assert_allclose(t.G, gq, atol=1e-9)
 
@@ -121,7 +110,7 @@ def test_mass_scale_scales_belief(plant: Plant, nominal: TwoLinkArm, pinocchio_a
     scaled_arm = nominal_arm(ARM, scale, plant.gravity)
     for q, dq in _random_states(10, seed=2):
         pairs = ((pinocchio_arm.terms(q, dq), scaled.terms(q, dq)),
-                 (closed(nominal, q, dq), closed(scaled_arm, q, dq)))  # fmt: skip
+                 (closed_form_terms(nominal, q, dq), closed_form_terms(scaled_arm, q, dq)))  # fmt: skip
         for a, b in pairs:
             np.testing.assert_allclose(b.M, scale * a.M, rtol=1e-12)
             np.testing.assert_allclose(b.G, scale * a.G, rtol=1e-12, atol=1e-12)
@@ -131,14 +120,14 @@ def test_mass_scale_scales_belief(plant: Plant, nominal: TwoLinkArm, pinocchio_a
 
 def test_property_1_mass_matrix_spd(nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:
     for q, dq in _random_states(200, seed=3):
-        for m in (pinocchio_arm.terms(q, dq).M, closed(nominal, q, dq).M):
+        for m in (pinocchio_arm.terms(q, dq).M, closed_form_terms(nominal, q, dq).M):
             np.testing.assert_allclose(m, m.T, atol=1e-14)
             assert np.linalg.eigvalsh(m).min() > 0.0
 
 
 def test_property_2_dm_minus_2c_skew(nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:
     eps = 1e-6
-    for terms in (pinocchio_arm.terms, lambda q, dq: closed(nominal, q, dq)):
+    for terms in (pinocchio_arm.terms, lambda q, dq: closed_form_terms(nominal, q, dq)):
         for q, dq in _random_states(100, seed=4):
             dm = (terms(q + eps * dq, dq).M - terms(q - eps * dq, dq).M) / (2 * eps)
             s = dm - 2.0 * terms(q, dq).C
