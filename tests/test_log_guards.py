@@ -50,3 +50,27 @@ def test_overwrite_replaces_a_path_that_appeared(tmp_path: Path) -> None:
     path.write_bytes(b"in the way")
     assert log.close("completed", "test") == path
     assert path.read_bytes()[:8] == b"\x89MCAP0\r\n"
+
+
+def test_end_levels_and_one_line_reasons() -> None:
+    from hfpc.log.writer import end_level, one_line
+
+    assert [end_level(s) for s in ("completed", "ok", "interrupted", "diverged", "error", "odd")] == [
+        "info", "info", "warning", "error", "error", "warning"]
+    assert one_line(ValueError("first\nsecond")) == "ValueError: first"
+    assert one_line(KeyError()) == "KeyError"
+
+
+def test_events_and_topics_read_back(tmp_path: Path) -> None:
+    from hfpc.log.reader import read_events, topic_schemas
+
+    path = tmp_path / "ep.mcap"
+    log = _open(path)
+    log.write(synthetic_steps(200))
+    log.event(0.05, "warning", "a warning")
+    assert log.close("diverged", "why") == path
+    events = read_events(path)
+    assert [(e.level, e.message) for e in events if "warning" == e.level] == [("warning", "a warning")]
+    assert events[-1].level == "error" and events[-1].message == "episode end: status=diverged: why"
+    assert topic_schemas(path) == {"/hfpc/state": "hfpc.State", "/tf": "foxglove.FrameTransforms",
+                                   "/scene": "foxglove.SceneUpdate", "/events": "foxglove.Log"}
