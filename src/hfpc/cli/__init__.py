@@ -51,7 +51,8 @@ def cmd_info(_: argparse.Namespace) -> int:
     m = plant.model
     print(f"model: {s.model}")
     print(f"nq={m.nq} nv={m.nv} nu={m.nu} bodies={m.nbody} dt={m.opt.timestep} s")
-    print(f"link masses [kg]: {m.body_mass[1:].tolist()}, joint damping [N m s/rad]: {m.dof_damping.tolist()}")
+    print(f"link masses [kg]: {m.body_mass[1:].tolist()}, "
+          f"joint damping [N m s/rad]: {m.dof_damping.tolist()}")
     print(f"wall stiffness {s.wall_stiffness:g} N/m, solref {m.pair_solref[0].tolist()}")
     return 0
 
