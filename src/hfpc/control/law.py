@@ -136,7 +136,7 @@ def initial_state(law: Law) -> LawState:
     return LawState(np.zeros((law.rbf.exponent_rows.shape[0], 2)), 0.0, (0.0, 0.0, 0.0, 0.0))
 
 
-def reset_state(law: Law, state: LawState) -> None:
+def reset_state(state: LawState) -> None:
     """Back to W^ = 0, phi^ = 0, in place."""
     state.W[:] = 0.0
     state.w_sq = 0.0
@@ -294,4 +294,4 @@ class PaperController:
         return self.state.phi
 
     def reset(self) -> None:
-        reset_state(self.law, self.state)
+        reset_state(self.state)
