@@ -16,7 +16,7 @@ import hfpc.control
 import oracle
 from helpers import PAPER_ARM
 from hfpc.control import reference as product_reference
-from hfpc.control.law import SWITCHES, PaperController, make_law
+from hfpc.control.law import PaperController, make_law
 from hfpc.control.rbf import random_centres, rbf_layer
 from hfpc.errors import ConfigError
 from hfpc.scenario import Scenario
@@ -488,7 +488,7 @@ def test_product_switches_zero_their_term(controller: str, terms: tuple[str, ...
         np.testing.assert_array_equal(off.W, W0)
     if "robust" in terms:
         assert b.dphi == (0.0, 0.0, 0.0, 0.0) and off.phi == (1.0, 2.0, 3.0, 4.0)
-    assert SWITCHES[controller][0] and (b.tau_e1, b.tau_e2) == (a.tau_e1, a.tau_e2)
+    assert (b.h_hat1, b.h_hat2) == (a.h_hat1, a.h_hat2) and (b.tau_e1, b.tau_e2) == (a.tau_e1, a.tau_e2)
 
 
 @pytest.mark.parametrize("force", [10.0, 20.0, 30.0])

@@ -156,7 +156,8 @@ def test_three_link_mjcf_is_refused_by_the_closed_form(tmp_path: Path) -> None:
 
 def oracle_params(s: Scenario) -> HfpcParams:
     """The oracle's parameters of scenario ``s`` (its controller one of SWITCHES)."""
-    use_model, use_network, use_bound = SWITCHES[s.controller]
+    use_network, use_bound = SWITCHES[s.controller]
+    use_model = True  # the product's h^ is in every ablation
     scale = rbf_input_scale(s)
     return HfpcParams(
         lam=s.lam, kd=s.kd, gamma_w=s.gamma_w, gamma_phi=s.gamma_phi, n_centres=s.n_centres,
@@ -321,6 +322,8 @@ def test_product_equals_oracle_with_deviations(inputs: list[Inputs]) -> None:
 CONFIGS = {
     **{f"{p}-{c}": preset(p).with_overrides({"controller": c}) for p in PRESETS for c in SWITCHES},
     "input-norm": Scenario(input_norm=True),
+    # every input scaled by its own divisor (a mix-up of r, q or dq shows)
+    "scales": Scenario(rbf_scale_r=2.0, rbf_scale_force=5.0, rbf_scale_q=3.0, rbf_scale_dq=4.0, sigma=20.0),
     "deviations": Scenario(**DEVIATIONS),
 }
 

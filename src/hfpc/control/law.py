@@ -37,12 +37,12 @@ from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
 
 SWITCHES = {
-    "paper": (True, True, True),
-    "model": (True, False, False),
-    "model+nn": (True, True, False),
-    "model+bound": (True, False, True),
+    "paper": (True, True),
+    "model": (False, False),
+    "model+nn": (True, False),
+    "model+bound": (False, True),
 }
-"""The ablations: (use_model, use_network, use_bound). tau_e = H^T [F, 0] stays in all."""
+"""The ablations: (use_network, use_bound). The model term h^ and tau_e = H^T [F, 0] are in all."""
 
 
 _new = tuple.__new__  # a NamedTuple without its generated (Python-level) __new__
@@ -54,7 +54,6 @@ class Gains(NamedTuple):
     [N/m] and pp its P+ = 1/kappa [m/N]; singular_sigma [m/rad]; kd [N m s/rad]."""
 
     lam: float
-    use_model: bool
     use_network: bool
     use_bound: bool
     eps: float
@@ -122,11 +121,11 @@ def rbf_of(s: Scenario, arm: TwoLinkArm) -> RbfLayer:
 
 def make_law(s: Scenario, arm: TwoLinkArm) -> Law:
     """The law of scenario ``s`` (its controller must be one of SWITCHES) on the nominal ``arm``."""
-    use_model, use_network, use_bound = SWITCHES[s.controller]
+    use_network, use_bound = SWITCHES[s.controller]
     kappa = s.nominal_stiffness
     # P+ = P^T (P P^T)^-1 evaluated as a 1 x 1 solve would: kappa / (kappa kappa)
     pp = float(np.linalg.solve(np.array([[kappa * kappa]]), np.array([[kappa]]))[0, 0])
-    gains = Gains(s.lam, use_model, use_network, use_bound, s.boundary_layer, s.gamma_phi, s.phi_leakage,
+    gains = Gains(s.lam, use_network, use_bound, s.boundary_layer, s.gamma_phi, s.phi_leakage,
                   s.gamma_w, kappa, pp, s.singular_sigma, s.kd)  # fmt: skip
     return Law(gains, rbf_of(s, arm), arm, PaperReference.of(s))
 
@@ -146,7 +145,7 @@ def reset_state(state: LawState) -> None:
 def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: float, dq2: float,
             F: float) -> Command:
     """Torque (29) at time t [s], q [rad], dq [rad/s], measured force F [N]; no state change."""
-    (lam, use_model, use_network, use_bound, eps, g_phi, leak, gamma_w,
+    (lam, use_network, use_bound, eps, g_phi, leak, gamma_w,
      kappa, pp, singular_sigma, kd) = law.gains  # fmt: skip
     x1s, x2s, dx2s, ddx2s, Fs, dFs, ddFs = law.reference.values(t)
     (m11, m12, m22, hc, g1, g2, x1, x2,
@@ -189,11 +188,8 @@ def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: floa
         ddqr1 = i11 * w1 + i12 * w2
         ddqr2 = i21 * w1 + i22 * w2
     # (23) h^ = M^ ddq_r + C^ dq_r + G^, C^ = hc [[dq2, dq1 + dq2], [-dq1, 0]]
-    if use_model:
-        hh1 = m11 * ddqr1 + m12 * ddqr2 + (hc * dq2 * dqr1 + hc * (dq1 + dq2) * dqr2) + g1
-        hh2 = m12 * ddqr1 + m22 * ddqr2 + (-hc * dq1 * dqr1) + g2
-    else:
-        hh1 = hh2 = 0.0
+    hh1 = m11 * ddqr1 + m12 * ddqr2 + (hc * dq2 * dqr1 + hc * (dq1 + dq2) * dqr2) + g1
+    hh2 = m12 * ddqr1 + m22 * ddqr2 + (-hc * dq1 * dqr1) + g2
     # (24)-(25) RBF on y = [r, F, q, dq]. |y - c_i| >= |y| - max|c|: past the underflow
     # threshold every zeta_i is exactly 0 (the literal paper, F ~ 20 N in y against centres
     # in [-2, 2]^7, on most steps) and the distances are not computed. Otherwise all N
