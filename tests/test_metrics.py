@@ -130,3 +130,29 @@ def test_limits_themselves_are_not_divergence() -> None:
     assert divergence(step(1.0, tau=(DIVERGED_TORQUE, -DIVERGED_TORQUE))) is None
     assert divergence(step(1.0, force=DIVERGED_FORCE, F_s=DIVERGED_FORCE)) is None
     assert divergence(step(1.0, x2=DIVERGED_POSITION, x_s2=0.0)) is None
+
+
+def test_network_metrics_from_hand_made_steps() -> None:
+    """u_rms and nn_share over t >= 10 s (a rounding error before counts), coverage (share
+    of steps with an activation > 0.01) and the largest activation, over every step."""
+    from hfpc.sim.metrics import ACTIVE_ZETA, LEARNED_START
+
+    assert (LEARNED_START, ACTIVE_ZETA) == (10.0, 0.01)
+
+    def s(t: float, u: tuple[float, float], nn: tuple[float, float], z: float) -> Step:
+        cmd = make_command(F_s=20.0, nn_out1=nn[0], nn_out2=nn[1], zeta_max=z)
+        return Step(t, 0.0, 0.0, 0.0, 0.0, 0.61, 0.0, 20.0, 20.0, True, 0.0, 0.0, cmd, *u)
+
+    acc = MetricsAccumulator()
+    acc.add([s(9.0, (50.0, 50.0), (0.0, 0.0), 0.5), s(10.0 - 1e-9, (7.0, 7.0), (0.0, 0.0), 0.01),
+             s(10.0 - 1e-13, (3.0, 4.0), (1.0, 2.0), 0.02), s(12.0, (0.0, 5.0), (0.0, 3.0), 0.004)])
+    m = acc.result("completed", "test")
+    su = 3.0**2 + 4.0**2 + 0.0 + 5.0**2
+    sdu = (1.0 - 3.0) ** 2 + (2.0 - 4.0) ** 2 + 0.0 + (3.0 - 5.0) ** 2
+    assert m.u_rms == pytest.approx(math.sqrt(su / 2))
+    assert m.nn_share == pytest.approx(1.0 - math.sqrt(sdu / su))
+    assert m.coverage == 2 / 4  # 0.5 and 0.02 are above 0.01; 0.01 itself is not
+    assert m.zeta_peak == 0.5
+    empty = MetricsAccumulator().result("error", "none")
+    assert math.isnan(empty.u_rms) and math.isnan(empty.nn_share) and empty.coverage == 0.0
+    assert empty.zeta_peak == 0.0
