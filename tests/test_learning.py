@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import PAPER_ARM
 from hfpc.control.law import PaperController, make_law
 from hfpc.log.reader import read_events, read_states
 from hfpc.model.arm import TwoLinkArm
@@ -155,3 +156,40 @@ def test_paper_preset_stays_literal() -> None:
     p = preset("paper")
     assert p == Scenario()
     assert (p.rbf_centres, p.rbf_width, p.n_centres, p.sigma, p.gamma_w) == ("random", 0.0, 10, 0.2, 10.0)
+
+
+def _centres(**over: object) -> np.ndarray:
+    from hfpc.control.law import rbf_of
+
+    s = preset("learning").with_overrides(dict(over))
+    return rbf_of(s, PAPER_ARM).centres
+
+
+def test_reference_centres_lie_on_the_reference_path() -> None:
+    """Every centre is the scaled y of the nominal arm tracking the reference exactly at some
+    time in [0, rbf_span]: r = 0, F = F_s; the path's ends are the first and last centres."""
+    from hfpc.control.law import rbf_input_scale
+    from hfpc.control.rbf import reference_inputs
+    from hfpc.control.reference import PaperReference
+
+    s = preset("learning")
+    c = _centres()
+    assert c.shape == (s.n_centres, 7) and np.all(c[:, :2] == 0.0)
+    times = np.linspace(0.0, s.rbf_span, 3001)
+    scale = np.array(rbf_input_scale(s))  # F by its mean, 20 N
+    assert scale.tolist() == [1.0, 1.0, 20.0, 1.0, 1.0, 1.0, 1.0]
+    path = reference_inputs(times, PaperReference.of(s), PAPER_ARM, s.nominal_stiffness) / scale
+    gaps = np.min(np.linalg.norm(c[:, None, :] - path[None, :, :], axis=2), axis=1)
+    assert gaps.max() < 0.02  # on the path (to the grid's resolution)
+    np.testing.assert_allclose(c[0], path[0], atol=1e-9)
+    np.testing.assert_allclose(c[-1], path[-1], atol=1e-9)
+    shorter = _centres(rbf_span=5.0)
+    assert not np.allclose(shorter, c) and np.allclose(shorter[0], c[0])
+
+
+def test_reference_random_centres_follow_the_seed() -> None:
+    a, b = _centres(rbf_centres="reference-random"), _centres(rbf_centres="reference-random")
+    np.testing.assert_array_equal(a, b)  # same seed, same centres
+    other = _centres(rbf_centres="reference-random", seed=1)
+    assert not np.allclose(a, other)
+    assert not np.allclose(a, _centres())  # not the equally spaced ones
