@@ -153,3 +153,28 @@ def test_every_parameter_has_a_run_flag_with_its_unit(
             assert f"[{p.unit}]" in block, block
         for choice in p.choices or ():
             assert choice in block, block
+
+
+def test_a_signal_as_the_episode_completes_exits_with_its_code_and_draws_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """SIGTERM in the last step: the episode is complete and its log closed, but the user
+    asked to stop, so no figures are drawn and the exit code is the signal's."""
+    import dataclasses
+    import signal
+
+    import hfpc.sim.episode as episode
+
+    real = episode.run_episode
+
+    def signalled_at_the_end(*args: object, **kw: object) -> episode.EpisodeResult:
+        return dataclasses.replace(real(*args, **kw), stop_signal=signal.SIGTERM)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(episode, "run_episode", signalled_at_the_end)
+    code = main(["run", "paper", "--plant", "ideal", "--duration", "0.1", "--out", str(tmp_path),
+                 "--name", "s"])
+    assert code == 128 + signal.SIGTERM
+    assert (tmp_path / "s.mcap").is_file() and not (tmp_path / "s").exists()
+    err = capsys.readouterr().err
+    assert err == (f"hfpc: SIGTERM arrived as the episode completed; its log is closed, the figures are "
+                   f"not drawn (hfpc plot {tmp_path / 's.mcap'} draws them)\n")

@@ -29,7 +29,7 @@ class DivergedError(EpisodeError):
 
 def check_positive(name: str, value: float, unit: str = "") -> float:
     """Return ``value`` as float if it is finite and > 0, else raise ConfigError."""
-    v = _as_float(name, value)
+    v = _as_float(name, value, unit)
     if not v > 0.0:
         raise ConfigError(f"{name} must be a finite number > 0{_u(unit)}, got {value!r}")
     return v
@@ -37,7 +37,7 @@ def check_positive(name: str, value: float, unit: str = "") -> float:
 
 def check_nonnegative(name: str, value: float, unit: str = "") -> float:
     """Return ``value`` as float if it is finite and >= 0, else raise ConfigError."""
-    v = _as_float(name, value)
+    v = _as_float(name, value, unit)
     if not v >= 0.0:
         raise ConfigError(f"{name} must be a finite number >= 0{_u(unit)}, got {value!r}")
     return v

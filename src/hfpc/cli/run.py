@@ -185,6 +185,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"warning: {w}")
     if result.log_path is not None:
         print(f"log: {result.log_path}" + ("" if complete else " (unfinished: the readable prefix)"))
+    if result.stop_signal is not None and result.ok:  # the signal came in the last step or at the close
+        which = "SIGTERM" if result.stop_signal == signal.SIGTERM else "SIGINT"
+        print(f"hfpc: {which} arrived as the episode completed; its log is closed, the figures are "
+              f"not drawn (hfpc plot {result.log_path} draws them)", file=sys.stderr)
+        return 128 + signal.SIGTERM if result.stop_signal == signal.SIGTERM else 130
     if not args.no_plot and complete and result.log_path is not None:
         from hfpc.view.plots import plot_paper_figures
 

@@ -113,8 +113,8 @@ def rbf_of(s: Scenario, arm: TwoLinkArm) -> RbfLayer:
             at = np.sort(np.random.default_rng(s.seed).uniform(0.0, arc[-1], s.n_centres))
         times = np.interp(at, arc, fine)
         centres = reference_inputs(times, ref, arm, s.nominal_stiffness) / div
-    sigma = s.sigma if s.rbf_width == 0.0 else (s.rbf_width * centre_spacing(centres)) ** 2
-    if not sigma > 0.0:
+    sigma = (s.rbf_width * centre_spacing(centres)) ** 2
+    if not sigma > 0.0:  # rbf_width = 0 (use sigma), or centres that coincide
         sigma = s.sigma
     return rbf_layer(centres, sigma, scale)
 

@@ -63,7 +63,7 @@ def reference_inputs(times: Array, reference: PaperReference, arm: TwoLinkArm, k
 
 def centre_spacing(centres: Array) -> float:
     """The median distance between consecutive centres (rows), the spacing along the
-    curve they were placed on; the median nearest-neighbour distance for fewer than 2."""
+    curve they were placed on; 1 for fewer than 2 (no spacing to measure)."""
     if centres.shape[0] < 2:
         return 1.0
     return float(np.median(np.linalg.norm(np.diff(centres, axis=0), axis=1)))

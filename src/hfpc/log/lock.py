@@ -58,8 +58,12 @@ class NameLock:
             if not same:  # removed (and maybe re-created) by a run that just released it
                 os.close(fd)
                 continue
-            os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()}\n".encode())
+            try:
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+            except OSError as exc:  # a full disk: closing drops the lock, the name stays free
+                os.close(fd)
+                raise StorageError(f"cannot write the lock file '{self.file}': {exc.strerror}") from None
             self._fd = fd
             return self
         raise ConfigError(f"log name {self.path.name!r} could not be locked (its lock file keeps changing)")

@@ -166,9 +166,10 @@ def read_attachments(path: Path, *, recover: bool = False) -> dict[str, bytes]:
 
 
 def topic_schemas(path: Path) -> dict[str, str]:
-    """Topic -> schema name, from the file's summary."""
+    """Topic -> schema name ("" for a schemaless channel), from the file's summary (read
+    without opening a chunk, so no chunk CRC is checked)."""
     with open(path, "rb") as f:
-        summary = make_reader(f, validate_crcs=True).get_summary()
+        summary = make_reader(f).get_summary()
     if summary is None:
         raise HfpcError(f"'{path}' has no summary section (was it closed?)")
     return {

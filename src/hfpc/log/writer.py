@@ -88,7 +88,6 @@ class FileSink:
             raise ConfigError(f"path must not exist unless overwrite=True, got existing '{path}'") from None
         except OSError as exc:
             raise StorageError(f"cannot create the log '{path}': {exc.strerror}") from None
-        self.path = path
         self.pos = 0
         self.end = 0
         self.error: OSError | None = None
@@ -134,7 +133,8 @@ class FileSink:
         """The failed write as one line (empty if none)."""
         if self.error is None:
             return ""
-        return f"{self.error.strerror or type(self.error).__name__} (errno {self.error.errno})"
+        what = self.error.strerror or type(self.error).__name__
+        return what if self.error.errno is None else f"{what} (errno {self.error.errno})"
 
 
 class EpisodeLog:
@@ -190,6 +190,7 @@ class EpisodeLog:
         self._overwrite = overwrite
         self._steps = 0
         self._closed = False
+        self._where = part  # what close() returns: the .part until the rename succeeds
         try:
             self._open(geometry, metadata, attachments, tf_rate, scene_rate, context)
         except BaseException:
@@ -219,7 +220,8 @@ class EpisodeLog:
             self._writer.write_metadata(utf8(name), {utf8(k): utf8(v) for k, v in record.items()})
         for name, data in attachments.items():
             media = mimetypes.guess_type(name)[0] or "application/octet-stream"
-            self._writer.attach(log_time=0, create_time=0, name=name, media_type=media, data=bytes(data))
+            self._writer.attach(log_time=0, create_time=0, name=utf8(name), media_type=media,
+                                data=bytes(data))
         self._check_written()
 
     def _abandon(self) -> None:
@@ -297,12 +299,13 @@ class EpisodeLog:
         last step's time, with level :func:`end_level` (status); the "result" metadata record
         holds status, reason, steps and t_end_s. Calling close again returns the same path.
         After a failed write nothing more is written: the ``.part`` stays, and its path is
-        returned.
+        returned; so it is when ``path`` appeared during the episode (HfpcError).
         """
         if self._closed:
-            return self.part if self._sink.error is not None else self.path
+            return self._where
         try:
-            return self._close(status, reason)
+            self._where = self._close(status, reason)
+            return self._where
         finally:
             self._closed = True
             self._sink.close()

@@ -78,7 +78,9 @@ class EpisodeResult:
     log_path: Path | None = None
     model_xml: str = ""
     stop_signal: int | None = None
-    """The signal that interrupted the episode (SIGINT or SIGTERM), else None."""
+    """The signal (SIGINT or SIGTERM) received during the episode, else None. The episode
+    ends at the next step ("interrupted"); one that arrives in its last step or while the
+    log closes leaves it "completed", with the signal still reported here."""
     warnings: list[str] = field(default_factory=list)
     """Warnings about the episode (also on the log's /events), e.g. an inert network."""
 
@@ -95,7 +97,6 @@ def divergence(st: Step) -> str | None:
     x_err = x2 - cmd.x_s2
     if tau_abs <= DIVERGED_TORQUE and abs(force) <= DIVERGED_FORCE and not abs(x_err) > DIVERGED_POSITION:
         return None  # NaN fails every comparison, so this is the common case only
-    tau_abs = max(a1, a2)
     if not (math.isfinite(st.tau1) and math.isfinite(st.tau2)):
         return f"non-finite tau at t = {st.t:.4f} s"
     if tau_abs > DIVERGED_TORQUE:
@@ -178,9 +179,9 @@ def run_episode(
         except DivergedError as exc:
             status, reason = "diverged", str(exc)
         except StorageError as exc:
-            part = log.part if log is not None else None
-            status, reason = "error", (f"{exc} at t = {acc.t_end:.3f} s; nothing more was written, "
-                                       f"the partial log stays at {part} (hfpc plot reads it)")
+            kept_at = (f"; nothing more was written, the partial log stays at {log.part} (hfpc plot "
+                       "reads it)") if log is not None else ""
+            status, reason = "error", f"{exc} at t = {acc.t_end:.3f} s{kept_at}"
         except Exception as exc:  # the simulation failed: record why, keep the log
             status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         finally:
@@ -202,7 +203,7 @@ def run_episode(
         series=series(kept) if kept is not None else {},
         log_path=final,
         model_xml=sim.model_xml,
-        stop_signal=stop.signum if status == "interrupted" else None,
+        stop_signal=stop.signum,
     )
 
 
@@ -236,7 +237,6 @@ def _loop(sim: Sim, n_steps: int, acc: MetricsAccumulator, kept: list[Step] | No
             log.event(t, level, message)
 
     singular = False
-    warned: set[str] = set()
     why: str | None = None
     try:
         for _ in range(n_steps):
@@ -258,11 +258,9 @@ def _loop(sim: Sim, n_steps: int, acc: MetricsAccumulator, kept: list[Step] | No
                     log.wall_moved(t_move, offset)
                 for t_note, note in faults.pop_notes():
                     event(t_note, "warning", note)
-            for w in warnings():  # the first new warning ends the episode
-                if w not in warned:
-                    warned.add(w)
-                    event(st.t, "warning", w)
-                    why = why or w
+            for w in warnings():  # any warning ends the episode, so each is logged once
+                event(st.t, "warning", w)
+                why = why or w
             if why is not None:
                 break
     finally:
@@ -327,7 +325,8 @@ class _StopFlag:
     def _handler(self, signum: int, frame: object) -> None:
         self.requested = True
         self.signum = self.signum or signum
-        previous = self._previous.get(signum, signal.SIG_DFL)
+        fallback = signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL
+        previous = self._previous.get(signum, fallback)  # absent only if it came mid-__enter__
         signal.signal(signum, previous)  # type: ignore[arg-type]
 
     def __enter__(self) -> _StopFlag:
