@@ -69,10 +69,23 @@ def test_reference_random_centres_spread_over_the_whole_path() -> None:
     assert nearest[0] < 0.01 * len(path) and nearest[-1] > 0.99 * len(path)
 
 
+def test_reference_random_centres_are_the_seeded_fractions_of_the_arc() -> None:
+    """What "N seeded uniform random points along the arc" means, so that a seed gives the same
+    centres: centre k sits at arc length L u_k, u = sorted(default_rng(seed).random(N)), L the
+    path's whole length. Each centre's arc position is found on a 0.2 ms grid of the path."""
+    s = _paper(rbf_centres="reference-random", duration=3.0, n_centres=50, seed=3)
+    c = rbf_of(s, PAPER_ARM).centres
+    path = _path(s, 3.0, points=15001)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    nearest = np.argmin(np.linalg.norm(c[:, None, :] - path[None, :, :], axis=2), axis=1)
+    u = np.sort(np.random.default_rng(3).random(50))
+    assert np.abs(arc[nearest] / arc[-1] - u).max() < 1e-3
+
+
 def test_width_from_the_centre_spacing() -> None:
     """sigma = (rbf_width d)^2 with d the median distance of consecutive centres; 0 keeps
     sigma, and so do centres that all coincide (a reference that does not move)."""
-    for width in (1.0, 1.5):
+    for width in (0.2, 1.0, 1.5):  # sigma below and above 1 (d is about 2)
         layer = rbf_of(_paper(rbf_centres="reference", duration=3.0, rbf_width=width), PAPER_ARM)
         d = np.median(np.linalg.norm(np.diff(layer.centres, axis=0), axis=1))
         assert _sigma(layer) == (width * d) ** 2 != 0.2

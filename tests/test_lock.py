@@ -17,7 +17,7 @@ from hfpc.log.lock import NameLock, check_not_in_use, lock_path
 
 
 def _open_fds() -> int:
-    return len(os.listdir("/proc/self/fd"))
+    return len(os.listdir("/dev/fd"))
 
 
 def _refusal(path: Path, pid: int | None) -> str:

@@ -39,7 +39,7 @@ def _log(path: Path, **kw: object) -> EpisodeLog:
 
 
 def _open_fds() -> int:
-    return len(os.listdir("/proc/self/fd"))
+    return len(os.listdir("/dev/fd"))
 
 
 def _enospc() -> OSError:
@@ -214,9 +214,9 @@ def _failing_close_of(path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     real = os.close
 
     def close(fd: int) -> None:
-        target = os.readlink(f"/proc/self/fd/{fd}")
+        ours = path.exists() and os.fstat(fd).st_ino == path.stat().st_ino
         real(fd)
-        if target == str(path):
+        if ours:
             raise OSError(errno.EIO, os.strerror(errno.EIO))
 
     monkeypatch.setattr(os, "close", close)
@@ -490,6 +490,7 @@ def test_callers_context_channels_are_recorded(tmp_path: Path) -> None:
     assert set(topic_schemas(path)) == {"/hfpc/state", "/tf", "/scene", "/events", "/camera/side"}
 
 
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="counts OS threads in Linux's /proc")
 def test_log_starts_no_threads(tmp_path: Path) -> None:
     """Chunks are compressed in the thread that writes them: a sweep already runs one
     episode per core, and zstd workers per episode would oversubscribe the cores."""
