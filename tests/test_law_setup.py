@@ -26,6 +26,7 @@ def _path(s: Scenario, span: float, points: int = 2001) -> np.ndarray:
 
 
 def _sigma(layer: RbfLayer) -> float:
+    """The layer's width (stored as UNDERFLOW_EXPONENT sigma: equal to sigma to rounding)."""
     return layer.underflow_gap_sq / UNDERFLOW_EXPONENT
 
 
@@ -88,11 +89,14 @@ def test_width_from_the_centre_spacing() -> None:
     for width in (0.2, 1.0, 1.5):  # sigma below and above 1 (d is about 2)
         layer = rbf_of(_paper(rbf_centres="reference", duration=3.0, rbf_width=width), PAPER_ARM)
         d = np.median(np.linalg.norm(np.diff(layer.centres, axis=0), axis=1))
-        assert _sigma(layer) == (width * d) ** 2 != 0.2
-    assert _sigma(rbf_of(_paper(rbf_centres="reference", duration=3.0), PAPER_ARM)) == 0.2
+        assert (width * d) ** 2 != 0.2
+        assert _sigma(layer) == pytest.approx((width * d) ** 2, rel=1e-12)
+    plain = rbf_of(_paper(rbf_centres="reference", duration=3.0), PAPER_ARM)
+    assert _sigma(plain) == pytest.approx(0.2, rel=1e-12)
     still = _paper(rbf_centres="reference", duration=3.0, rbf_width=2.0, force_amp=0.0, x2_final=0.0)
     layer = rbf_of(still, PAPER_ARM)
-    assert np.ptp(layer.centres, axis=0).max() == 0.0 and _sigma(layer) == still.sigma
+    assert np.ptp(layer.centres, axis=0).max() == 0.0
+    assert _sigma(layer) == pytest.approx(still.sigma, rel=1e-12)
 
 
 def test_a_singular_h_without_the_damped_inverse_is_an_error() -> None:
