@@ -1,11 +1,16 @@
-"""Helpers shared by tests (not fixtures): the static press on the wall, made-up steps."""
+"""Helpers shared by tests (not fixtures): the static press on the wall, made-up steps, a
+full disk."""
 
 from __future__ import annotations
 
+import errno
+import os
+from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
+import pytest
 
 from hfpc.control.command import Command
 from hfpc.log.scene import ArmGeometry
@@ -109,3 +114,25 @@ def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Any:
         G=np.array([e.g1, e.g2]), x=np.array([e.x1, e.x2]),
         H=np.array([[e.h11, e.h12], [e.h21, e.h22]]), dH=np.array([[e.dh11, e.dh12], [e.dh21, e.dh22]]),
     )  # fmt: skip
+
+
+def enospc() -> OSError:
+    """The error a write to a full disk raises."""
+    return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+def fill_disk_at_close(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every write of the log's end (end event, summary, footer) fails with ENOSPC: the
+    disk fills just as an episode closes its log."""
+    import hfpc.log.writer as writer
+
+    close = writer.EpisodeLog._close
+
+    def failing_pwrite(fd: int, data: bytes, offset: int) -> int:
+        raise enospc()
+
+    def failing_close(self: writer.EpisodeLog, status: str, reason: str) -> Path:
+        monkeypatch.setattr(writer.os, "pwrite", failing_pwrite)
+        return close(self, status, reason)
+
+    monkeypatch.setattr(writer.EpisodeLog, "_close", failing_close)

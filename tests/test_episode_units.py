@@ -22,7 +22,7 @@ import pytest
 from mcap.records import Channel, Message
 
 import hfpc.log.writer as writer
-from helpers import make_command
+from helpers import enospc, fill_disk_at_close, make_command
 from hfpc.errors import ConfigError
 from hfpc.log.reader import iter_records, read_attachments, read_events, read_metadata, read_states
 from hfpc.scenario import Scenario
@@ -315,7 +315,7 @@ def disk_full_from_first_batch(monkeypatch: pytest.MonkeyPatch) -> None:
 
     def failing_pwrite(fd: int, data: bytes, offset: int) -> int:
         if full["on"]:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            raise enospc()
         return pwrite(fd, data, offset)
 
     def filling_write(self: writer.EpisodeLog, steps: Any) -> None:
@@ -359,14 +359,7 @@ def test_a_storage_error_without_a_log_is_an_error_too() -> None:
 
 def test_a_disk_that_fills_at_the_close_is_an_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Every step ran; the end of the log could not be written: not "completed"."""
-    close = writer.EpisodeLog._close
-
-    def failing_close(self: writer.EpisodeLog, status: str, reason: str) -> Path:
-        monkeypatch.setattr(writer.os, "pwrite", lambda fd, data, offset: (_ for _ in ()).throw(
-            OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))))
-        return close(self, status, reason)
-
-    monkeypatch.setattr(writer.EpisodeLog, "_close", failing_close)
+    fill_disk_at_close(monkeypatch)
     path = tmp_path / "c.mcap"
     part = writer.part_path(path)
     r = run_episode(SHORT, log_path=path)

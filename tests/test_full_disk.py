@@ -11,7 +11,6 @@ sink (hfpc.log.writer.FileSink), which sees the OSError itself.
 
 from __future__ import annotations
 
-import errno
 import os
 import shutil
 import subprocess
@@ -20,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import enospc, fill_disk_at_close
 from hfpc.log.reader import read_states
 from rel_helpers import assert_clean, hfpc, inproc
 
@@ -77,7 +77,7 @@ def test_injected_write_error_stops_the_episode(tmp_path: Path, monkeypatch: pyt
     def pwrite(fd: int, data: bytes, offset: int) -> int:
         if offset + len(data) > 300_000:
             calls["after"] += 1
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            raise enospc()
         return real(fd, data, offset)
 
     monkeypatch.setattr(writer.os, "pwrite", pwrite)
@@ -97,7 +97,7 @@ def test_disk_full_before_the_first_step(tmp_path: Path, monkeypatch: pytest.Mon
     import hfpc.log.writer as writer
 
     def pwrite(fd: int, data: bytes, offset: int) -> int:
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        raise enospc()
 
     monkeypatch.setattr(writer.os, "pwrite", pwrite)
     r = inproc("run", "paper", "--out", str(tmp_path / "new" / "o"), "--name", "x", "--duration", "0.1")
@@ -109,16 +109,7 @@ def test_disk_full_before_the_first_step(tmp_path: Path, monkeypatch: pytest.Mon
 
 def test_disk_full_at_the_close(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The last writes (end event, summary) fail: not "completed", exit 1, the .part stays."""
-    import hfpc.log.writer as writer
-
-    real_close = writer.EpisodeLog._close
-
-    def failing_close(self: writer.EpisodeLog, status: str, reason: str) -> Path:
-        monkeypatch.setattr(writer.os, "pwrite", lambda fd, data, offset: (_ for _ in ()).throw(
-            OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))))
-        return real_close(self, status, reason)
-
-    monkeypatch.setattr(writer.EpisodeLog, "_close", failing_close)
+    fill_disk_at_close(monkeypatch)
     r = inproc("run", "paper", "--out", str(tmp_path / "o"), "--name", "c", "--duration", "0.5")
     monkeypatch.undo()
     assert r.code == 1, (r.out, r.err)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import enospc
 from hfpc.errors import ConfigError, StorageError
 from hfpc.log.lock import NameLock, check_not_in_use, lock_path
 
@@ -257,7 +258,7 @@ def test_a_full_disk_when_writing_the_pid_frees_the_name(
     real = os.write
 
     def write(fd: int, data: bytes) -> int:
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        raise enospc()
 
     monkeypatch.setattr(os, "write", write)
     before = _open_fds()

@@ -14,7 +14,7 @@ import foxglove
 import pytest
 from mcap.records import Attachment
 
-from helpers import GEOM, synthetic_steps
+from helpers import GEOM, enospc, synthetic_steps
 from hfpc.errors import ConfigError, HfpcError, StorageError
 from hfpc.log.lock import NameLock, lock_path
 from hfpc.log.reader import iter_records, read_events, read_metadata, read_states, topic_schemas
@@ -42,17 +42,13 @@ def _open_fds() -> int:
     return len(os.listdir("/dev/fd"))
 
 
-def _enospc() -> OSError:
-    return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-
-
 def _fail_pwrite(monkeypatch: pytest.MonkeyPatch, after: int = 0) -> None:
     """Every pwrite that would write a byte at or beyond ``after`` fails with ENOSPC."""
     real = os.pwrite
 
     def pwrite(fd: int, data: bytes, offset: int) -> int:
         if offset + len(data) > after:
-            raise _enospc()
+            raise enospc()
         return real(fd, data, offset)
 
     monkeypatch.setattr(os, "pwrite", pwrite)
@@ -177,7 +173,7 @@ def test_sink_keeps_the_first_failure_and_writes_nothing_after_it(
 
     def pwrite(fd: int, data: bytes, offset: int) -> int:
         if offset >= 10:
-            raise _enospc()
+            raise enospc()
         return real(fd, bytes(data[:4]), offset)  # 4 bytes of the failing write get out
 
     sink = FileSink(sink_path, overwrite=False)

@@ -186,10 +186,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.log_path is not None:
         print(f"log: {result.log_path}" + ("" if complete else " (unfinished: the readable prefix)"))
     if result.stop_signal is not None and result.ok:  # the signal came in the last step or at the close
-        which = "SIGTERM" if result.stop_signal == signal.SIGTERM else "SIGINT"
-        print(f"hfpc: {which} arrived as the episode completed; its log is closed, the figures are "
-              f"not drawn (hfpc plot {result.log_path} draws them)", file=sys.stderr)
-        return 128 + signal.SIGTERM if result.stop_signal == signal.SIGTERM else 130
+        print(f"hfpc: {signal.Signals(result.stop_signal).name} arrived as the episode completed; its "
+              f"log is closed, the figures are not drawn (hfpc plot {result.log_path} draws them)",
+              file=sys.stderr)
+        return 128 + result.stop_signal  # the shell's code for a signal: 130 SIGINT, 143 SIGTERM
     if not args.no_plot and complete and result.log_path is not None:
         from hfpc.view.plots import plot_paper_figures
 
@@ -202,6 +202,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not result.ok:
         print(f"hfpc: episode {result.metrics.status}: {result.metrics.reason}", file=sys.stderr)
         if result.metrics.status == "interrupted":
-            return 128 + signal.SIGTERM if result.stop_signal == signal.SIGTERM else 130
+            return 128 + (result.stop_signal or signal.SIGINT)
         return 1
     return 0
