@@ -374,9 +374,10 @@ def test_no_page_errors(file_view: FileView) -> None:
 
 # --- live ----------------------------------------------------------------------------------
 
-LIVE_DURATION_S = "45"
-"""Longer than the test needs (~25 s: the app loads in ~10 s, a screenshot of the busy page
-takes ~6 s); the test stops the run when it is done."""
+LIVE_DURATION_S = "3600"
+"""The longest episode a scenario allows: paced at real time it outlasts the checks on any
+machine, however slow or loaded (they take ~25 s here, minutes on a slow one); the test
+stops the run with SIGTERM when the checks are done, so no check races the episode's end."""
 
 
 def _live_port(proc: subprocess.Popen[str], timeout: float) -> int:
@@ -453,7 +454,7 @@ def test_live_plots_fill_and_the_arm_moves(chromium: Any, tmp_path: Path) -> Non
                              lambda img: _pixels_changed(a, img) > 200, 30.0, poll=0.5)  # fmt: skip
                 assert _pixels_changed(a, b) > 200, f"{_pixels_changed(a, b)} pixels changed in the 3D panel"
                 assert colour_counts(b)["link"] > 2000, colour_counts(b)
-                assert proc.poll() is None, "the episode ended before the checks did"
+                assert proc.poll() is None, f"the live run exited with {proc.returncode} during the checks"
                 assert view.errors == []
                 assert view.console_errors == []
             finally:
