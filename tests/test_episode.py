@@ -191,7 +191,8 @@ def _same_steps(a: list[Step], b: list[Step]) -> None:
     assert len(a) == len(b)
     for x, y in zip(a, b, strict=True):
         assert x[:12] == y[:12]
-        assert x.cmd[:-1] == y.cmd[:-1]
+        assert {k: v for k, v in x.cmd._asdict().items() if k != "zeta"} == {
+            k: v for k, v in y.cmd._asdict().items() if k != "zeta"}
         assert (x.cmd.zeta is None) == (y.cmd.zeta is None)
         if x.cmd.zeta is not None:
             assert np.array_equal(x.cmd.zeta, y.cmd.zeta)

@@ -16,7 +16,8 @@ import pytest
 
 from helpers import closed_form_terms
 from hfpc.control.command import Command
-from hfpc.control.law import SWITCHES, PaperController, make_law, rbf_input_scale
+from hfpc.control.gains import SWITCHES
+from hfpc.control.law import PaperController, make_law, rbf_input_scale
 from hfpc.control.rbf import random_centres
 from hfpc.errors import ModelError
 from hfpc.model.files import ARM

@@ -138,7 +138,7 @@ def test_new_fields_from_cli_flags_and_toml(tmp_path: Path) -> None:
     f.write_text('preset = "learning"\ninput_norm = false\nphi_leakage = 0.5\n')
     t = load_toml(f, preset("paper"))
     assert t.name == "learning" and t.input_norm is False and t.phi_leakage == 0.5
-    assert t.gamma_w == LEARNING["gamma_w"]
+    assert t.gamma_w_dt == LEARNING["gamma_w_dt"] and t.sigma == LEARNING["sigma"]
     f.write_text("input_norm = 2\n")
     with pytest.raises(ConfigError, match="input_norm must be true or false"):
         load_toml(f, preset("paper"))

@@ -103,10 +103,10 @@ def test_episodes_are_validated_and_ordered() -> None:
     assert [(e.preset, e.controller) for e in eps[:4]] == [
         ("paper", "paper"), ("paper", "model"), ("learning", "paper"), ("learning", "model")
     ]
-    assert eps[0].scenario.controller == "paper" and eps[0].scenario.gamma_w == 10.0
-    assert eps[1].scenario.controller == "model" and eps[1].scenario.gamma_w == 10.0
-    assert eps[2].scenario.controller == "paper" and eps[2].scenario.gamma_w > 10.0  # learning
-    assert eps[3].scenario.controller == "model" and eps[3].scenario.gamma_w > 10.0
+    assert eps[0].scenario.controller == "paper" and eps[0].scenario.gamma_w_dt == 0.0
+    assert eps[1].scenario.controller == "model" and eps[1].scenario.gamma_w_dt == 0.0
+    assert eps[2].scenario.controller == "paper" and eps[2].scenario.gamma_w_dt > 0.0  # learning
+    assert eps[3].scenario.controller == "model" and eps[3].scenario.gamma_w_dt > 0.0
     for e in eps[2:4]:
         assert e.scenario.name == "learning"
         assert {k: getattr(e.scenario, k) for k in LEARNING} == LEARNING

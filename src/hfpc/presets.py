@@ -27,17 +27,31 @@ and the gains around an inert network; 2.11 N late force RMS on MuJoCo, worse th
 Raibert-Craig's 1.73 N, and 1573 N m peak torque). Kept for ``scripts/ablation.py`` and
 ``docs/ablation.md``; ``--set`` reproduces it on any preset."""
 
-LEARNING: Final[dict[str, Any]] = {
-    "gamma_w": 1.0e4,  # W^ must follow an 80 N m torque turning at 2 rad/s within the first second
+SIZED: Final[dict[str, Any]] = {
     "rbf_centres": "reference",  # centres on the path the episode visits, not in [-2, 2]^7
     "rbf_scale_force": 0.0,  # F by its mean (20 N): y's entries of comparable size
-    "n_centres": 50,  # 10 points on that path are 0.6 apart (scaled): too coarse for sigma = 0.2
+    "n_centres": 50,  # 10 points on that path are 0.6 apart (scaled): too coarse for their width
     "rbf_span": 15.0,  # the centres cover the paper's 15 s whatever the duration (same network at 60 s)
 }
-"""The ``learning`` preset's deviations from ``paper``: the network sized from the signals
-(README, "Making the network learn": each one's reason and measured effect). The paper's
-sigma = 0.2 stays: in the scaled y it is a width of 0.45 against a centre spacing of 0.12
-(about 3.8 spacings); ``rbf_width`` (sigma from the spacing) was measured and not kept."""
+"""The network sized from the signals it sees: with these four changes (and Gamma_W) the
+paper's network is active at all (README, "the learning preset")."""
+
+LEARNING: Final[dict[str, Any]] = {
+    **SIZED,
+    # each gain a fraction of its sampled loop's stability limit (hfpc.control.gains)
+    "gamma_w_dt": 0.7,  # Gamma_W S dt = 0.7 K_d: the adaptation loop's limit is g dt < K_d
+    "kd_dt": 0.45,  # K_d dt = 0.9 lambda_min(M^): within the limit 2 down to a nominal arm twice too heavy
+    "force_damping": 100.0,  # lambda_F = kappa / 100 N s/m: the paper's 100 1/s at its 1e4 N/m wall
+    "lam_force_dt": 0.7,  # lambda_F dt <= 0.7 on stiff walls (the force row goes unstable near 1)
+    "robust_gain": 300.0,  # the bound's term -beta r/|r| no steeper than 300 N m s/rad
+    "sigma": 0.8,  # wider activations: the state feeds back through W^ d(zeta)/dy less
+    # robust-adaptive modifications
+    "w_leakage": 0.1,  # W^ bounded over long runs and under noise (sigma-modification)
+    "force_filter": 0.01,  # the force through a 10 ms wall-model observer: sensor noise filtered, no lag
+    "stiffness_estimate": 0.2,  # kappa learnt from F and the penetration: the wall need not be told
+}
+"""The ``learning`` preset's deviations from ``paper`` (README, "the learning preset": each
+one's reason and its measured effect, one change at a time)."""
 
 PRESETS: Final[dict[str, Scenario]] = {
     "paper": Scenario(),

@@ -101,9 +101,11 @@ class Scenario:
     mass_scale: float = _p(1.0, "controller's link masses and inertias / true ones (1 = exact)", "",
                            0.0, 100.0, gt=True)
     # the paper's controller
-    lam: float = _p(100.0, "lambda (paper 100)", "1/s", 0.0, 1e5, gt=True)
-    kd: float = _p(200.0, "K_d = kd I (paper 200)", "N m s/rad", 0.0, 1e6)
-    gamma_w: float = _p(10.0, "Gamma_W = gamma_w I (paper 10)", "", 0.0, BIG, gt=True)
+    lam: float = _p(100.0, "lambda (paper 100), of the position row, and of the force row unless "
+                    "force_damping is set", "1/s", 0.0, 1e5, gt=True)
+    kd: float = _p(200.0, "K_d = kd I (paper 200), unless kd_dt derives it", "N m s/rad", 0.0, 1e6)
+    gamma_w: float = _p(10.0, "Gamma_W = gamma_w I (paper 10), unless gamma_w_dt derives it", "", 0.0, BIG,
+                        gt=True)
     gamma_phi: float = _p(5.0, "Gamma_phi = gamma_phi I (paper 5)", "", 0.0, BIG, gt=True)
     n_centres: int = _p(10, "RBF centres N (paper 10)", "", 1, 10_000)
     centre_range: float = _p(2.0, "centres uniform in [-c, c]^7 (paper 2)", "", 0.0, 1e6, gt=True)
@@ -132,6 +134,30 @@ class Scenario:
                                0.0, 1e3)
     phi_leakage: float = _p(0.0, "deviation: dphi = Gamma_phi (Q|r| - leak phi), leak (paper 0)", "1/s",
                             0.0, 1e3)
+    # the learning law's robust-adaptive modifications (defaults: the literal paper, all off)
+    force_damping: float = _p(0.0, "deviation: the force row's lambda = kappa / force_damping, kappa the "
+                              "law's stiffness: a force error F~ asks the tip for F~ / force_damping [m/s] "
+                              "on any wall (paper 0: lam)", "N s/m", 0.0, BIG)
+    lam_force_dt: float = _p(0.0, "deviation: the force row's lambda is at most lam_force_dt / dt "
+                             "(paper 0: no limit)", "", 0.0, 10.0)
+    kd_dt: float = _p(0.0, "deviation: K_d = kd_dt 2 lambda_min(M^) / dt, lambda_min(M^) the smallest "
+                      "eigenvalue of the nominal inertia along the reference path: a fraction of the "
+                      "sampled r-loop's stability limit (paper 0: kd)", "", 0.0, 10.0)
+    gamma_w_dt: float = _p(0.0, "deviation: Gamma_W = gamma_w_dt K_d / (dt S), S the mean of sum zeta_i^2 "
+                           "along the reference path: a fraction of the sampled adaptation loop's "
+                           "stability limit (paper 0: gamma_w)", "", 0.0, 10.0)
+    robust_gain: float = _p(0.0, "deviation: the robust term's slope is at most this: -beta r / max(|r| + "
+                            "eps, beta / robust_gain) (paper 0: no limit)", "N m s/rad", 0.0, 1e6)
+    w_leakage: float = _p(0.0, "deviation: W^ leaks at this rate, dW = -Gamma_W zeta r^T - w_leakage W "
+                          "(paper 0)", "1/s", 0.0, 1e3)
+    force_filter: float = _p(0.0, "deviation: the law's force is an observer's: last step's value moved "
+                             "by the wall model (kappa times the tip's motion into the wall), corrected "
+                             "towards the reading with this time constant (paper 0: the reading)", "s",
+                             0.0, 1.0)
+    stiffness_estimate: float = _p(0.0, "deviation: the law's kappa is estimated online, kappa^ = sum F p / "
+                                   "sum p^2 over readings F > 1 N with penetration p = x1 - x1e > 0, "
+                                   "forgotten with this time constant, nominal_stiffness until the first "
+                                   "(paper 0: kappa = nominal_stiffness)", "s", 0.0, 3600.0)
     # Raibert-Craig baseline
     rc_kp_force: float = _p(3.0, "raibert-craig: proportional force gain", "N/N", 0.0, 1e4)
     rc_ki_force: float = _p(300.0, "raibert-craig: integral force gain", "1/s", 0.0, 1e6)
@@ -183,6 +209,14 @@ class Scenario:
                 limit = 0.25 * LIGHTEST_TIP_MASS / self.dt**2
                 raise ConfigError(
                     f"{name} must be <= {limit:.4g} N/m at dt = {self.dt:g} s (omega dt <= 0.5), got {k!r}"
+                )
+        for rule, given in (("kd_dt", "kd"), ("gamma_w_dt", "gamma_w")):
+            default = type(self).__dataclass_fields__[given].default
+            if getattr(self, rule) > 0.0 and getattr(self, given) != default:
+                raise ConfigError(
+                    f"{given} must be left at {default:g} when {rule} > 0 derives it (set {rule} = 0 to "
+                    f"give {given}), got {given} = {getattr(self, given)!r} with {rule} = "
+                    f"{getattr(self, rule):g}"
                 )
         for a, b in (("dropout_start", "dropout_end"), ("retract_start", "retract_end")):
             if getattr(self, b) < getattr(self, a):

@@ -29,7 +29,9 @@ class Command(NamedTuple):
     value of H [m/rad]; singular: the damped inverse of H was used, with
     damping [m/rad]; x_s1, x_s2 [m], F_s [N]: the reference at t; dphi: rates
     of the bound parameters (4,); zeta: the RBF activations (N,), None when all
-    are exactly 0 or the controller has no network.
+    are exactly 0 or the controller has no network; force_measured: the reading the
+    controller was given [N]; force_used: what the law used of it (after its filter) [N];
+    kappa: the stiffness in the law's P [N/m]; lam_force: the force row's lambda [1/s].
     """
 
     tau1: float
@@ -66,6 +68,10 @@ class Command(NamedTuple):
     F_s: float
     dphi: tuple[float, float, float, float]
     zeta: Array | None
+    force_measured: float = 0.0
+    force_used: float = 0.0
+    kappa: float = 0.0
+    lam_force: float = 0.0
 
 
 class Controller(Protocol):

@@ -30,50 +30,35 @@ from typing import NamedTuple
 import numpy as np
 
 from hfpc.control.command import Array, Command
+from hfpc.control.gains import Gains, gains_of, needs_path, reference_path
 from hfpc.control.rbf import INPUTS, RbfLayer, centre_spacing, random_centres, rbf_layer, reference_inputs
 from hfpc.control.reference import PaperReference
 from hfpc.control.singular import damped_errors
 from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
 
-SWITCHES = {
-    "paper": (True, True),
-    "model": (False, False),
-    "model+nn": (True, False),
-    "model+bound": (False, True),
-}
-"""The ablations: (use_network, use_bound). The model term h^ and tau_e = H^T [F, 0] are in all."""
-
-
 _new = tuple.__new__  # a NamedTuple without its generated (Python-level) __new__
 
-
-class Gains(NamedTuple):
-    """The law's constants: lam [1/s]; switches; eps: boundary layer [rad/s]; g_phi:
-    Gamma_phi; leak: phi leakage [1/s]; gamma_w: Gamma_W; kappa: nominal stiffness
-    [N/m] and pp its P+ = 1/kappa [m/N]; singular_sigma [m/rad]; kd [N m s/rad]."""
-
-    lam: float
-    use_network: bool
-    use_bound: bool
-    eps: float
-    g_phi: float
-    leak: float
-    gamma_w: float
-    kappa: float
-    pp: float
-    singular_sigma: float
-    kd: float
+ESTIMATE_MIN_FORCE = 1.0
+"""Readings at or below this force [N] do not enter the stiffness estimate: the tip is
+off the wall or only grazing it, and sensor noise dominates the reading."""
 
 
 @dataclass(slots=True)
 class LawState:
-    """The adaptive state: W^ (N, 2) RBF weights, w_sq = |W^|^2, phi^ (4,) bound parameters.
+    """The adaptive state: W^ (N, 2) RBF weights, w_sq = |W^|^2, phi^ (4,) bound parameters;
+    force: the filtered force [N] (None before the first step); kappa: the law's stiffness
+    [N/m] and s_fp [N m], s_pp [m^2] the estimate's forgetting sums.
     :func:`adapt` moves it in place, so a step builds no new state object."""
 
     W: Array
     w_sq: float
     phi: tuple[float, float, float, float]
+    force: float | None = None
+    kappa: float = 1.0e4
+    s_fp: float = 0.0
+    s_pp: float = 0.0
+    x1_prev: float = 0.0
 
 
 class Law(NamedTuple):
@@ -95,18 +80,18 @@ def rbf_input_scale(s: Scenario) -> tuple[float, ...] | None:
     return None if all(v == 1.0 for v in scale) else scale
 
 
-def rbf_of(s: Scenario, arm: TwoLinkArm) -> RbfLayer:
-    """The RBF layer of scenario ``s``: its centres (in scaled y), width and input scale."""
+def rbf_of(s: Scenario, arm: TwoLinkArm, path: tuple[Array, Array] | None = None) -> RbfLayer:
+    """The RBF layer of scenario ``s``: its centres (in scaled y), width and input scale;
+    ``path``: :func:`~hfpc.control.gains.reference_path` of ``s``, if already computed."""
     scale = rbf_input_scale(s)
     if s.rbf_centres == "random":
         centres = random_centres(s.n_centres, s.centre_range, s.seed)
     else:
         ref, div = PaperReference.of(s), np.asarray(scale if scale is not None else (1.0,) * INPUTS)
         # the scaled reference on a fine time grid, and its arc length
-        span = s.rbf_span if s.rbf_span > 0.0 else s.duration
-        fine = np.linspace(0.0, span, max(2, int(round(span / 0.01)) + 1))
-        path = reference_inputs(fine, ref, arm, s.nominal_stiffness) / div
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        fine, y = path if path is not None else reference_path(s, arm)
+        y = y / div
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(y, axis=0), axis=1))])
         if s.rbf_centres == "reference":  # equally spaced along the arc
             at = np.linspace(0.0, arc[-1], s.n_centres)
         else:  # reference-random: seeded uniform along the arc
@@ -121,35 +106,45 @@ def rbf_of(s: Scenario, arm: TwoLinkArm) -> RbfLayer:
 
 def make_law(s: Scenario, arm: TwoLinkArm) -> Law:
     """The law of scenario ``s`` (its controller must be one of SWITCHES) on the nominal ``arm``."""
-    use_network, use_bound = SWITCHES[s.controller]
-    kappa = s.nominal_stiffness
-    # P+ = P^T (P P^T)^-1 evaluated as a 1 x 1 solve would: kappa / (kappa kappa)
-    pp = float(np.linalg.solve(np.array([[kappa * kappa]]), np.array([[kappa]]))[0, 0])
-    gains = Gains(s.lam, use_network, use_bound, s.boundary_layer, s.gamma_phi, s.phi_leakage,
-                  s.gamma_w, kappa, pp, s.singular_sigma, s.kd)  # fmt: skip
-    return Law(gains, rbf_of(s, arm), arm, PaperReference.of(s))
+    path = reference_path(s, arm) if needs_path(s) else None
+    rbf = rbf_of(s, arm, path)
+    return Law(gains_of(s, arm, rbf, path[1] if path is not None else None), rbf, arm, PaperReference.of(s))
 
 
 def initial_state(law: Law) -> LawState:
-    """W^ = 0, phi^ = 0."""
-    return LawState(np.zeros((law.rbf.exponent_rows.shape[0], 2)), 0.0, (0.0, 0.0, 0.0, 0.0))
+    """W^ = 0, phi^ = 0, kappa = the nominal stiffness."""
+    return LawState(np.zeros((law.rbf.exponent_rows.shape[0], 2)), 0.0, (0.0, 0.0, 0.0, 0.0),
+                    None, law.gains.kappa)
 
 
-def reset_state(state: LawState) -> None:
-    """Back to W^ = 0, phi^ = 0, in place."""
+def reset_state(state: LawState, kappa: float) -> None:
+    """Back to W^ = 0, phi^ = 0, no filtered force, kappa [N/m], in place."""
     state.W[:] = 0.0
     state.w_sq = 0.0
     state.phi = (0.0, 0.0, 0.0, 0.0)
+    state.force = None
+    state.kappa = kappa
+    state.s_fp = state.s_pp = 0.0
 
 
 def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: float, dq2: float,
             F: float) -> Command:
     """Torque (29) at time t [s], q [rad], dq [rad/s], measured force F [N]; no state change."""
-    (lam, use_network, use_bound, eps, g_phi, leak, gamma_w,
-     kappa, pp, singular_sigma, kd) = law.gains  # fmt: skip
+    (lam, use_network, use_bound, eps, g_phi, leak, gamma_w, kappa, pp, singular_sigma, kd,
+     damping_f, lam_f_cap, _w_leak, f_alpha, k_alpha, x1e, k_rob) = law.gains  # fmt: skip
     x1s, x2s, dx2s, ddx2s, Fs, dFs, ddFs = law.reference.values(t)
     (m11, m12, m22, hc, g1, g2, x1, x2,
      h11, h12, h21, h22, dh11, dh12, dh21, dh22) = law.arm.eval(q1, q2, dq1, dq2)  # fmt: skip
+    F_meas = F
+    if k_alpha > 0.0:  # the stiffness estimated online (see adapt)
+        kappa = state.kappa
+        pp = 1.0 / kappa
+    if f_alpha > 0.0 and state.force is not None:
+        # the force observer: last step's estimate moved by the wall model F = kappa max(0, x1 - x1e)
+        # along the tip's motion since, then pulled towards the reading by f_alpha
+        pred = state.force + kappa * (max(0.0, x1 - x1e) - max(0.0, state.x1_prev - x1e))
+        F = pred + f_alpha * (F - pred)
+    lam_f = min(kappa / damping_f if damping_f > 0.0 else lam, lam_f_cap)  # the force row's lambda
     dx1 = h11 * dq1 + h12 * dq2
     dx2 = h21 * dq1 + h22 * dq2
     det = h11 * h22 - h12 * h21
@@ -160,12 +155,12 @@ def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: floa
     # (21) errors; (20) v_f = dF_s - lam F~, v_x = dx_s - lam x~ (P- keeps only x2)
     f_err = F - Fs
     xe1, xe2 = x1 - x1s, x2 - x2s
-    v_f = dFs - lam * f_err
+    v_f = dFs - lam_f * f_err
     v_x2 = dx2s - lam * xe2
     u1, u2 = pp * v_f, v_x2  # u = P+ v_f + P- v_x
     dF = kappa * dx1  # the model's dF = P dx
     e1, e2 = pp * (dF - v_f), dx2 - v_x2  # P+ (dF - v_f) + P- (dx - v_x)
-    du1 = pp * (ddFs - lam * (dF - dFs))  # du = P+ dv_f + P- dv_x
+    du1 = pp * (ddFs - lam_f * (dF - dFs))  # du = P+ dv_f + P- dv_x
     du2 = ddx2s - lam * (dx2 - dx2s)
     singular = smin < singular_sigma
     if singular:
@@ -227,6 +222,8 @@ def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: floa
     rob1 = rob2 = 0.0
     if use_bound:
         den = nr + eps  # robust term of (29): -beta r / (|r| + eps), 0 at r = 0
+        if k_rob > 0.0 and beta > k_rob * den:  # its slope capped at k_rob: -k_rob r
+            den = beta / k_rob
         if den != 0.0:
             k = -beta / den
             rob1, rob2 = k * r1, k * r2
@@ -247,7 +244,7 @@ def command(law: Law, state: LawState, t: float, q1: float, q2: float, dq1: floa
     return _new(Command, (
         tau1, tau2, r1, r2, dqr1, dqr2, ddqr1, ddqr2, hh1, hh2, nn1, nn2, rob1, rob2, te1, te2,
         beta, zeta_max, math.sqrt(w_sq), lyap, f_err, xe1, xe2, x1, x2, dF, smin, singular, mu,
-        x1s, x2s, Fs, dphi, zeta,
+        x1s, x2s, Fs, dphi, zeta, F_meas, F, kappa, lam_f,
     ))  # fmt: skip
 
 
@@ -256,11 +253,25 @@ def adapt(law: Law, state: LawState, cmd: Command, dt: float) -> None:
     W^ += dt dW with dW = -Gamma_W zeta r^T, and phi^ += dt dphi."""
     g = law.gains
     zeta = cmd.zeta
+    W = state.W
+    if g.w_leak > 0.0 and g.use_network and state.w_sq > 0.0:  # W^ decays where nothing drives it
+        W *= math.exp(-g.w_leak * dt)
+        state.w_sq = float(np.vdot(W, W))
     if zeta is not None and g.use_network:
         k = -g.gamma_w * dt
-        W = state.W
         W += np.multiply.outer(zeta, (k * cmd.r1, k * cmd.r2))
         state.w_sq = float(np.vdot(W, W))
+    if g.f_alpha > 0.0:
+        state.force = cmd.force_used
+        state.x1_prev = cmd.x1
+    if g.k_alpha > 0.0:  # F = kappa p in contact: forgetting least squares on (p, F)
+        pen = cmd.x1 - g.x1e
+        F = cmd.force_measured
+        if F > ESTIMATE_MIN_FORCE and pen > 0.0:
+            a = g.k_alpha
+            state.s_fp += a * (F * pen - state.s_fp)
+            state.s_pp += a * (pen * pen - state.s_pp)
+            state.kappa = state.s_fp / state.s_pp
     if g.use_bound:
         d0, d1, d2, d3 = cmd.dphi
         f0, f1, f2, f3 = state.phi
@@ -290,4 +301,4 @@ class PaperController:
         return self.state.phi
 
     def reset(self) -> None:
-        reset_state(self.state)
+        reset_state(self.state, self.law.gains.kappa)
