@@ -155,17 +155,21 @@ def test_three_link_mjcf_is_refused_by_the_closed_form(tmp_path: Path) -> None:
 # -- the law ---------------------------------------------------------------------
 
 
-def oracle_params(s: Scenario) -> HfpcParams:
-    """The oracle's parameters of scenario ``s`` (its controller one of SWITCHES)."""
+def oracle_params(s: Scenario, kd: float, gamma_w: float) -> HfpcParams:
+    """The oracle's parameters of scenario ``s`` (its controller one of SWITCHES), with the
+    K_d and Gamma_W the product derived (their derivation is tested on its own)."""
     use_network, use_bound = SWITCHES[s.controller]
     use_model = True  # the product's h^ is in every ablation
     scale = rbf_input_scale(s)
     return HfpcParams(
-        lam=s.lam, kd=s.kd, gamma_w=s.gamma_w, gamma_phi=s.gamma_phi, n_centres=s.n_centres,
+        lam=s.lam, kd=kd, gamma_w=gamma_w, gamma_phi=s.gamma_phi, n_centres=s.n_centres,
         centre_range=s.centre_range, sigma=s.sigma, seed=s.seed, stiffness=s.nominal_stiffness,
         use_model=use_model, use_network=use_network, use_bound=use_bound, use_force_feedforward=True,
         boundary_layer=s.boundary_layer, phi_leakage=s.phi_leakage,
         input_scale=None if scale is None else np.array(scale), singular_sigma=s.singular_sigma,
+        force_damping=s.force_damping, lam_force_dt=s.lam_force_dt, robust_gain=s.robust_gain,
+        w_leakage=s.w_leakage, force_filter=s.force_filter, stiffness_estimate=s.stiffness_estimate,
+        wall_x=s.wall_x, dt=s.dt,
     )  # fmt: skip
 
 
@@ -182,8 +186,9 @@ def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionCont
         dyn: Any = planar_two_link(arm)
     else:
         dyn = PinocchioArm(load_pinocchio(ARM, s.mass_scale, GRAVITY))
-    oracle = HybridForcePositionController(oracle_params(s), dyn, oracle_reference(s))
     product = PaperController(make_law(s, arm))
+    g = product.law.gains
+    oracle = HybridForcePositionController(oracle_params(s, g.kd, g.gamma_w), dyn, oracle_reference(s))
     if s.rbf_centres == "random":
         np.testing.assert_array_equal(product.law.rbf.centres, oracle.network.centres)
         drawn = random_centres(s.n_centres, s.centre_range, s.seed)
@@ -214,9 +219,11 @@ def compare(b: Command, a: OracleCommand, oracle: HybridForcePositionController,
         _close(getattr(b, name), getattr(d, name), f"{name} at t = {t}")
     _close([b.force_error], d.force_error, f"force_error at t = {t}")
     _close([b.dforce], d.dforce, f"dforce at t = {t}")
+    _close([b.force_measured, b.force_used], [*d.force_measured, *d.force_used], f"force read, used at t = {t}")
+    _close([b.kappa, b.lam_force], [d.kappa, d.lam_force], f"kappa, lambda_F at t = {t}")
     # activations: relative only (they are ~1e-130 in the literal paper, and exactly 0 often)
     _close(b.zeta_max, d.zeta_max, f"zeta_max at t = {t}", floor=1e-300)
-    zeta = oracle.network.activations(np.concatenate((d.r, obs.force, obs.q, obs.dq)))
+    zeta = oracle.network.activations(np.concatenate((d.r, d.force_used, obs.q, obs.dq)))
     if b.zeta is None:  # all activations exactly 0: so are the oracle's, and its weight rate
         assert not zeta.any() and not a.dW.any(), t
     else:

@@ -158,6 +158,23 @@ class Scenario:
                                    "sum p^2 over readings F > 1 N with penetration p = x1 - x1e > 0, "
                                    "forgotten with this time constant, nominal_stiffness until the first "
                                    "(paper 0: kappa = nominal_stiffness)", "s", 0.0, 3600.0)
+    # the tracking verdict's thresholds (hfpc.sim.verdict; the late window is t >= 2 s)
+    verdict_force_degraded: float = _p(0.05, "verdict: tracking is degraded when the late force error RMS "
+                                       "exceeds this share of the mean |F_s|", "", 0.0, 100.0, gt=True)
+    verdict_force_failed: float = _p(0.25, "verdict: ... and failed beyond this share", "", 0.0, 100.0,
+                                     gt=True)
+    verdict_losses_degraded: int = _p(1, "verdict: tracking is degraded when the tip leaves the wall this "
+                                      "many times after t = 2 s", "", 1, 10**9)
+    verdict_losses_failed: int = _p(10, "verdict: ... and failed from this many times", "", 1, 10**9)
+    verdict_share_degraded: float = _p(0.5, "verdict: tracking is degraded when the network cancels less "
+                                       "than this share of u (failed below 0: it adds error)", "", -1e9, 1.0)
+    verdict_chatter_degraded: float = _p(0.3, "verdict: tracking is degraded when the RMS of tau's "
+                                         "step-to-step change exceeds this share of tau's RMS", "", 0.0,
+                                         10.0, gt=True)
+    verdict_chatter_failed: float = _p(1.0, "verdict: ... and failed beyond this share", "", 0.0, 10.0,
+                                       gt=True)
+    verdict_w_growth: float = _p(3.0, "verdict: tracking is degraded when |W^| ends more than this many "
+                                 "times its value at t = 2 s", "", 1.0, 1e9)
     # Raibert-Craig baseline
     rc_kp_force: float = _p(3.0, "raibert-craig: proportional force gain", "N/N", 0.0, 1e4)
     rc_ki_force: float = _p(300.0, "raibert-craig: integral force gain", "1/s", 0.0, 1e6)
@@ -218,6 +235,11 @@ class Scenario:
                     f"give {given}), got {given} = {getattr(self, given)!r} with {rule} = "
                     f"{getattr(self, rule):g}"
                 )
+        for lo, hi in (("verdict_force_degraded", "verdict_force_failed"),
+                       ("verdict_losses_degraded", "verdict_losses_failed"),
+                       ("verdict_chatter_degraded", "verdict_chatter_failed")):
+            if getattr(self, hi) < getattr(self, lo):
+                raise ConfigError(f"{hi} must be >= {lo} = {getattr(self, lo):g}, got {getattr(self, hi)!r}")
         for a, b in (("dropout_start", "dropout_end"), ("retract_start", "retract_end")):
             if getattr(self, b) < getattr(self, a):
                 raise ConfigError(

@@ -33,6 +33,8 @@ class AdaptiveBound:
     gamma_phi: float = 5.0
     boundary_layer: float = 0.0
     leakage: float = 0.0
+    max_slope: float = 0.0
+    """The robust term's largest slope beta / den [N m s/rad] (0: no limit)."""
 
     def __post_init__(self) -> None:
         check_positive("gamma_phi", self.gamma_phi)
@@ -50,12 +52,14 @@ class AdaptiveBound:
         return float(Q @ phi)
 
     def robust_term(self, beta: float, r: Array) -> Array:
-        """``-(beta / |r|) r`` (or ``-beta r / (|r| + eps)``); zeros where the
+        """``-(beta / |r|) r`` (or ``-beta r / (|r| + eps)``), and with max_slope k at most
+        ``-k r`` in magnitude: ``-min(beta / (|r| + eps), k) r``; zeros where the
         denominator is 0, never NaN."""
         den = math.sqrt(float(r @ r)) + self.boundary_layer
-        if den == 0.0:
-            return np.zeros_like(r, dtype=float)
-        return np.asarray((-beta / den) * r, dtype=float)
+        slope = beta / den if den != 0.0 else 0.0
+        if self.max_slope > 0.0:
+            slope = min(slope, self.max_slope) if den != 0.0 else self.max_slope
+        return np.asarray(-slope * r, dtype=float)
 
     def rate(self, phi: Array, Q: Array, r: Array) -> Array:
         """Update law (32): ``dphi = Gamma_phi (Q |r| - sigma_phi phi)``."""

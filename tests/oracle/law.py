@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 from hfpc.errors import ConfigError, check_finite, check_positive
 from oracle.bound import K_BOUND, AdaptiveBound
 from oracle.dynamics import Array, Dynamics
+from oracle.modifications import ForceObserver, StiffnessEstimate
 from oracle.params import DFORCE_MODES, HfpcParams
 from oracle.projections import (
     check_full_row_rank,
@@ -92,6 +93,9 @@ class Diagnostics:
     sigma_min: smallest singular value of H [m/rad]; singular: sigma_min <
     singular_sigma, so H+ was the damped least-squares inverse with damping
     ``damping`` [m/rad] (see :func:`oracle.projections.singular_damping`).
+    force_measured, force_used (s,) [N]: the reading and what the law used of it
+    (the observer's); kappa [N/m]: the stiffness in P; lam_force [1/s]: the force
+    row's lambda.
     """
 
     r: Array
@@ -112,6 +116,10 @@ class Diagnostics:
     sigma_min: float
     singular: bool = False
     damping: float = 0.0
+    force_measured: Array = field(default_factory=lambda: np.zeros(1))
+    force_used: Array = field(default_factory=lambda: np.zeros(1))
+    kappa: float = 0.0
+    lam_force: float = 0.0
 
     def __post_init__(self) -> None:
         for name in _DIAG_ARRAYS:
@@ -179,10 +187,21 @@ class HybridForcePositionController:
             params.n_centres, 3 * n + s, params.centre_range, params.sigma,
             np.random.default_rng(params.seed), scale,
         )
-        self.bound = AdaptiveBound(params.gamma_phi, params.boundary_layer, params.phi_leakage)
+        self.bound = AdaptiveBound(params.gamma_phi, params.boundary_layer, params.phi_leakage,
+                                   params.robust_gain)
         check_reference_sizes(reference, m, s, n)
+        if s != 1 and (params.force_filter > 0.0 or params.stiffness_estimate > 0.0):
+            raise ConfigError(f"force_filter and stiffness_estimate need s = 1 (one force), got s = {s}")
         self._W = np.zeros((params.n_centres, n))
         self._phi = np.array(params.phi0, dtype=float)
+        self._new_wall_state()
+
+    def _new_wall_state(self) -> None:
+        p = self.params
+        share = (lambda tau: 1.0 - math.exp(-p.dt / tau) if tau > 0.0 else 0.0)  # noqa: E731
+        self.observer = ForceObserver(share(p.force_filter)) if p.force_filter > 0.0 else None
+        self.stiffness = (StiffnessEstimate(share(p.stiffness_estimate), float(np.linalg.norm(self.P)))
+                          if p.stiffness_estimate > 0.0 else None)  # fmt: skip
 
     @property
     def W(self) -> Array:
@@ -195,9 +214,10 @@ class HybridForcePositionController:
         return self._phi.copy()
 
     def reset(self) -> None:
-        """W^ = 0, phi^ = phi0."""
+        """W^ = 0, phi^ = phi0, the observer and the stiffness estimate as new."""
         self._W = np.zeros_like(self._W)
         self._phi = np.array(self.params.phi0, dtype=float)
+        self._new_wall_state()
 
     def state_dict(self) -> dict[str, Array]:
         """The adaptive state, as copies: {"W": (N, n), "phi": (4,)}."""
@@ -213,10 +233,18 @@ class HybridForcePositionController:
         self._W, self._phi = W, phi
 
     def advance(self, cmd: Command, dt: float) -> None:
-        """One explicit Euler step of (31)-(32): W^ += dt dW, phi^ += dt dphi."""
+        """One explicit Euler step of (31)-(32): W^ += dt dW, phi^ += dt dphi, W^ first
+        decayed by exp(-w_leakage dt) if the network is on; the observer and the stiffness estimate take the step."""
         dt = check_positive("dt", dt, "s")
-        self._W = self._W + dt * cmd.dW
+        leak = self.params.w_leakage if self.params.use_network else 0.0  # a W^ not in use stays
+        self._W = math.exp(-leak * dt) * self._W + dt * cmd.dW
         self._phi = self._phi + dt * cmd.dphi
+        d = cmd.diagnostics
+        pen = float(d.x[0]) - self.params.wall_x
+        if self.observer is not None:
+            self.observer.advance(float(d.force_used[0]), pen)
+        if self.stiffness is not None:
+            self.stiffness.add(float(d.force_measured[0]), pen)
 
     def command(self, obs: Observation) -> Command:
         """Torque (29) for one observation; does not change the adaptive state."""
@@ -231,20 +259,28 @@ class HybridForcePositionController:
         ref = self.reference(obs.t)
         T = self.dynamics.terms(q, dq)
         H = T.H
+        F_meas = F
+        P = self.P if self.stiffness is None else self.stiffness.value() * self.P_unit
+        kappa = float(np.linalg.norm(P))
+        Pp, Pm = force_projections(P)
+        if self.observer is not None:
+            F = np.array([self.observer.force(float(F[0]), float(T.x[0]) - p.wall_x, kappa)])
+        lam_f = kappa / p.force_damping if p.force_damping > 0.0 else lam
+        if p.lam_force_dt > 0.0:
+            lam_f = min(lam_f, p.lam_force_dt / p.dt)
         smin = sigma_min(H)
         mu, dmu2 = singular_damping(H, T.dH, smin, p.singular_sigma, p.damping_mu)
         Hp, Hm, dHp, dHm = jacobian_projections(H, T.dH, mu, dmu2)
-        Pp, Pm = self.P_pinv, self.P_null
         dx = H @ dq
         F_err = F - ref.F_s
         x_err = T.x - ref.x_s
-        v_f = ref.dF_s - lam * F_err
+        v_f = ref.dF_s - lam_f * F_err
         v_x = ref.dx_s - lam * x_err
         u = Pp @ v_f + Pm @ v_x
         dq_r = Hp @ u + Hm @ ref.dq_s
-        dF = self.P @ dx  # dforce == "model"
+        dF = P @ dx  # dforce == "model"
         r = Hp @ (Pp @ (dF - v_f) + Pm @ (dx - v_x)) + Hm @ (dq - ref.dq_s)
-        dv_f = ref.ddF_s - lam * (dF - ref.dF_s)
+        dv_f = ref.ddF_s - lam_f * (dF - ref.dF_s)
         dv_x = ref.ddx_s - lam * (dx - ref.dx_s)
         du = Pp @ dv_f + Pm @ dv_x
         ddq_r = dHp @ u + Hp @ du + dHm @ ref.dq_s + Hm @ ref.ddq_s
@@ -271,6 +307,7 @@ class HybridForcePositionController:
             tau_e=tau_e, beta_hat=beta, zeta_max=float(zeta.max()),
             w_norm=math.sqrt(w_sq), lyapunov=lyap, force_error=F_err, x_error=x_err,
             x=T.x.copy(), dforce=dF, sigma_min=smin,
-            singular=smin < p.singular_sigma, damping=mu,
+            singular=smin < p.singular_sigma, damping=mu, force_measured=F_meas, force_used=F,
+            kappa=kappa, lam_force=lam_f,
         )
         return Command(tau=tau, diagnostics=diag, dW=dW, dphi=dphi)

@@ -55,6 +55,13 @@ class HfpcParams:
     1.2 mm of full reach) or ~ 2.7 deg from folded; there 1/sigma_min = 50 rad/m already
     turns a 1 cm/s task-velocity error into 0.5 rad/s of dq_r, and the paper's task
     (|x| <= 0.79 m, sigma_min >= 0.16 m/rad) never comes near it.
+
+    The learning law's modifications (0 = off, the literal paper), as the scenario
+    fields of the same names: force_damping [N s/m] (the force row's lambda =
+    kappa / force_damping), lam_force_dt (that lambda at most lam_force_dt / dt),
+    robust_gain [N m s/rad] (the robust term's largest slope), w_leakage [1/s],
+    force_filter [s] and stiffness_estimate [s] (:mod:`oracle.modifications`, with
+    the wall at x1 = wall_x [m]); dt [s]: the sample time those two are discretised at.
     """
 
     lam: float = 100.0
@@ -77,6 +84,14 @@ class HfpcParams:
     damping_mu: float = 0.0
     dforce: Literal["model"] = "model"
     singular_sigma: float = 0.02
+    force_damping: float = 0.0
+    lam_force_dt: float = 0.0
+    robust_gain: float = 0.0
+    w_leakage: float = 0.0
+    force_filter: float = 0.0
+    stiffness_estimate: float = 0.0
+    wall_x: float = 0.61
+    dt: float = 0.001
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -84,7 +99,8 @@ class HfpcParams:
         set_(self, "kd", _check_kd(self.kd))
         for name in ("gamma_w", "gamma_phi", "centre_range", "sigma", "stiffness"):
             set_(self, name, check_positive(name, getattr(self, name)))
-        for name in ("boundary_layer", "phi_leakage", "damping_mu", "singular_sigma"):
+        for name in ("boundary_layer", "phi_leakage", "damping_mu", "singular_sigma", "force_damping",
+                     "lam_force_dt", "robust_gain", "w_leakage", "force_filter", "stiffness_estimate"):
             set_(self, name, check_nonnegative(name, getattr(self, name)))
         for name, low in (("n_centres", 1), ("seed", 0)):
             v = getattr(self, name)

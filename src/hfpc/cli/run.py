@@ -36,9 +36,27 @@ def add_run_parser(sub: Any) -> None:
                      help="log name without .mcap (default: time-plant-controller-seed)")
     run.add_argument("--force", action="store_true", help="overwrite an existing log of that name")
     run.add_argument("--no-plot", action="store_true", help="skip the figures")
+    add_strict_flag(run)
     add_scenario_flags(run)
     add_output_flags(run)
     run.set_defaults(func=cmd_run)
+
+
+STRICT_LEVELS: Final = ("failed", "degraded")
+
+
+def add_strict_flag(p: argparse.ArgumentParser) -> None:
+    """--strict [LEVEL] on ``hfpc run`` and ``hfpc sweep``."""
+    p.add_argument(
+        "--strict", nargs="?", const="failed", default=None, choices=STRICT_LEVELS, metavar="LEVEL",
+        help="exit 1 when the tracking verdict is failed (--strict) or degraded or worse "
+        "(--strict degraded); without it a poor verdict is a warning and the exit code is 0",
+    )
+
+
+def strict_fails(strict: str | None, level: str) -> bool:
+    """Whether a verdict ``level`` fails under --strict ``strict`` (None: never)."""
+    return strict is not None and (level == "failed" or (strict == "degraded" and level == "degraded"))
 
 
 def add_output_flags(p: argparse.ArgumentParser) -> None:
@@ -179,10 +197,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=False, **kw)
     finally:
         outputs.close()  # the live server stops when the episode ends, on error too
-    print(result.metrics.table())
+    verdict = result.verdict
+    print(result.metrics.table([("tracking", f"{verdict.level} ({verdict.reason})")]))
     complete = result.log_path is not None and result.log_path.suffix == ".mcap"
     for w in result.warnings:  # with the report on stdout: stderr carries only the one-line errors
         print(f"warning: {w}")
+    if verdict.poor and result.ok:  # a diverged episode's own line says why
+        print(f"hfpc: warning: {verdict.line()}", file=sys.stderr)
     if result.log_path is not None:
         print(f"log: {result.log_path}" + ("" if complete else " (unfinished: the readable prefix)"))
     if result.stop_signal is not None and result.ok:  # the signal came in the last step or at the close
@@ -203,5 +224,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"hfpc: episode {result.metrics.status}: {result.metrics.reason}", file=sys.stderr)
         if result.metrics.status == "interrupted":
             return 128 + (result.stop_signal or signal.SIGINT)
+        return 1
+    if strict_fails(args.strict, verdict.level):
+        print(f"hfpc: --strict {args.strict}: tracking {verdict.level}, exit 1", file=sys.stderr)
         return 1
     return 0

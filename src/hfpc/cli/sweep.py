@@ -3,20 +3,23 @@
   hfpc sweep --grid wall_stiffness=5e3,1e4,2e4 --grid mass_scale=0.8,1.0,1.2 \\
              --preset paper,learning --controllers paper,raibert-craig --out runs/sweeps/demo
 
-Exit codes: 0 every episode completed, 1 some did not (the table says why),
-2 bad input (nothing was run), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM);
-on either signal or an error every worker process is stopped and reaped.
+Exit codes: 0 every episode completed, 1 some did not (the table says why) or, with
+--strict, some tracked poorly, 2 bad input (nothing was run), 130 interrupted (Ctrl-C),
+143 terminated (SIGTERM); on either signal or an error every worker process is stopped
+and reaped.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 from hfpc.cli.common import check_out_dir, check_path, made_dirs
+from hfpc.cli.run import add_strict_flag, strict_fails
 from hfpc.errors import ConfigError
 from hfpc.presets import PRESETS
 from hfpc.scenario import CONTROLLERS
@@ -49,6 +52,7 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="submit the episodes to a dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_strict_flag(p)
     p.set_defaults(func=cmd_sweep)
     return p
 
@@ -103,11 +107,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         )
     procs = f"on {result.workers} process{'es' if result.workers > 1 else ''}"
     where = "serially" if args.serial else (f"on dask {args.dask}" if args.dask else procs)
-    print(f"hfpc sweep: {len(result.table)} episodes {where}; {result.n_failed} did not complete")
+    n, degraded, failed = len(result.table), result.n_tracking("degraded"), result.n_tracking("failed")
+    print(f"hfpc sweep: {n} episodes {where}; {result.n_failed} did not complete; {degraded + failed} of "
+          f"{n} tracked poorly ({degraded} degraded, {failed} failed: the tracking column says why)")
     for f in result.files:
         if f.suffix != ".mcap":
             print(f)
     n_logs = sum(1 for f in result.files if f.suffix == ".mcap")
     if n_logs:
         print(f"{n_logs} MCAP logs in {out / 'mcap'}/")
-    return 1 if result.n_failed else 0
+    if degraded + failed:
+        print(f"hfpc sweep: warning: {degraded + failed} of {n} episodes tracked poorly "
+              f"({degraded} degraded, "
+              f"{failed} failed)", file=sys.stderr)
+    if result.n_failed:
+        return 1
+    if any(strict_fails(args.strict, r["tracking"]) for r in result.table):
+        print(f"hfpc sweep: --strict {args.strict}: some episodes tracked {args.strict}"
+              f"{' or worse' if args.strict == 'degraded' else ''}, exit 1", file=sys.stderr)
+        return 1
+    return 0

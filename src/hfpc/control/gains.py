@@ -41,6 +41,8 @@ SWITCHES = {
     "model+bound": (False, True),
 }
 """The ablations: (use_network, use_bound). The model term h^ and tau_e = H^T [F, 0] are in all."""
+NETWORK_CONTROLLERS = tuple(name for name, (use_network, _bound) in SWITCHES.items() if use_network)
+"""The controllers whose torque includes the RBF network's W^T zeta."""
 
 ACTIVE_PATH = 1e-12
 """Gamma_W cannot be derived from a network whose activations along the reference path are

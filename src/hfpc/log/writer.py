@@ -292,26 +292,27 @@ class EpisodeLog:
         self._channels.event(round(t * 1e9), level, utf8(message))
         self._check_written()
 
-    def close(self, status: str, reason: str) -> Path:
+    def close(self, status: str, reason: str, result: dict[str, str] | None = None) -> Path:
         """Log the end (status, reason), close the file, rename it to ``path`` and return that.
 
         The final /events message reads ``episode end: status=<status>: <reason>``, at the
         last step's time, with level :func:`end_level` (status); the "result" metadata record
-        holds status, reason, steps and t_end_s. Calling close again returns the same path.
+        holds status, reason, steps and t_end_s, and the entries of ``result`` (the tracking
+        verdict, say). Calling close again returns the same path.
         After a failed write nothing more is written: the ``.part`` stays, and its path is
         returned; so it is when ``path`` appeared during the episode (HfpcError).
         """
         if self._closed:
             return self._where
         try:
-            self._where = self._close(status, reason)
+            self._where = self._close(status, reason, result or {})
             return self._where
         finally:
             self._closed = True
             self._sink.close()
             self._lock.release()
 
-    def _close(self, status: str, reason: str) -> Path:
+    def _close(self, status: str, reason: str, extra: dict[str, str]) -> Path:
         if self._sink.error is not None:
             self._writer.close()  # into the sink, which writes nothing more
             return self.part
@@ -321,6 +322,8 @@ class EpisodeLog:
         self._channels.event(t_ns, end_level(status), utf8(f"episode end: status={status}: {reason}"))
         result = {"status": utf8(status), "reason": utf8(reason), "steps": str(self._steps),
                   "t_end_s": repr(t_ns / 1e9)}
+        result.update({utf8(k): utf8(" ".join(str(v).split())) for k, v in extra.items()
+                       if k not in result})  # fmt: skip
         self._writer.write_metadata("result", result)
         self._writer.close()
         self._sink.close()  # a delayed write error (NFS, quota) shows here, before the rename

@@ -14,11 +14,13 @@ from typing import TYPE_CHECKING, Final
 import numpy as np
 
 from hfpc.control.command import Array, Command
+from hfpc.control.gains import NETWORK_CONTROLLERS
 from hfpc.errors import ConfigError, DivergedError, StorageError
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim
 from hfpc.sim.metrics import ACTIVE_ZETA, Metrics, MetricsAccumulator
 from hfpc.sim.step import Sim, Step
+from hfpc.sim.verdict import Verdict, judge
 
 if TYPE_CHECKING:
     import foxglove
@@ -83,6 +85,9 @@ class EpisodeResult:
     log closes leaves it "completed", with the signal still reported here."""
     warnings: list[str] = field(default_factory=list)
     """Warnings about the episode (also on the log's /events), e.g. an inert network."""
+    verdict: Verdict = field(default_factory=lambda: Verdict("unjudged", ("not judged",)))
+    """How well the episode tracked (:mod:`hfpc.sim.verdict`); also on /events (unless ok) and
+    in the log's "result" record."""
 
     @property
     def ok(self) -> bool:
@@ -116,10 +121,6 @@ def singular_event(cmd: Command) -> tuple[str, str]:
     return "info", f"H regular again: sigma_min = {cmd.sigma_min:.3g} m/rad; exact inverse"
 
 
-NETWORK_CONTROLLERS: Final = ("paper", "model+nn")
-"""The controllers whose torque includes the RBF network's W^T zeta."""
-
-
 def inert_warning(scenario: Scenario, m: Metrics) -> str | None:
     """The warning text when the scenario's network is inert (see INERT_COVERAGE), else None."""
     if scenario.controller not in NETWORK_CONTROLLERS or m.steps == 0 or m.coverage >= INERT_COVERAGE:
@@ -128,7 +129,7 @@ def inert_warning(scenario: Scenario, m: Metrics) -> str | None:
         f"RBF network inert: its largest activation exceeded {ACTIVE_ZETA:g} on "
         f"{100 * m.coverage:.2f} % of the steps (largest {m.zeta_peak:.3g}); W^ cannot learn "
         f"(final |W^| = {m.w_norm:.3g}). Size the network from the signals: rbf_centres, "
-        f"rbf_scale_force, n_centres, gamma_w (as the 'learning' preset does)."
+        f"rbf_scale_force, n_centres, gamma_w_dt (as the 'learning' preset does)."
     )
 
 
@@ -185,17 +186,24 @@ def run_episode(
         except Exception as exc:  # the simulation failed: record why, keep the log
             status, reason = "error", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
         finally:
-            notes = [w for w in (inert_warning(scenario, acc.result(status, reason)),) if w is not None]
+            so_far = acc.result(status, reason)
+            notes = [w for w in (inert_warning(scenario, so_far),) if w is not None]
+            verdict = judge(so_far, scenario)
             try:
                 for w in notes if log is not None and not log.write_failed else ():
                     log.event(acc.t_end, "warning", w)  # type: ignore[union-attr]
+                if log is not None and not log.write_failed and verdict.poor:
+                    log.event(acc.t_end, "error" if verdict.level == "failed" else "warning", verdict.line())
             except StorageError:
                 pass  # the log keeps what was written; close() ends it
-            final: Path | None = log.close(status, reason) if log is not None else None
+            final: Path | None = (log.close(status, reason, verdict.to_dict()) if log is not None
+                                  else None)  # fmt: skip
     if log is not None and log.write_failed and status != "error":  # the disk filled at the very end
         status, reason = "error", (f"writing the log '{log.part}' failed at its close: {log.write_failed}; "
                                    f"the partial log stays at {log.part} (hfpc plot reads it)")
     metrics = acc.result(status, reason)
+    if metrics.status != so_far.status:
+        verdict = judge(metrics, scenario)
     return EpisodeResult(
         scenario=scenario,
         metrics=metrics,
@@ -204,6 +212,7 @@ def run_episode(
         log_path=final,
         model_xml=sim.model_xml,
         stop_signal=stop.signum,
+        verdict=verdict,
     )
 
 
@@ -249,7 +258,7 @@ def _loop(sim: Sim, n_steps: int, acc: MetricsAccumulator, kept: list[Step] | No
                 hand_over()
             if on_step is not None:
                 on_step(st)
-            why = divergence(st)
+            why = divergence(st) or acc.lost
             if st.cmd.singular != singular:
                 singular = st.cmd.singular
                 event(st.t, *singular_event(st.cmd))

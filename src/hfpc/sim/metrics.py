@@ -17,6 +17,14 @@ ACTIVE_ZETA = 0.01
 
 STATUSES = ("completed", "diverged", "error", "interrupted")
 
+CHATTER_WINDOW = 1.0
+"""Length [s] of the windows in which torque chatter is watched while the episode runs."""
+CHATTER_LOST = 1.0
+"""A whole window whose torque changes from one step to the next by this share of its own
+RMS, or more, has lost control (the episode ends as diverged): the torque is then a
+sampled-loop oscillation, not a control (stable runs measure 0.001 to 0.1, runs that lost
+control 1.1 to 1.5; a torque flipping sign every step gives 2)."""
+
 
 @dataclass(frozen=True)
 class Metrics:
@@ -29,6 +37,11 @@ class Metrics:
     nn_share: share of u the network cancels there, 1 - RMS(nn_out - u) / RMS(u)
     (NaN without steps there or with u = 0); coverage: share of steps whose largest
     RBF activation exceeds 0.01; zeta_peak: the largest activation of the episode.
+    force_ref_late: mean |F_s| over t >= 2 s [N], the scale of the force error;
+    contact_losses_late: times the tip left the wall after t = 2 s; chatter_late: RMS of
+    the step-to-step change of tau against RMS tau over t >= 2 s (both joints; 1 or more:
+    the torque is dominated by a sampled-loop oscillation); w_norm_late_start: |W^| at
+    the first step of t >= 2 s.
     status: completed | diverged | error | interrupted; reason: why it ended.
     """
 
@@ -53,13 +66,18 @@ class Metrics:
     nn_share: float = math.nan
     coverage: float = 0.0
     zeta_peak: float = 0.0
+    force_ref_late: float = math.nan
+    contact_losses_late: int = 0
+    chatter_late: float = math.nan
+    w_norm_late_start: float = math.nan
 
     def to_dict(self) -> dict[str, float | int | str]:
         return asdict(self)
 
-    def table(self) -> str:
-        """Human-readable lines, one metric each; the late rows say when there is no late
-        window (the episode ended before t = 2 s) instead of showing nan."""
+    def table(self, extra: Sequence[tuple[str, str]] = ()) -> str:
+        """Human-readable lines, one metric each, then the ``extra`` (label, text) rows; the
+        late rows say when there is no late window (the episode ended before t = 2 s)
+        instead of showing nan."""
         no_late = math.isnan(self.force_rms_late)
 
         def late(text: str) -> str:
@@ -88,6 +106,7 @@ class Metrics:
                 else f"no window (the episode ended at t = {self.t_end:.3f} s < {LEARNED_START:g} s)",
             ),
         ]
+        rows.extend(extra)
         width = max(len(k) for k, _ in rows)
         return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
@@ -109,6 +128,17 @@ class MetricsAccumulator:
         self.n_covered = 0
         self.su = self.sdu = 0.0
         self.zeta_peak = 0.0
+        self.sfs_late = 0.0
+        self.losses_late = 0
+        self.sdtau_late = self.stau_late = 0.0
+        self.n_dtau = 0
+        self.w_late0 = math.nan
+        self.prev: tuple[bool, float, float] | None = None
+        """(contact, tau1, tau2) of the last step added."""
+        self.window = (math.nan, 0.0, 0.0)
+        """(start time [s], sum of |d tau|^2, sum of |tau|^2) of the chatter window."""
+        self.lost: str | None = None
+        """Why the episode lost control (a window's chatter at CHATTER_LOST), once it has."""
 
     def add(self, steps: Sequence[Step]) -> None:
         """Steps in time order: force error F - F_s [N], x2 error [m], contact, max |tau_i|
@@ -123,6 +153,17 @@ class MetricsAccumulator:
         n_learned, n_covered, su, sdu = self.n_learned, self.n_covered, self.su, self.sdu
         learned_start = LEARNED_START - 1e-12
         zeta_peak = self.zeta_peak
+        sfs_late, losses, sdtau, stau, n_dtau = (self.sfs_late, self.losses_late, self.sdtau_late,
+                                                 self.stau_late, self.n_dtau)  # fmt: skip
+        prev = self.prev
+        if prev is None:
+            first = steps[0]
+            prev = (first.contact, first.tau1, first.tau2)
+        was_contact, p1, p2 = prev
+        w0, wd, wt = self.window
+        if w0 != w0:  # NaN: the first step opens the first window
+            w0 = steps[0].t
+        lost_limit = CHATTER_LOST * CHATTER_LOST
         for t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, contact, tau1, tau2, c, u1, u2 in steps:
             f_err = force - c.F_s
             x2_err = x2 - c.x_s2
@@ -135,6 +176,8 @@ class MetricsAccumulator:
             if ax > mx:
                 mx = ax
             if t >= late_start:
+                if not n_late:
+                    self.w_late0 = c.w_norm
                 n_late += 1
                 sf_late += f_err * f_err
                 sx_late += x2_err * x2_err
@@ -142,6 +185,22 @@ class MetricsAccumulator:
                     mf_late = af
                 if ax > mx_late:
                     mx_late = ax
+                sfs_late += abs(c.F_s)
+                losses += was_contact and not contact
+                d1, d2 = tau1 - p1, tau2 - p2
+                sdtau += d1 * d1 + d2 * d2
+                stau += tau1 * tau1 + tau2 * tau2
+                n_dtau += 1
+            d1, d2 = tau1 - p1, tau2 - p2
+            wd += d1 * d1 + d2 * d2
+            wt += tau1 * tau1 + tau2 * tau2
+            if t - w0 >= CHATTER_WINDOW:
+                if wd >= lost_limit * wt and wt > 0.0 and self.lost is None:
+                    self.lost = (
+                        f"lost control: over t = {w0:.3f}-{t:.3f} s the torque's step-to-step change was "
+                        f"{100 * math.sqrt(wd / wt):.3g} % of its RMS (limit {100 * CHATTER_LOST:g} %)")
+                w0, wd, wt = t, 0.0, 0.0
+            was_contact, p1, p2 = contact, tau1, tau2
             n_contact += contact
             a1, a2 = abs(tau1), abs(tau2)
             if a1 > tau_peak:
@@ -168,6 +227,10 @@ class MetricsAccumulator:
         self.tau_peak, self.t_end = tau_peak, last.t
         self.n_learned, self.n_covered, self.su, self.sdu = n_learned, n_covered, su, sdu
         self.zeta_peak = zeta_peak
+        self.sfs_late, self.losses_late, self.sdtau_late, self.stau_late, self.n_dtau = (
+            sfs_late, losses, sdtau, stau, n_dtau)
+        self.prev = (was_contact, p1, p2)
+        self.window = (w0, wd, wt)
         self.final = (last.cmd.beta_hat, last.cmd.w_norm, last.cmd.zeta_max)
 
     def result(self, status: str, reason: str) -> Metrics:
@@ -197,4 +260,8 @@ class MetricsAccumulator:
             nn_share=1.0 - math.sqrt(self.sdu / self.su) if self.su > 0.0 else math.nan,
             coverage=self.n_covered / self.n if self.n else 0.0,
             zeta_peak=self.zeta_peak,
+            force_ref_late=self.sfs_late / self.n_late if late else math.nan,
+            contact_losses_late=self.losses_late,
+            chatter_late=math.sqrt(self.sdtau_late / self.stau_late) if self.stau_late > 0.0 else math.nan,
+            w_norm_late_start=self.w_late0,
         )

@@ -29,6 +29,7 @@ from hfpc.errors import ConfigError, StorageError
 from hfpc.presets import PRESETS, preset
 from hfpc.scenario import CONTROLLERS, FIELDS, Scenario, coerce, label
 from hfpc.sim.metrics import Metrics
+from hfpc.sim.verdict import FIELDS as VERDICT_FIELDS
 
 RESERVED = ("name", "controller")
 """Scenario fields a grid may not set (``controller`` comes from --controllers)."""
@@ -198,7 +199,7 @@ def _run(ep: EpisodeSpec) -> tuple[int, dict[str, Any], int | None]:
             result = run_episode(ep.scenario, log_path=ep.log_path, record=False)
             if result.stop_signal is not None:
                 _STOPPED.append(result.stop_signal)
-            return ep.index, result.metrics.to_dict(), result.stop_signal
+            return ep.index, {**result.metrics.to_dict(), **result.verdict.to_dict()}, result.stop_signal
         except Exception as exc:  # building the sim or opening the log failed
             why = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
             return ep.index, _failed(why), None
@@ -206,7 +207,8 @@ def _run(ep: EpisodeSpec) -> tuple[int, dict[str, Any], int | None]:
 
 def _failed(reason: str) -> dict[str, Any]:
     out: dict[str, Any] = {k: math.nan for k in METRIC_FIELDS}
-    out.update(status="error", reason=reason, steps=0, t_end=0.0)
+    out.update(status="error", reason=reason, steps=0, t_end=0.0, tracking="failed",
+               tracking_reason=f"the episode did not run: {reason}")
     return out
 
 
@@ -380,19 +382,21 @@ def run_dask(episodes: Sequence[EpisodeSpec], address: str, quiet: bool = False)
 def rows(
     axes: Sequence[GridAxis], episodes: Sequence[EpisodeSpec], metrics: Sequence[dict[str, Any]]
 ) -> list[Row]:
-    """One row per episode: grid values, controller, then every Metrics field."""
+    """One row per episode: grid values, preset, controller, the tracking verdict, every
+    Metrics field, the verdict's reason."""
     out = []
     for ep, m in zip(episodes, metrics, strict=True):
         row: Row = {a.name: v for a, v in zip(axes, ep.point, strict=True)}
         row["preset"] = ep.preset
         row["controller"] = ep.controller
-        row.update({k: m[k] for k in METRIC_FIELDS})
+        row.update({k: m[k] for k in (*METRIC_FIELDS, *VERDICT_FIELDS)})
         out.append(row)
     return out
 
 
 def columns(axes: Sequence[GridAxis]) -> list[str]:
-    return [a.name for a in axes] + ["preset", "controller", *METRIC_FIELDS]
+    tracking, reason = VERDICT_FIELDS
+    return [a.name for a in axes] + ["preset", "controller", tracking, *METRIC_FIELDS, reason]
 
 
 def write_csv(path: Path, table: Sequence[Row], cols: Sequence[str]) -> None:
@@ -432,7 +436,8 @@ def heatmaps(
     """One panel per :func:`panel` label (controller, or preset/controller when the sweep
     has several presets): ``metric`` over the first two grid axes (the mean over any
     further axes), log colour scale shared by all panels; cells of episodes that did not
-    complete are marked x. None (no file) when the grid has no axis."""
+    complete are marked x, of episodes that tracked poorly (a degraded or failed verdict) !.
+    None (no file) when the grid has no axis."""
     if not axes:
         return None
     import matplotlib
@@ -447,12 +452,14 @@ def heatmaps(
     ny = len(ax1.values) if ax1 is not None else 1
     grids: dict[str, Any] = {}
     failed: dict[str, Any] = {}
+    poorly: dict[str, Any] = {}
     several = len({r["preset"] for r in table}) > 1
     controllers = labels
     for c in controllers:
         acc = np.zeros((ny, len(ax0.values)))
         cnt = np.zeros_like(acc)
         bad = np.zeros(acc.shape, dtype=bool)
+        poor = np.zeros(acc.shape, dtype=bool)
         for r in table:
             if panel(r, several) != c:
                 continue
@@ -461,12 +468,15 @@ def heatmaps(
             v = float(r[metric])
             if r["status"] != "completed" or not math.isfinite(v):
                 bad[j, i] = True
+            elif r["tracking"] in ("degraded", "failed"):
+                poor[j, i] = True
             if math.isfinite(v):
                 acc[j, i] += v
                 cnt[j, i] += 1
         with np.errstate(invalid="ignore", divide="ignore"):
             grids[c] = np.where(cnt > 0, acc / np.maximum(cnt, 1), np.nan)
         failed[c] = bad
+        poorly[c] = poor
     finite = np.concatenate([g[np.isfinite(g) & (g > 0)] for g in grids.values()])
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (1e-3, 1.0)
     if hi <= lo:
@@ -482,7 +492,8 @@ def heatmaps(
         for j in range(ny):
             for i in range(len(ax0.values)):
                 v = grids[c][j, i]
-                txt = ("x " if failed[c][j, i] else "") + (f"{v:.3g}" if math.isfinite(v) else "-")
+                mark = "x " if failed[c][j, i] else "! " if poorly[c][j, i] else ""
+                txt = mark + (f"{v:.3g}" if math.isfinite(v) else "-")
                 ax.text(i, j, txt, ha="center", va="center", fontsize=7, color="w")
         ax.set_xticks(range(len(ax0.values)), [f"{v:g}" if isinstance(v, float) else str(v)
                                                for v in ax0.values], fontsize=7)
@@ -496,7 +507,7 @@ def heatmaps(
             ax.set_yticks([])
         ax.set_title(c, fontsize=9)
     extra = f" (mean over {', '.join(a.name for a in axes[2:])})" if len(axes) > 2 else ""
-    fig.suptitle(title + extra + "; x = did not complete", fontsize=9)
+    fig.suptitle(title + extra + "; x = did not complete, ! = tracked poorly", fontsize=9)
     if im is not None:
         fig.colorbar(im, ax=panels[0, :].tolist(), shrink=0.9, label=metric + " [N]")
     fig.savefig(path, dpi=110)
@@ -524,6 +535,10 @@ class SweepResult:
     @property
     def n_failed(self) -> int:
         return sum(1 for r in self.table if r["status"] != "completed")
+
+    def n_tracking(self, level: str) -> int:
+        """Episodes whose tracking verdict is ``level``."""
+        return sum(1 for r in self.table if r["tracking"] == level)
 
 
 def run_sweep(
