@@ -131,8 +131,8 @@ def fill_disk_at_close(monkeypatch: pytest.MonkeyPatch) -> None:
     def failing_pwrite(fd: int, data: bytes, offset: int) -> int:
         raise enospc()
 
-    def failing_close(self: writer.EpisodeLog, status: str, reason: str) -> Path:
+    def failing_close(self: writer.EpisodeLog, status: str, reason: str, extra: dict[str, str]) -> Path:
         monkeypatch.setattr(writer.os, "pwrite", failing_pwrite)
-        return close(self, status, reason)
+        return close(self, status, reason, extra)
 
     monkeypatch.setattr(writer.EpisodeLog, "_close", failing_close)

@@ -556,7 +556,7 @@ def test_inert_warning_text_and_when_it_is_given() -> None:
     assert inert_warning(paper, _metrics(1000, 0.009)) == (
         "RBF network inert: its largest activation exceeded 0.01 on 0.90 % of the steps (largest 0.00789); "
         "W^ cannot learn (final |W^| = 1.23e-15). Size the network from the signals: rbf_centres, "
-        "rbf_scale_force, n_centres, gamma_w (as the 'learning' preset does)."
+        "rbf_scale_force, n_centres, gamma_w_dt (as the 'learning' preset does)."
     )
     assert inert_warning(Scenario(plant="ideal", controller="model+nn"), _metrics(1000, 0.0)) is not None
     assert inert_warning(paper, _metrics(1000, 0.01)) is None  # 1 % of the steps is enough

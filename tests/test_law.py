@@ -219,7 +219,8 @@ def compare(b: Command, a: OracleCommand, oracle: HybridForcePositionController,
         _close(getattr(b, name), getattr(d, name), f"{name} at t = {t}")
     _close([b.force_error], d.force_error, f"force_error at t = {t}")
     _close([b.dforce], d.dforce, f"dforce at t = {t}")
-    _close([b.force_measured, b.force_used], [*d.force_measured, *d.force_used], f"force read, used at t = {t}")
+    _close([b.force_measured, b.force_used], [*d.force_measured, *d.force_used],
+           f"force read, used at t = {t}")
     _close([b.kappa, b.lam_force], [d.kappa, d.lam_force], f"kappa, lambda_F at t = {t}")
     # activations: relative only (they are ~1e-130 in the literal paper, and exactly 0 often)
     _close(b.zeta_max, d.zeta_max, f"zeta_max at t = {t}", floor=1e-300)
@@ -333,7 +334,16 @@ CONFIGS = {
     # every input scaled by its own divisor (a mix-up of r, q or dq shows)
     "scales": Scenario(rbf_scale_r=2.0, rbf_scale_force=5.0, rbf_scale_q=3.0, rbf_scale_dq=4.0, sigma=20.0),
     "deviations": Scenario(**DEVIATIONS),
+    # the force row's lambda at its cap, the stiffness estimate moving from 2e5 towards the wall
+    "learning-stiff": preset("learning").with_overrides({"nominal_stiffness": 2e5}),
 }
+
+
+def test_product_equals_oracle_along_an_episode_with_the_estimate_moving(inputs: list[Inputs]) -> None:
+    """The learning law told a 2e5 N/m wall on the 1e4 N/m one: its stiffness estimate, force
+    observer and the force row's capped lambda, step by step against the oracle's batch forms."""
+    kappas = [p.state.kappa for p in replay(CONFIGS["learning-stiff"], inputs)]
+    assert kappas[0] == 2e5 and kappas[-1] == pytest.approx(1e4, rel=0.05)
 
 
 @pytest.mark.parametrize("config", list(CONFIGS))

@@ -234,7 +234,8 @@ class HybridForcePositionController:
 
     def advance(self, cmd: Command, dt: float) -> None:
         """One explicit Euler step of (31)-(32): W^ += dt dW, phi^ += dt dphi, W^ first
-        decayed by exp(-w_leakage dt) if the network is on; the observer and the stiffness estimate take the step."""
+        decayed by exp(-w_leakage dt) if the network is on; the observer and the stiffness
+        estimate take the step."""
         dt = check_positive("dt", dt, "s")
         leak = self.params.w_leakage if self.params.use_network else 0.0  # a W^ not in use stays
         self._W = math.exp(-leak * dt) * self._W + dt * cmd.dW
