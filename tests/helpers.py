@@ -98,8 +98,10 @@ def synthetic_steps(n: int, seed: int = 0) -> list[Step]:
             zeta_max=float(rng.random() * 1e-300),
         )  # fmt: skip
         force = float(20.0 + rng.standard_normal()) if contact else 0.0
+        measured = force + 0.1 * float(rng.standard_normal())
+        cmd = cmd._replace(force_measured=measured, force_used=measured - 0.05, kappa=1e4 * (1.0 + k / n))
         out.append(Step(t, float(q[0]), float(q[1]), float(qd[0]), float(qd[1]), float(x[0]), float(x[1]),
-                        force, force, contact, float(tau[0]) * 50, float(tau[1]) * 50, cmd))  # fmt: skip
+                        force, measured, contact, float(tau[0]) * 50, float(tau[1]) * 50, cmd))  # fmt: skip
     return out
 
 

@@ -68,7 +68,7 @@ def state_value(st: Step, name: str) -> object:
              "nn_out": (c.nn_out1, c.nn_out2), "robust": (c.robust1, c.robust2)}  # fmt: skip
     if name in pairs:
         return pairs[name]
-    if name in ("beta_hat", "w_norm", "zeta_max"):
+    if name in ("beta_hat", "w_norm", "zeta_max", "force_used", "kappa"):
         return getattr(c, name)
     return c.F_s if name == "force_des" else getattr(st, name)
 

@@ -122,7 +122,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{failed} failed)", file=sys.stderr)
     if result.n_failed:
         return 1
-    if any(strict_fails(args.strict, r["tracking"]) for r in result.table):
+    if any(strict_fails(args.strict, str(r["tracking"])) for r in result.table):
         print(f"hfpc sweep: --strict {args.strict}: some episodes tracked {args.strict}"
               f"{' or worse' if args.strict == 'degraded' else ''}, exit 1", file=sys.stderr)
         return 1

@@ -76,6 +76,7 @@ def rc_command(g: RcGains, arm: TwoLinkArm, reference: PaperReference, integral:
         tf1 + tp1 + g1, tf2 + tp2 + g2, r1, r2, dq1 - r1, dq2 - r2, 0.0, 0.0, g1, g2,
         0.0, 0.0, tp1, tp2, tf1, tf2, 0.0, 0.0, 0.0, 0.0, f_err, xe1, xe2, x1, x2,
         g.stiffness * dx1, abs(det) / math.sqrt(big), False, 0.0, x1s, x2s, Fs, _NO_RATES, None,
+        F, F, g.stiffness, 0.0,
     )  # fmt: skip
 
 

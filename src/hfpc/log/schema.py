@@ -40,6 +40,9 @@ STATE_FIELDS: Final[tuple[tuple[str, str, str], ...]] = (
     ("unknown_torque", "2d", "N m"),  # u = (h - h^) + F_e dq + T_d, from the plant's truth
     ("nn_out", "2d", "N m"),  # W^T zeta, the network's torque
     ("robust", "2d", "N m"),  # -beta r / (|r| + eps), the bound term
+    ("measured", "d", "N"),  # the reading the controller was given (noise, bias, faults, delay)
+    ("force_used", "d", "N"),  # what the law used of it (its force observer's, or the reading)
+    ("kappa", "d", "N/m"),  # the stiffness in the law's P: nominal, or its online estimate
 )
 """The fields of hfpc.State in field-number order (number = index + 1)."""
 
@@ -70,7 +73,8 @@ _FIRST: Final = STATE_FIELDS[:14]
 _SCALARS: Final = tuple(name for name, kind, _u in _FIRST if kind != "2d")
 _ARRAYS: Final = tuple(name for name, kind, _u in _FIRST if kind == "2d")
 _LATER: Final = tuple(name for name, _k, _u in STATE_FIELDS[14:])
-assert all(k == "2d" for _n, k, _u in STATE_FIELDS[14:]), "fields 15+ are (2,) arrays"  # noqa: S101
+_LATER_KINDS: Final = tuple(kind for _n, kind, _u in STATE_FIELDS[14:])
+assert set(_LATER_KINDS) <= {"2d", "d"}, "fields 15+ are (2,) arrays or doubles"  # noqa: S101
 assert len(STATE_FIELDS) <= 2047, "tags of at most two bytes"  # noqa: S101
 
 
@@ -82,19 +86,21 @@ def _tag_bytes(number: int, wire_type: int) -> tuple[int, ...]:
 
 # Tag = (field_number << 3) | wire_type; wire type 1 = 64-bit, 2 = length-delimited,
 # 0 = varint. Packed (2,) double arrays of fields 1-14 come first on the wire, then the
-# scalars, then the (2,) arrays of fields 15 on, all in one struct: protobuf decoders
+# scalars, then fields 15 on in their order, all in one struct: protobuf decoders
 # accept fields in any order.
-_LATER_TAGS: Final = tuple(_tag_bytes(_NUMBER[n], 2) for n in _LATER)
+_LATER_TAGS: Final = tuple(_tag_bytes(_NUMBER[n], 2 if k == "2d" else 1)
+                           for n, k in zip(_LATER, _LATER_KINDS, strict=True))
 _ROW: Final = struct.Struct(
     "<" + "BB2d" * len(_ARRAYS)
     + "".join("B?" if k == "?" else "Bd" for n, k, _u in _FIRST if k != "2d")
-    + "".join("B" * len(tag) + "B2d" for tag in _LATER_TAGS)
+    + "".join("B" * len(tag) + ("B2d" if k == "2d" else "d")
+              for tag, k in zip(_LATER_TAGS, _LATER_KINDS, strict=True))
 )
 _PACK_ROW = _ROW.pack
 _A_Q, _A_QD, _A_X, _A_XD, _A_TAU, _A_R = (_NUMBER[n] << 3 | 2 for n in _ARRAYS)
 _T_T, _T_F, _T_FD, _T_FE, _T_B, _T_W, _T_Z = (_NUMBER[n] << 3 | 1 for n in _SCALARS[:-1])
 _T_C = _NUMBER["contact"] << 3 | 0
-(_U0,), (_N0, _N1), (_R0, _R1) = _LATER_TAGS
+(_U0,), (_N0, _N1), (_R0, _R1), (_M0, _M1), (_FU0, _FU1), (_K0, _K1) = _LATER_TAGS
 
 STATE_MESSAGE_SIZE: Final = _ROW.size
 """Bytes in one encoded hfpc.State message."""
@@ -103,8 +109,8 @@ STATE_MESSAGE_SIZE: Final = _ROW.size
 def encode_state(st: Step) -> bytes:
     """The hfpc.State message of one step (STATE_MESSAGE_SIZE bytes, float64 exact):
     x_des and force_des are the command's reference, r, beta_hat, w_norm, zeta_max,
-    nn_out and robust its diagnostics; unknown_torque is the step's u."""
-    t, q1, q2, dq1, dq2, x1, x2, f, _measured, contact, tau1, tau2, c, u1, u2 = st
+    nn_out, robust, force_used and kappa its diagnostics; unknown_torque is the step's u."""
+    t, q1, q2, dq1, dq2, x1, x2, f, measured, contact, tau1, tau2, c, u1, u2 = st
     fd = c.F_s
     return _PACK_ROW(
         _A_Q, 16, q1, q2, _A_QD, 16, dq1, dq2, _A_X, 16, x1, x2,
@@ -112,4 +118,5 @@ def encode_state(st: Step) -> bytes:
         _T_T, t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, c.beta_hat, _T_W, c.w_norm,
         _T_Z, c.zeta_max, _T_C, bool(contact),
         _U0, 16, u1, u2, _N0, _N1, 16, c.nn_out1, c.nn_out2, _R0, _R1, 16, c.robust1, c.robust2,
+        _M0, _M1, measured, _FU0, _FU1, c.force_used, _K0, _K1, c.kappa,
     )  # fmt: skip
