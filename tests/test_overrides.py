@@ -185,6 +185,11 @@ DECOUPLE: dict[str, dict[str, float]] = {
     "retract_start": {"retract_end": 1e6},
     # a spike needs spike_period >= dt
     "spike_amplitude": {"spike_period": 1.0},
+    # a verdict's failed threshold must be >= its degraded one
+    "verdict_force_degraded": {"verdict_force_failed": 100.0},
+    "verdict_force_failed": {"verdict_force_degraded": 5e-324},
+    "verdict_chatter_degraded": {"verdict_chatter_failed": 10.0},
+    "verdict_chatter_failed": {"verdict_chatter_degraded": 5e-324},
 }
 """Fields whose bound meets a cross-field check at the paper's values, and the other
 fields' values that keep that check out of the way."""

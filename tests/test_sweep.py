@@ -54,7 +54,7 @@ def test_serial_sweep_writes_table_and_heatmap(serial: Path) -> None:
     assert {"force_rms_late", "x2_rms", "contact_fraction", "tau_peak", "status", "zeta_max"} <= set(rows[0])
     assert all(r["status"] == "completed" and r["steps"] == "300" for r in rows)
     md = (serial / "results.md").read_text().splitlines()
-    assert md[0].startswith("| wall_stiffness | mass_scale | preset | controller | status |")
+    assert md[0].startswith("| wall_stiffness | mass_scale | preset | controller | tracking | status |")
     assert len(md) == 2 + 8
     png = (serial / "heatmap.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
@@ -218,5 +218,5 @@ def test_cli_sweep_presets_times_controllers(tmp_path: Path, capsys: pytest.Capt
     by = {(r["wall_stiffness"], r["preset"], r["controller"]): r["force_rms"] for r in rows}
     assert by[("5000.0", "paper", "paper")] != by[("5000.0", "learning", "paper")]
     md = (tmp_path / "results.md").read_text().splitlines()
-    assert md[0].startswith("| wall_stiffness | preset | controller | status |") and len(md) == 2 + 8
+    assert md[0].startswith("| wall_stiffness | preset | controller | tracking | status |") and len(md) == 2 + 8
     assert (tmp_path / "heatmap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

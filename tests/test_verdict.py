@@ -14,7 +14,7 @@ from hfpc.cli import main
 from hfpc.log.reader import read_events, read_metadata
 from hfpc.scenario import Scenario
 from hfpc.sim.episode import run_episode
-from hfpc.sim.metrics import CHATTER_LOST, Metrics, MetricsAccumulator
+from hfpc.sim.metrics import CHATTER_SHARE, Metrics, MetricsAccumulator
 from hfpc.sim.step import Step
 from hfpc.sim.verdict import SHARE_MIN_U, judge
 
@@ -156,26 +156,43 @@ def test_late_contact_losses_chatter_mean_force_and_weights() -> None:
     assert m.chatter_late == pytest.approx(want, rel=1e-12)
 
 
-def test_lost_control_ends_on_a_whole_window_of_chatter() -> None:
+def test_a_second_of_chatter_is_noted_once_while_it_lasts() -> None:
     dt = 0.001
     acc = MetricsAccumulator()
     # a smooth torque for a second: nothing
     acc.add([_step(k * dt, (100.0 + 0.01 * k, 0.0)) for k in range(1001)])
-    assert acc.lost is None
-    # a torque flipping sign each step: its step change is twice its RMS
-    acc.add([_step(1.001 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1001)])
-    assert acc.lost is not None and acc.lost.startswith("lost control: over t = 1.00")
-    assert f"limit {100 * CHATTER_LOST:g} %" in acc.lost
+    assert acc.pop_chatter_notes() == []
+    # a torque flipping sign each step: its step change is twice its RMS; 0.9 s is not enough
+    acc.add([_step(1.001 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(900)])
+    assert acc.chatter_notes == []
+    acc.add([_step(1.901 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1000)])
+    notes = acc.pop_chatter_notes()
+    assert len(notes) == 1 and 2.0 <= notes[0][0] < 2.21
+    assert notes[0][1].startswith("torque chatter: from t = 1.00")
+    assert f"at least {100 * CHATTER_SHARE:g} % of its RMS in every 0.2 s (200 % in the last, RMS |tau| 500 N m" \
+        in notes[0][1]
+    # after a smooth spell, a new run of chatter is noted again
+    acc.add([_step(2.901 + k * dt, (100.0, 0.0)) for k in range(500)])
+    acc.add([_step(3.401 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1300)])
+    assert len(acc.pop_chatter_notes()) == 1
 
 
-def test_lost_control_needs_the_change_as_large_as_the_torque() -> None:
+def test_isolated_jumps_are_not_chatter() -> None:
+    """A jump of the torque every 0.5 s (a force spike) makes single blocks chatter."""
+    dt = 0.001
+    acc = MetricsAccumulator()
+    acc.add([_step(k * dt, (100.0 + (5000.0 if k % 500 == 0 else 0.0), 0.0)) for k in range(5000)])
+    assert acc.chatter_notes == []
+
+
+def test_chatter_needs_the_change_as_large_as_the_torque() -> None:
     dt = 0.001
     acc = MetricsAccumulator()
     # 0.9 x its RMS: a step change of 2 a on a torque of RMS sqrt(c^2 + a^2)
     a = 100.0
     c = math.sqrt((2 * a / 0.9) ** 2 - a * a)
     acc.add([_step(k * dt, (c + (a if k % 2 else -a), 0.0)) for k in range(3000)])
-    assert acc.lost is None
+    assert acc.chatter_notes == []
 
 
 # --- where it shows ---------------------------------------------------------------------------

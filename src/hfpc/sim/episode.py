@@ -162,6 +162,7 @@ def run_episode(
     log = None
     status, reason = "completed", f"reached t = {scenario.duration:g} s"
     stop = _StopFlag()
+    raised: list[str] = []  # warnings raised while the episode runs (torque chatter)
     with stop:  # from before the log opens: a signal from here on ends the episode cleanly
         if log_path is not None:
             from hfpc.log.metadata import open_episode_log
@@ -169,7 +170,7 @@ def run_episode(
             log = open_episode_log(scenario, sim.model_xml, log_path, overwrite, context=context)
         try:
             with sim.running():
-                why = _loop(sim, scenario.n_steps, acc, kept, log, on_step, stop)
+                why = _loop(sim, scenario.n_steps, acc, kept, log, on_step, stop, raised)
                 if why is not None:
                     status, reason = "diverged", why
         except KeyboardInterrupt as exc:
@@ -207,7 +208,7 @@ def run_episode(
     return EpisodeResult(
         scenario=scenario,
         metrics=metrics,
-        warnings=notes,
+        warnings=raised + notes,
         series=series(kept) if kept is not None else {},
         log_path=final,
         model_xml=sim.model_xml,
@@ -217,9 +218,10 @@ def run_episode(
 
 
 def _loop(sim: Sim, n_steps: int, acc: MetricsAccumulator, kept: list[Step] | None,
-          log: EpisodeLog | None, on_step: OnStep | None, stop: _StopFlag) -> str | None:
+          log: EpisodeLog | None, on_step: OnStep | None, stop: _StopFlag, chatter: list[str]) -> str | None:
     """The steps of :func:`run_episode`. Every step goes into a batch that metrics, the
-    kept series and the log take at once; then on_step, the checks and the events.
+    kept series and the log take at once; then on_step, the checks and the events (a run of
+    torque chatter is logged, and added to ``chatter``, at the time).
     Returns why the episode diverged, or None."""
     step, warnings, faults = sim.step, sim.warnings, sim.faults
     batch: list[Step] = []
@@ -258,7 +260,11 @@ def _loop(sim: Sim, n_steps: int, acc: MetricsAccumulator, kept: list[Step] | No
                 hand_over()
             if on_step is not None:
                 on_step(st)
-            why = divergence(st) or acc.lost
+            why = divergence(st)
+            if acc.chatter_notes:
+                for t_note, note in acc.pop_chatter_notes():
+                    chatter.append(note)
+                    event(t_note, "warning", note)
             if st.cmd.singular != singular:
                 singular = st.cmd.singular
                 event(st.t, *singular_event(st.cmd))

@@ -17,13 +17,17 @@ ACTIVE_ZETA = 0.01
 
 STATUSES = ("completed", "diverged", "error", "interrupted")
 
+CHATTER_BLOCK = 0.2
+"""Torque chatter is watched in blocks of this length [s] while the episode runs."""
 CHATTER_WINDOW = 1.0
-"""Length [s] of the windows in which torque chatter is watched while the episode runs."""
-CHATTER_LOST = 1.0
-"""A whole window whose torque changes from one step to the next by this share of its own
-RMS, or more, has lost control (the episode ends as diverged): the torque is then a
-sampled-loop oscillation, not a control (stable runs measure 0.001 to 0.1, runs that lost
-control 1.1 to 1.5; a torque flipping sign every step gives 2)."""
+"""The episode warns, at the time, when every block for this long [s] has its torque change
+from one step to the next by CHATTER_SHARE of its own RMS, or more."""
+CHATTER_SHARE = 1.0
+"""The share that makes a block chatter: the torque is then dominated by a sampled-loop
+oscillation (stable runs measure 0.001 to 0.25 here, runs that lost control 1.1 to 1.8, the
+literal law's sliding-mode chatter after 40 s up to 1.7; a torque flipping sign every step
+gives 2). Blocks, not one window: a single jump (a force spike, the first step's transient)
+makes one block chatter, not a second of them."""
 
 
 @dataclass(frozen=True)
@@ -135,10 +139,14 @@ class MetricsAccumulator:
         self.w_late0 = math.nan
         self.prev: tuple[bool, float, float] | None = None
         """(contact, tau1, tau2) of the last step added."""
-        self.window = (math.nan, 0.0, 0.0)
-        """(start time [s], sum of |d tau|^2, sum of |tau|^2) of the chatter window."""
-        self.lost: str | None = None
-        """Why the episode lost control (a window's chatter at CHATTER_LOST), once it has."""
+        self.window: tuple[float, float, float, int] = (math.nan, 0.0, 0.0, 0)
+        """(start time [s], sum of |d tau|^2, sum of |tau|^2, steps) of the chatter block."""
+        self.chattering_since = math.nan
+        """Start [s] of the run of chattering blocks that ends at the last block, or NaN."""
+        self.chatter_notes: list[tuple[float, str]] = []
+        """(t [s], warning) of each run of chattering blocks that lasted CHATTER_WINDOW, when
+        it had; the episode loop takes them (:meth:`pop_chatter_notes`) for /events."""
+        self._noted = False
 
     def add(self, steps: Sequence[Step]) -> None:
         """Steps in time order: force error F - F_s [N], x2 error [m], contact, max |tau_i|
@@ -160,10 +168,10 @@ class MetricsAccumulator:
             first = steps[0]
             prev = (first.contact, first.tau1, first.tau2)
         was_contact, p1, p2 = prev
-        w0, wd, wt = self.window
-        if w0 != w0:  # NaN: the first step opens the first window
+        w0, wd, wt, n_block = self.window
+        if w0 != w0:  # NaN: the first step opens the first block
             w0 = steps[0].t
-        lost_limit = CHATTER_LOST * CHATTER_LOST
+        chatter_limit = CHATTER_SHARE * CHATTER_SHARE
         for t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, contact, tau1, tau2, c, u1, u2 in steps:
             f_err = force - c.F_s
             x2_err = x2 - c.x_s2
@@ -194,12 +202,23 @@ class MetricsAccumulator:
             d1, d2 = tau1 - p1, tau2 - p2
             wd += d1 * d1 + d2 * d2
             wt += tau1 * tau1 + tau2 * tau2
-            if t - w0 >= CHATTER_WINDOW:
-                if wd >= lost_limit * wt and wt > 0.0 and self.lost is None:
-                    self.lost = (
-                        f"lost control: over t = {w0:.3f}-{t:.3f} s the torque's step-to-step change was "
-                        f"{100 * math.sqrt(wd / wt):.3g} % of its RMS (limit {100 * CHATTER_LOST:g} %)")
-                w0, wd, wt = t, 0.0, 0.0
+            n_block += 1
+            if t - w0 >= CHATTER_BLOCK:
+                if wd >= chatter_limit * wt and wt > 0.0:
+                    since = self.chattering_since
+                    if since != since:
+                        self.chattering_since = since = w0
+                    if t - since >= CHATTER_WINDOW - 1e-9 and not self._noted:
+                        self._noted = True
+                        self.chatter_notes.append((t, (
+                            f"torque chatter: from t = {since:.3f} to {t:.3f} s the torque's step-to-step "
+                            f"change was at least {100 * CHATTER_SHARE:g} % of its RMS in every "
+                            f"{CHATTER_BLOCK:g} s ({100 * math.sqrt(wd / wt):.3g} % in the last, "
+                            f"RMS |tau| {math.sqrt(wt / n_block):.4g} N m); the sampled loop oscillates")))
+                else:
+                    self.chattering_since = math.nan
+                    self._noted = False
+                w0, wd, wt, n_block = t, 0.0, 0.0, 0
             was_contact, p1, p2 = contact, tau1, tau2
             n_contact += contact
             a1, a2 = abs(tau1), abs(tau2)
@@ -230,8 +249,13 @@ class MetricsAccumulator:
         self.sfs_late, self.losses_late, self.sdtau_late, self.stau_late, self.n_dtau = (
             sfs_late, losses, sdtau, stau, n_dtau)
         self.prev = (was_contact, p1, p2)
-        self.window = (w0, wd, wt)
+        self.window = (w0, wd, wt, n_block)
         self.final = (last.cmd.beta_hat, last.cmd.w_norm, last.cmd.zeta_max)
+
+    def pop_chatter_notes(self) -> list[tuple[float, str]]:
+        """The chatter warnings since the last call, oldest first."""
+        out, self.chatter_notes = self.chatter_notes, []
+        return out
 
     def result(self, status: str, reason: str) -> Metrics:
         def rms(s: float, n: int) -> float:

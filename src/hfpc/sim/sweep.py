@@ -494,7 +494,8 @@ def heatmaps(
                 v = grids[c][j, i]
                 mark = "x " if failed[c][j, i] else "! " if poorly[c][j, i] else ""
                 txt = mark + (f"{v:.3g}" if math.isfinite(v) else "-")
-                ax.text(i, j, txt, ha="center", va="center", fontsize=7, color="w")
+                ax.text(i, j, txt, ha="center", va="center", fontsize=7,
+                        color="w" if math.isfinite(v) else "k")
         ax.set_xticks(range(len(ax0.values)), [f"{v:g}" if isinstance(v, float) else str(v)
                                                for v in ax0.values], fontsize=7)
         ax.set_xlabel(label(ax0.name), fontsize=8)
