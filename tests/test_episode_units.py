@@ -291,14 +291,14 @@ def test_a_non_finite_state_ends_the_episode_as_diverged(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The integrator blows up to NaN in one step (torque and force still finite): the next
     step finds the state non-finite."""
-    rk4 = IdealSim._rk4
+    rk4 = IdealSim.integrate
     calls = {"n": 0}
 
     def blows_up(self: IdealSim, t: float, s: Any, tau1: float, tau2: float) -> Any:
         calls["n"] += 1
         return (math.nan,) * 4 if calls["n"] == 6 else rk4(self, t, s, tau1, tau2)
 
-    monkeypatch.setattr(IdealSim, "_rk4", blows_up)
+    monkeypatch.setattr(IdealSim, "integrate", blows_up)
     path = tmp_path / "d.mcap"
     r = run_episode(SHORT, log_path=path)
     assert (r.metrics.status, r.metrics.reason) == ("diverged", "non-finite state at t = 0.0060 s")

@@ -74,7 +74,7 @@ class IdealSim:
         det = m11 * m22 - m12 * m12
         return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
-    def _rk4(self, t: float, s: State, tau1: float, tau2: float) -> State:
+    def integrate(self, t: float, s: State, tau1: float, tau2: float) -> State:
         """Classical RK4 over dt: ``s + dt / 6 (k1 + 2 k2 + 2 k3 + k4)``, ``k = (dq, ddq)``."""
         dt = self.dt
         h = dt / 2
@@ -111,7 +111,7 @@ class IdealSim:
             measured = faults.measure(t, measured)
         cmd = self.controller.command(t, q1, q2, dq1, dq2, measured)
         tau1, tau2 = faults.clip(cmd.tau1, cmd.tau2) if faults.on else (cmd.tau1, cmd.tau2)
-        self._s = self._rk4(t, s, tau1, tau2)
+        self._s = self.integrate(t, s, tau1, tau2)
         self.t = t + dt
         self.controller.advance(cmd, dt)
         td1, td2 = self.disturbance(t)
