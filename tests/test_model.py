@@ -106,3 +106,18 @@ def test_payload_changes_plant_only(plant: Plant) -> None:
     assert heavy.model.body_mass.sum() == pytest.approx(15.61 + 11.36 + 2.0)
     assert "payload" in heavy.xml
     assert nominal(s, heavy) == nominal(preset("paper"), plant)  # the controller does not know it
+
+
+def test_the_models_are_the_repositorys_top_level_files_kept_once() -> None:
+    """In a checkout (an editable install) the package reads models/ itself, and git holds
+    one copy of each MJCF file; the wheel's copy is proven by .ci/run's wheel check."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    assert SCENE == root / "models" / "scene.xml" and ARM == root / "models" / "arm.xml"
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    tracked = subprocess.run(["git", "-C", str(root), "ls-files", "*.xml"], capture_output=True, text=True,
+                             check=True).stdout.split()
+    assert sorted(Path(p).name for p in tracked if Path(p).name in ("arm.xml", "scene.xml")) == [
+        "arm.xml", "scene.xml"], tracked

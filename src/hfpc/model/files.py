@@ -1,4 +1,10 @@
-"""The MJCF files shipped inside the package (read through importlib.resources)."""
+"""The MJCF files: the top-level ``models/`` of the repository, shipped in the wheel.
+
+The wheel carries ``models/`` as the package data ``hfpc/models/`` (a build-backend
+include, see ``pyproject.toml``), read through importlib.resources. An editable install
+or a source checkout has no such package folder: there the files are read where they are
+kept, the repository's ``models/``, so an edit to them takes effect without a reinstall.
+"""
 
 from __future__ import annotations
 
@@ -6,10 +12,22 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Final
 
-ASSETS: Final = Path(str(files("hfpc.model").joinpath("assets")))
-SCENE: Final = ASSETS / "scene.xml"
+
+def _models_dir() -> Path:
+    shipped = Path(str(files("hfpc").joinpath("models")))
+    if shipped.is_dir():
+        return shipped
+    checkout = Path(__file__).resolve().parents[3] / "models"  # src/hfpc/model/files.py -> the repository
+    if checkout.is_dir():
+        return checkout
+    raise FileNotFoundError(f"the MJCF models are neither in the package ({shipped}) nor in {checkout}")
+
+
+MODELS: Final = _models_dir()
+"""The folder of the shipped MJCF files."""
+SCENE: Final = MODELS / "scene.xml"
 """The experiment: the arm of arm.xml, the wall, floor, lights and side camera."""
-ARM: Final = ASSETS / "arm.xml"
+ARM: Final = MODELS / "arm.xml"
 """The arm alone, as Pinocchio reads it."""
 
 
