@@ -1,7 +1,9 @@
 """The `improved` preset's deviations, each measured on its own (paper preset + that change),
 all together, and the Raibert-Craig baseline; MuJoCo, full paper duration.
 
-    PYTHONPATH=src python scripts/ablation.py [--duration 15] [--workers 2] [--out runs/ablation/ablation.md]
+    python scripts/ablation.py [--duration 15] [--workers 2]
+
+The 15 s table is in docs/learning.md (``scripts/tables.py``, table ``improved``).
 
 Columns: late (t >= 2 s) RMS force error [N] and x2 error [m], contact fraction, peak |tau|
 [N m], chatter = RMS of the per-step torque change |tau_k - tau_k-1| over t >= 2 s [N m],
@@ -14,7 +16,6 @@ import argparse
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -52,16 +53,10 @@ def measure(over: dict[str, Any], duration: float) -> dict[str, Any]:
     return m
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--duration", type=float, default=15.0)
-    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--out", type=Path, default=Path("runs/ablation/ablation.md"),
-                    help="where the table goes (default runs/ablation/ablation.md; docs/ablation.md "
-                    "is the copy the README links to)")
-    a = ap.parse_args()
-    with ProcessPoolExecutor(a.workers, mp_context=_mp_context()) as pool:
-        results = list(pool.map(measure, [o for _, o in VARIANTS], [a.duration] * len(VARIANTS)))
+def table(duration: float, workers: int | None = None) -> str:
+    """The Markdown table of every variant over ``duration`` s episodes."""
+    with ProcessPoolExecutor(workers or os.cpu_count() or 1, mp_context=_mp_context()) as pool:
+        results = list(pool.map(measure, [o for _, o in VARIANTS], [duration] * len(VARIANTS)))
     head = ("| variant (paper preset + ...) | late force RMS [N] | late x2 RMS [m] | contact [%] "
             "| peak abs(tau) [N m] | chatter [N m] | final beta_hat [N m] | max zeta | status |")
     lines = [head, "|---|---|---|---|---|---|---|---|---|"]
@@ -72,11 +67,15 @@ def main() -> None:
             f"| {m['tau_peak']:.4g} | {m['chatter']:.3g} | {m['beta_hat']:.4g} | {m['zeta_max']:.2g} "
             f"| {m['status']} |"
         )
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if a.out is not None:
-        a.out.parent.mkdir(parents=True, exist_ok=True)
-        a.out.write_text(text)
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
+    ap.add_argument("--duration", type=float, default=15.0)
+    ap.add_argument("--workers", type=int, default=None)
+    a = ap.parse_args()
+    print(table(a.duration, a.workers))
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ real-time factor (simulated / wall time) and the ratio to the bare mj_step
 loop on the same compiled model (the floor); then the peak RSS of a short and
 a 10x longer episode, each in a fresh subprocess.
 
-    PYTHONPATH=src python scripts/bench.py [--quick] [--json FILE]
+    python scripts/bench.py [--quick] [--repeat 7] [--json FILE]
 
 Imports are excluded from every timing (everything is imported, and one
 short warm-up episode run, before the clock starts); episode times include
@@ -426,6 +426,40 @@ def table(rows: list[Row], floor: float) -> str:
     return "\n".join(lines)
 
 
+def targets(named: dict[str, Row], floor: float, rss: dict[str, Any], sweep_info: dict[str, float]) -> str:
+    """The performance targets of the module docstring against this run, as a Markdown table."""
+    c, g = named["(c)"], named["(g)"]
+    f_over_b = named["(f)"].wall / named["(b)"].wall
+    rows = [
+        ("logged 15 s paper episode at >= 40x real time", f"{c.rtf:.1f}x", c.rtf >= 40),
+        ("logged paper episode within 10x the bare loop", f"{c.us_per_step / floor:.1f}x",
+         c.us_per_step / floor <= 10),
+        ("logged learning episode at >= 40x real time", f"{g.rtf:.1f}x", g.rtf >= 40),
+        ("Raibert-Craig episode within 1.5x of the paper law's", f"{f_over_b:.2f}x", f_over_b <= 1.5),
+    ]
+    if rss:
+        ratio = rss["full MCAP logging"]["ratio"]
+        rows.append(("memory flat in episode length (10x longer <= 1.2x)", f"{ratio:.3f}x", ratio <= 1.2))
+    if sweep_info:
+        two, machine = sweep_info["throughput_2_over_1"], sweep_info["machine_2_over_1"]
+        rows.append(("2 processes >= 1.8x the throughput of 1",
+                     f"{two:.2f}x (the machine's own 2-process scaling: {machine:.2f}x)", two >= 1.8))
+    lines = ["| target | measured in this run | met? |", "|---|---|---|"]
+    lines += [f"| {t} | {m} | {'yes' if ok else 'no'} |" for t, m, ok in rows]
+    return "\n".join(lines)
+
+
+def report(repeat: int) -> str:
+    """Everything ``main`` prints for ``--repeat repeat``: the docs' performance tables."""
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        main(["--repeat", str(repeat)])
+    return buf.getvalue()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="3 s episodes (and 3 s vs 30 s for RSS)")
@@ -475,7 +509,7 @@ def main(argv: list[str] | None = None) -> int:
         rows += [one, two]
         sweep_info = {"throughput_2_over_1": one.wall / two.wall, "machine_2_over_1": machine}
 
-    print(f"# hfpc benchmark ({duration:g} s episodes, {os.cpu_count()} CPUs, "
+    print(f"hfpc benchmark ({duration:g} s episodes, {os.cpu_count()} CPUs, "
           f"Python {sys.version.split()[0]}, MuJoCo {mujoco.__version__}; "
           f"load average {load_before:.2f} at start, {os.getloadavg()[0]:.2f} at end)\n")
     print(table(rows, floor))
@@ -486,7 +520,7 @@ def main(argv: list[str] | None = None) -> int:
         ratios["(c)/(c0)"] = named["(c)"].wall / named["(c0)"].wall
     print()
     for key, value in ratios.items():
-        print(f"{key}: {value:.3f}")
+        print(f"- {key}: {value:.3f}")
     print(f"\nsetup (make_sim: plant compile + Pinocchio nominal), included in (b)-(f): "
           f"{1e3 * setup:.1f} ms per episode")
 
@@ -537,6 +571,8 @@ def main(argv: list[str] | None = None) -> int:
             for key in ("render_ms", "encode_ms", "total_ms", "cpu_ms"):
                 print(f"| {key[:-3]} | {video[key]:.2f} |")
             print(f"| at 30 fps: per simulated second | {per_sim_s:.0f} |")
+
+    print("\n" + targets(named, floor, rss, sweep_info))
 
     if args.json is not None:
         out = {

@@ -1,6 +1,6 @@
 """The `learning` preset's deviations from `paper`, one change at a time, on one plant.
 
-    PYTHONPATH=src python scripts/learning_ablation.py [--plant mujoco|ideal] [--workers 2]
+    python scripts/learning_ablation.py [--plant mujoco|ideal] [--workers 2]
 
 Three blocks in one Markdown table (15 s, T_d = 80 N m, friction, mass_scale 1):
 paper + each deviation alone; the deviations added one after another (the last
@@ -8,7 +8,8 @@ row is `learning`); `learning` without each deviation; then the network and the
 bound switched off, and Raibert-Craig. Columns: late (t >= 2 s) force and x2
 error RMS, contact, peak |tau|, the share of the unknown torque u the network
 cancels over t >= 10 s, the RBF coverage (steps with an activation > 0.01) and
-the final beta_hat.
+the final beta_hat. The MuJoCo table is the docs' (``scripts/tables.py``, table
+``learning-ablation``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import argparse
 from hfpc.presets import LEARNING, preset
 from hfpc.scenario import Scenario
 from hfpc.sim.sweep import EpisodeSpec, run_parallel
+from tables import num
 
 
 def variants(plant: str) -> list[tuple[str, Scenario]]:
@@ -25,41 +27,47 @@ def variants(plant: str) -> list[tuple[str, Scenario]]:
     learning = preset("learning").with_overrides({"plant": plant})
     default = Scenario()
     rows = [("paper (literal)", paper)]
-    rows += [(f"paper + {k} = {v}", paper.with_overrides({k: v})) for k, v in LEARNING.items()]
+    rows += [(f"paper + {k} = {num(v)}", paper.with_overrides({k: v})) for k, v in LEARNING.items()]
     s = paper
-    for k, v in LEARNING.items():
+    for i, (k, v) in enumerate(LEARNING.items()):
         s = s.with_overrides({k: v})
-        rows.append((f"cumulative: ... + {k} = {v}", s))
-    rows.append(("**learning**", learning))
-    rows += [(f"learning without {k} (paper's {getattr(default, k)!r})",
+        last = " (= **learning**)" if i == len(LEARNING) - 1 else ""
+        rows.append((f"cumulative: + {k} = {num(v)}{last}", s))
+    rows += [(f"learning without {k} (paper's {num(getattr(default, k))})",
               learning.with_overrides({k: getattr(default, k)})) for k in LEARNING]
     rows += [
-        ("learning, network off (--controller model+bound)",
+        ("learning, network off (`--controller model+bound`)",
          learning.with_overrides({"controller": "model+bound"})),
-        ("learning, bound off (--controller model+nn)",
+        ("learning, bound off (`--controller model+nn`)",
          learning.with_overrides({"controller": "model+nn"})),
         ("raibert-craig", paper.with_overrides({"controller": "raibert-craig"})),
     ]
     return rows
 
 
+def table(plant: str, workers: int | None = None) -> str:
+    """The Markdown table of every variant on ``plant``."""
+    rows = variants(plant)
+    eps = [EpisodeSpec(i, (), "-", s.controller, s) for i, (_, s) in enumerate(rows)]
+    ms = run_parallel(eps, workers=workers, quiet=True)
+    lines = ["| variant | late force RMS [N] | late x2 RMS [m] | contact [%] | peak abs(tau) [N m] "
+             "| nn cancels u, t>=10 s [%] | coverage [%] | final beta_hat [N m] | status |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for (label, _), m in zip(rows, ms, strict=True):
+        lines.append(f"| {label} | {m['force_rms_late']:.4g} | {m['x2_rms_late']:.3g} "
+                     f"| {100 * m['contact_fraction']:.1f} "
+                     f"| {m['tau_peak']:.4g} | {100 * m['nn_share']:.1f} | {100 * m['coverage']:.1f} "
+                     f"| {m['beta_hat']:.4g} | {m['status']} |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--plant", default="mujoco", choices=("mujoco", "ideal"))
     ap.add_argument("--workers", type=int, default=None)
     a = ap.parse_args()
-    rows = variants(a.plant)
-    eps = [EpisodeSpec(i, (), "-", s.controller, s) for i, (_, s) in enumerate(rows)]
-    ms = run_parallel(eps, workers=a.workers, quiet=True)
     print(f"plant = {a.plant}, 15 s, T_d = 80 N m, friction on, mass_scale 1\n")
-    print("| variant | late force RMS [N] | late x2 RMS [m] | contact [%] | peak abs(tau) [N m] "
-          "| nn cancels u, t>=10 s [%] | coverage [%] | final beta_hat [N m] | status |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for (label, _), m in zip(rows, ms, strict=True):
-        print(f"| {label} | {m['force_rms_late']:.4g} | {m['x2_rms_late']:.3g} "
-              f"| {100 * m['contact_fraction']:.1f} "
-              f"| {m['tau_peak']:.4g} | {100 * m['nn_share']:.1f} | {100 * m['coverage']:.1f} "
-              f"| {m['beta_hat']:.4g} | {m['status']} |")
+    print(table(a.plant, a.workers))
     return 0
 
 

@@ -1,6 +1,6 @@
 """The horizon of every claim: force error RMS per time window over 60 s episodes.
 
-    PYTHONPATH=src python scripts/long_horizon.py [--duration 60] [--out docs/figures]
+    python scripts/long_horizon.py [--duration 60] [--out docs/figures]
 
 Runs the literal ``paper`` law, its bound alone (``model+bound``) and the
 ``learning`` preset on both plants for ``--duration`` seconds, prints one
@@ -36,29 +36,35 @@ def window_rms(t: np.ndarray, e: np.ndarray, a: float, b: float) -> float:
     return float(np.sqrt(np.mean(e[k] ** 2))) if k.any() else float("nan")
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=60.0)
-    ap.add_argument("--out", type=Path, default=Path("docs/figures"))
-    args = ap.parse_args()
-    wins = [w for w in WINDOWS if w[0] < args.duration]
+def table(duration: float) -> tuple[str, list[tuple[str, np.ndarray, np.ndarray]]]:
+    """The Markdown table over ``duration`` s episodes, and each case's (label, t, F - F_s)."""
+    wins = [w for w in WINDOWS if w[0] < duration]
     head = " | ".join(f"{a:g}-{b:g} s" for a, b in wins)
-    print(f"force error RMS [N] per window, {args.duration:g} s episodes, T_d = 80 N m, friction on\n")
-    print(f"| preset / controller / plant | {head} | final beta_hat [N m] | peak abs(tau) [N m] "
-          "| nn cancels u, t>=10 s [%] | status |")
-    print("|---|" + "---|" * len(wins) + "---|---|---|---|")
+    lines = [f"| preset / controller / plant | {head} | final beta_hat [N m] | peak abs(tau) [N m] "
+             "| nn cancels u, t>=10 s [%] | status |",
+             "|---|" + "---|" * len(wins) + "---|---|---|---|"]
     curves = []
     for name, controller, plant in CASES:
-        s = preset(name).with_overrides({"controller": controller, "plant": plant,
-                                         "duration": args.duration})
+        s = preset(name).with_overrides({"controller": controller, "plant": plant, "duration": duration})
         r = run_episode(s, record=True)
         t = r.series["t"]
         e = r.series["force"] - r.series["force_des"]
         m = r.metrics
         cells = " | ".join(f"{window_rms(t, e, a, b):.3g}" for a, b in wins)
-        print(f"| {name} / {controller} / {plant} | {cells} | {m.beta_hat:.4g} | {m.tau_peak:.4g} "
-              f"| {100 * m.nn_share:.1f} | {m.status} |", flush=True)
+        lines.append(f"| {name} / {controller} / {plant} | {cells} | {m.beta_hat:.4g} | {m.tau_peak:.4g} "
+                     f"| {100 * m.nn_share:.1f} | {m.status} |")
         curves.append((f"{name} / {controller} / {plant}", t, e))
+    return "\n".join(lines) + "\n", curves
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--out", type=Path, default=Path("docs/figures"))
+    args = ap.parse_args()
+    print(f"force error RMS [N] per window, {args.duration:g} s episodes, T_d = 80 N m, friction on\n")
+    text, curves = table(args.duration)
+    print(text)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

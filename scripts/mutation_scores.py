@@ -1,6 +1,6 @@
-"""The mutation score of each core module, as the README's development section shows it.
+"""The mutation score of each core module, as docs/development.md shows it.
 
-Run after ``mutmut run`` (see README, "Development"), in the folder mutmut ran in:
+Run after ``mutmut run`` (see docs/development.md), in the folder mutmut ran in:
 
     .mutvenv/bin/python scripts/mutation_scores.py
 
@@ -19,6 +19,8 @@ import sys
 from pathlib import Path
 
 KILLED = ("killed", "timeout")
+MUTMUT = str(Path(sys.executable).with_name("mutmut"))
+"""The mutmut beside this Python (the venv mutmut runs in)."""
 
 
 def results(mutmut: str) -> list[tuple[str, str]]:
@@ -62,7 +64,7 @@ def _row(label: str, c: collections.Counter[str]) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--survivors", action="store_true", help="also list every surviving mutant")
-    ap.add_argument("--mutmut", default=str(Path(sys.executable).with_name("mutmut")),
+    ap.add_argument("--mutmut", default=MUTMUT,
                     help="the mutmut executable (default: the one beside this Python)")
     args = ap.parse_args()
     if shutil.which(args.mutmut) is None:

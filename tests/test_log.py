@@ -86,7 +86,7 @@ def episode(tmp_path_factory: pytest.TempPathFactory, samples: list[Step]) -> Pa
 def test_round_trip_is_exact(episode: Path, samples: list[Step]) -> None:
     st = read_states(episode)
     assert len(st["t"]) == len(samples)
-    for name, kind, _unit in STATE_FIELDS:
+    for name, kind, _unit, _meaning in STATE_FIELDS:
         if name == "force_error":
             continue
         expected = np.array([state_value(s, name) for s in samples])
@@ -129,7 +129,7 @@ def _layout_topics(layout: dict[str, Any]) -> set[str]:
         for p in cfg.get("paths", []):
             topic, _, field = p["value"].partition(".")
             topics.add(topic)
-            assert field.split("[")[0] in {n for n, _k, _u in STATE_FIELDS}, (panel_id, p)
+            assert field.split("[")[0] in {f.name for f in STATE_FIELDS}, (panel_id, p)
         topics.update(cfg.get("topics", {}))
         if "topicToRender" in cfg:
             topics.add(cfg["topicToRender"])

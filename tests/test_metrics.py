@@ -12,7 +12,7 @@ from hfpc.sim.episode import DIVERGED_FORCE, DIVERGED_POSITION, DIVERGED_TORQUE,
 from hfpc.sim.metrics import LATE_START, MetricsAccumulator
 from hfpc.sim.step import Step
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+RELIABILITY = Path(__file__).resolve().parents[1] / "docs" / "reliability.md"
 
 
 def step(t: float, force: float = 20.0, F_s: float = 20.0, x2: float = 0.1, x_s2: float = 0.1,
@@ -86,8 +86,8 @@ def test_each_divergence_limit(limit: float, make, word: str) -> None:  # type: 
     assert why is not None and why.startswith(word) and "t = 1.0000 s" in why
 
 
-def test_limits_are_the_ones_the_readme_states() -> None:
-    text = README.read_text()
+def test_limits_are_the_ones_the_docs_state() -> None:
+    text = RELIABILITY.read_text()
     assert f"|tau_i| > {DIVERGED_TORQUE:.0e} N m".replace("e+0", "e") in text
     assert f"|F| > {DIVERGED_FORCE:.0e} N".replace("e+0", "e") in text
     assert f"|x2 - x2s| > {DIVERGED_POSITION:g} m" in text
@@ -98,12 +98,6 @@ def test_non_finite_torque_and_force_diverge() -> None:
     assert divergence(step(1.0, tau=(0.0, math.inf))) == "non-finite tau at t = 1.0000 s"
     why = divergence(step(1.0, force=math.nan))
     assert why is not None and why.startswith("contact force nan")
-
-
-def test_readme_parameter_table_is_the_generated_one() -> None:
-    from hfpc.scenario import markdown_table
-
-    assert markdown_table() in README.read_text()
 
 
 def test_late_window_boundary_and_a_single_late_step() -> None:

@@ -58,7 +58,7 @@ def test_columns_have_their_types_and_shapes(full: Path) -> None:
     n = len(states["t"])
     assert n == 5000
     assert states["log_time"].dtype == np.int64 and states["log_time"].shape == (n,)
-    for name, kind, _unit in STATE_FIELDS:
+    for name, kind, _unit, _meaning in STATE_FIELDS:
         want = {"?": (bool, (n,)), "2d": (np.float64, (n, 2)), "d": (np.float64, (n,))}[kind]
         assert (states[name].dtype, states[name].shape) == want, name
     steps = synthetic_steps(5000)
@@ -71,7 +71,7 @@ def test_an_empty_log_gives_typed_empty_columns(tmp_path: Path) -> None:
     code that indexes ``states["q"][:, 0]`` works on it."""
     states = read_states(_log(tmp_path / "empty.mcap"))
     assert states["log_time"].dtype == np.int64 and states["log_time"].shape == (0,)
-    for name, kind, _unit in STATE_FIELDS:
+    for name, kind, _unit, _meaning in STATE_FIELDS:
         want = {"?": (bool, (0,)), "2d": (np.float64, (0, 2)), "d": (np.float64, (0,))}[kind]
         assert (states[name].dtype, states[name].shape) == want, name
 

@@ -128,15 +128,15 @@ def read_states(path: Path, *, recover: bool = False) -> dict[str, np.ndarray]:
 
     Also ``log_time`` (N,) [ns], the messages' MCAP log times.
     """
-    columns: dict[str, list[Any]] = {name: [] for name, _k, _u in STATE_FIELDS}
+    columns: dict[str, list[Any]] = {name: [] for name, _k, _u, _m in STATE_FIELDS}
     log_times: list[int] = []
     for _ch, message, m in iter_decoded(path, ["/hfpc/state"], recover=recover):
         log_times.append(message.log_time)
-        for name, kind, _u in STATE_FIELDS:
+        for name, kind, _u, _m in STATE_FIELDS:
             v = getattr(m, name)
             columns[name].append(tuple(v) if kind == "2d" else v)
     out: dict[str, np.ndarray] = {"log_time": np.asarray(log_times, dtype=np.int64)}
-    for name, kind, _u in STATE_FIELDS:
+    for name, kind, _u, _m in STATE_FIELDS:
         if kind == "?":
             out[name] = np.asarray(columns[name], dtype=bool)
         elif kind == "2d":

@@ -11,7 +11,7 @@ round-trip exactly. Field numbers never change; new fields get new numbers.
 from __future__ import annotations
 
 import struct
-from typing import TYPE_CHECKING, Final
+from typing import TYPE_CHECKING, Final, NamedTuple
 
 from google.protobuf import descriptor_pb2
 
@@ -21,25 +21,35 @@ if TYPE_CHECKING:
 SCHEMA_NAME: Final = "hfpc.State"
 """Full protobuf name of the state message (package ``hfpc``)."""
 
-# (name, kind, unit): kind "d" is a double, "2d" a packed (2,) double array, "?" a bool.
-STATE_FIELDS: Final[tuple[tuple[str, str, str], ...]] = (
-    ("t", "d", "s"),
-    ("q", "2d", "rad"),
-    ("qd", "2d", "rad/s"),
-    ("x", "2d", "m"),
-    ("x_des", "2d", "m"),
-    ("force", "d", "N"),
-    ("force_des", "d", "N"),
-    ("force_error", "d", "N"),  # derived: force - force_des, for the Plot panel
-    ("tau", "2d", "N m"),
-    ("r", "2d", "rad/s"),
-    ("beta_hat", "d", "N m"),
-    ("w_norm", "d", "-"),
-    ("zeta_max", "d", "-"),
-    ("contact", "?", "-"),
-    ("unknown_torque", "2d", "N m"),  # u = (h - h^) + F_e dq + T_d, from the plant's truth
-    ("nn_out", "2d", "N m"),  # W^T zeta, the network's torque
-    ("robust", "2d", "N m"),  # -beta r / (|r| + eps), the bound term
+class StateField(NamedTuple):
+    """One field of hfpc.State: kind "d" is a double, "2d" a packed (2,) double array, "?" a
+    bool; the unit and the meaning are what the docs' field table shows."""
+
+    name: str
+    kind: str
+    unit: str
+    meaning: str
+
+
+STATE_FIELDS: Final[tuple[StateField, ...]] = (
+    StateField("t", "d", "s", "simulation time at the start of the step"),
+    StateField("q", "2d", "rad", "joint angles"),
+    StateField("qd", "2d", "rad/s", "joint rates"),
+    StateField("x", "2d", "m", "tip position (x1, x2)"),
+    StateField("x_des", "2d", "m", "the tip's reference (x1 reference = x1e, unused by the law; x2s)"),
+    StateField("force", "d", "N", "contact normal force at this state (the true value; the controller "
+               "got it one step later)"),
+    StateField("force_des", "d", "N", "the force reference F_s"),
+    StateField("force_error", "d", "N", "force - force_des (derived, for the Plot panel)"),
+    StateField("tau", "2d", "N m", "applied joint torques"),
+    StateField("r", "2d", "rad/s", "filtered error (19)"),
+    StateField("beta_hat", "d", "N m", "adaptive bound Q^T phi^"),
+    StateField("w_norm", "d", "-", "Frobenius norm of W^"),
+    StateField("zeta_max", "d", "-", "largest RBF activation"),
+    StateField("contact", "?", "-", "tip on the wall"),
+    StateField("unknown_torque", "2d", "N m", "u = (h - h^) + F_e dq + T_d, from the plant's truth"),
+    StateField("nn_out", "2d", "N m", "W^T zeta, the network's torque"),
+    StateField("robust", "2d", "N m", "-beta r / (|r| + eps), the bound term"),
 )
 """The fields of hfpc.State in field-number order (number = index + 1)."""
 
@@ -54,7 +64,7 @@ def state_file_descriptor_set() -> bytes:
     f.syntax = "proto3"
     msg = f.message_type.add()
     msg.name = SCHEMA_NAME.split(".")[-1]
-    for number, (name, kind, _unit) in enumerate(STATE_FIELDS, start=1):
+    for number, (name, kind, _unit, _meaning) in enumerate(STATE_FIELDS, start=1):
         field = msg.field.add()
         field.name = name
         field.number = number
@@ -64,13 +74,13 @@ def state_file_descriptor_set() -> bytes:
     return fds.SerializeToString()
 
 
-_NUMBER: Final = {name: n for n, (name, _k, _u) in enumerate(STATE_FIELDS, start=1)}
+_NUMBER: Final = {f.name: n for n, f in enumerate(STATE_FIELDS, start=1)}
 _FIRST: Final = STATE_FIELDS[:14]
 """Fields 1-14 (one-byte tags); 15 has a one-byte tag too, 16 and later two-byte tags."""
-_SCALARS: Final = tuple(name for name, kind, _u in _FIRST if kind != "2d")
-_ARRAYS: Final = tuple(name for name, kind, _u in _FIRST if kind == "2d")
-_LATER: Final = tuple(name for name, _k, _u in STATE_FIELDS[14:])
-assert all(k == "2d" for _n, k, _u in STATE_FIELDS[14:]), "fields 15+ are (2,) arrays"  # noqa: S101
+_SCALARS: Final = tuple(f.name for f in _FIRST if f.kind != "2d")
+_ARRAYS: Final = tuple(f.name for f in _FIRST if f.kind == "2d")
+_LATER: Final = tuple(f.name for f in STATE_FIELDS[14:])
+assert all(f.kind == "2d" for f in STATE_FIELDS[14:]), "fields 15+ are (2,) arrays"  # noqa: S101
 assert len(STATE_FIELDS) <= 2047, "tags of at most two bytes"  # noqa: S101
 
 
@@ -87,7 +97,7 @@ def _tag_bytes(number: int, wire_type: int) -> tuple[int, ...]:
 _LATER_TAGS: Final = tuple(_tag_bytes(_NUMBER[n], 2) for n in _LATER)
 _ROW: Final = struct.Struct(
     "<" + "BB2d" * len(_ARRAYS)
-    + "".join("B?" if k == "?" else "Bd" for n, k, _u in _FIRST if k != "2d")
+    + "".join("B?" if f.kind == "?" else "Bd" for f in _FIRST if f.kind != "2d")
     + "".join("B" * len(tag) + "B2d" for tag in _LATER_TAGS)
 )
 _PACK_ROW = _ROW.pack

@@ -83,7 +83,7 @@ class Faults:
         return min(max(tau1, -lim), lim), min(max(tau2, -lim), lim)
 
     def wall_offset(self, t: float) -> float:
-        """How far the wall has moved away from the arm (+x1) at t [s] [m]."""
+        """How far [m] the wall has moved away from the arm (+x1) at t [s]."""
         p = self.params
         on = p.retract_distance > 0.0 and p.retract_start <= t < p.retract_end
         if on != self._in_retract:

@@ -13,7 +13,7 @@ from hfpc.control.command import Command
 
 
 class Disturbance(NamedTuple):
-    """T_d(t) = amplitude [cos(w t), sin(w t)] [N m], w = freq [rad/s] (the paper: 80, 2)."""
+    """T_d(t) = amplitude (cos(w t), sin(w t)) [N m], w = freq [rad/s] (the paper: 80, 2)."""
 
     amplitude: float = 80.0
     freq: float = 2.0
