@@ -1,6 +1,6 @@
 """MkDocs hooks (``hooks:`` in mkdocs.yml): the README as the home page, and the tutorial run.
 
-- ``index.md`` is README.md, its links to ``docs/...`` made relative to docs/; a page's
+- ``index.md`` is README.md, its links and images in ``docs/`` made relative to docs/; a page's
   link to ``../README.md`` becomes one to ``index.md``. So the README is written once and
   reads the same on the repository's front page and on the site.
 - ``tutorial.md`` is executed: every ```` ```python ```` block runs, in order, in one
@@ -38,7 +38,7 @@ _RUN_DIRS: list[str] = []
 
 def readme_as_index(text: str) -> str:
     """README.md's Markdown with its links into docs/ made relative to docs/."""
-    return text.replace("](docs/", "](")
+    return text.replace("](docs/", "](").replace('src="docs/', 'src="')
 
 
 def run_tutorial(text: str, folder: Path) -> str:

@@ -1,4 +1,4 @@
-"""The README's screenshot: a 15 s paper episode (with --video) in Lichtblick with the shipped layout.
+"""The screenshot in docs/log.md: a 15 s paper episode (with --video) in Lichtblick with the shipped layout.
 
     .venv/bin/python scripts/lichtblick_screenshot.py docs/lichtblick.png
 
@@ -70,7 +70,7 @@ def main() -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     img = Image.open(io.BytesIO(png)).convert("RGB")
     img.save(args.out, optimize=True)
-    if args.out.stat().st_size > 280_000:  # keep the README's image small: 256 colours
+    if args.out.stat().st_size > 280_000:  # keep the docs' image small: 256 colours
         img.quantize(256, method=Image.Quantize.MEDIANCUT).save(args.out, optimize=True)
     print(f"{args.out}: {args.out.stat().st_size // 1024} KB")
     return 0

@@ -469,6 +469,10 @@ def selected(names: Sequence[str], cost: str | None, checking: bool) -> list[Tab
     unknown = [n for n in names if n not in BY_NAME]
     if unknown:
         raise SystemExit(f"tables: unknown table {', '.join(unknown)}; --list names them")
+    never = [n for n in names if checking and BY_NAME[n].cost not in CHECKED]
+    if never:
+        raise SystemExit(f"tables: {', '.join(never)} is never compared (it depends on the machine or on "
+                         "a mutmut run); --write regenerates it")
     if names:
         return [BY_NAME[n] for n in names]
     classes = CHECKED[: CHECKED.index(cost) + 1] if cost in CHECKED else ((cost,) if cost else CHECKED)

@@ -4,7 +4,7 @@ A scenario is flat on purpose: each field is one thing a user may change from
 the command line (``--wall-stiffness 2e4``), a TOML file (``wall_stiffness =
 2e4``) or a sweep grid, and each is written to the episode's log metadata. A
 field's help text, unit and bounds sit beside it (:class:`Param`); the CLI
-flags, the TOML loader, the sweep's axis labels and the README's parameter
+flags, the TOML loader, the sweep's axis labels and the docs' parameter
 table (:func:`markdown_table`) are all made from them, and
 :meth:`Scenario.__post_init__` validates every field from them. Named
 scenarios are in :mod:`hfpc.presets`.
