@@ -1,45 +1,48 @@
-"""The `learning` preset's deviations from `paper`, one change at a time, on one plant.
+"""Sizing the paper's network: the changes that make it learn at all, one at a time, on one plant.
 
     python scripts/learning_ablation.py [--plant mujoco|ideal] [--workers 2]
 
-Three blocks in one Markdown table (15 s, T_d = 80 N m, friction, mass_scale 1):
-paper + each deviation alone; the deviations added one after another (the last
-row is `learning`); `learning` without each deviation; then the network and the
-bound switched off, and Raibert-Craig. Columns: late (t >= 2 s) force and x2
+The sized network is the paper's law with ``presets.SIZED`` and Gamma_W = 1e4 (what the
+``learning`` preset was before its robust-adaptive modifications; ``--set`` gives it on any
+preset). Three blocks in one Markdown table (15 s, T_d = 80 N m, friction, mass_scale 1):
+paper + each change alone; the changes added one after another (the last row is the sized
+network); the sized network without each change; then its network and its bound switched
+off, and Raibert-Craig. Columns: late (t >= 2 s) force and x2
 error RMS, contact, peak |tau|, the share of the unknown torque u the network
 cancels over t >= 10 s, the RBF coverage (steps with an activation > 0.01) and
 the final beta_hat. The MuJoCo table is the docs' (``scripts/tables.py``, table
-``learning-ablation``).
+``sizing``).
 """
 
 from __future__ import annotations
 
 import argparse
 
-from hfpc.presets import LEARNING, preset
+from hfpc.presets import SIZED, preset
 from hfpc.scenario import Scenario
 from hfpc.sim.sweep import EpisodeSpec, run_parallel
 from tables import num
 
+SIZED_LAW = {"gamma_w": 1.0e4, **SIZED}
+"""The sized network: W^ fast enough to follow u (Gamma_W = 1e4) and the four changes of SIZED."""
+
 
 def variants(plant: str) -> list[tuple[str, Scenario]]:
     paper = preset("paper").with_overrides({"plant": plant})
-    learning = preset("learning").with_overrides({"plant": plant})
+    sized = paper.with_overrides(SIZED_LAW)
     default = Scenario()
     rows = [("paper (literal)", paper)]
-    rows += [(f"paper + {k} = {num(v)}", paper.with_overrides({k: v})) for k, v in LEARNING.items()]
+    rows += [(f"paper + {k} = {num(v)}", paper.with_overrides({k: v})) for k, v in SIZED_LAW.items()]
     s = paper
-    for i, (k, v) in enumerate(LEARNING.items()):
+    for i, (k, v) in enumerate(SIZED_LAW.items()):
         s = s.with_overrides({k: v})
-        last = " (= **learning**)" if i == len(LEARNING) - 1 else ""
+        last = " (= the **sized** network)" if i == len(SIZED_LAW) - 1 else ""
         rows.append((f"cumulative: + {k} = {num(v)}{last}", s))
-    rows += [(f"learning without {k} (paper's {num(getattr(default, k))})",
-              learning.with_overrides({k: getattr(default, k)})) for k in LEARNING]
+    rows += [(f"sized without {k} (paper's {num(getattr(default, k))})",
+              sized.with_overrides({k: getattr(default, k)})) for k in SIZED_LAW]
     rows += [
-        ("learning, network off (`--controller model+bound`)",
-         learning.with_overrides({"controller": "model+bound"})),
-        ("learning, bound off (`--controller model+nn`)",
-         learning.with_overrides({"controller": "model+nn"})),
+        ("sized, network off (`--controller model+bound`)", sized.with_overrides({"controller": "model+bound"})),
+        ("sized, bound off (`--controller model+nn`)", sized.with_overrides({"controller": "model+nn"})),
         ("raibert-craig", paper.with_overrides({"controller": "raibert-craig"})),
     ]
     return rows

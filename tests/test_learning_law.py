@@ -102,7 +102,7 @@ def test_with_noise_the_observer_keeps_the_weights_small() -> None:
     base = LEARN.with_overrides({"plant": "ideal", "duration": 5.0, "sensor_noise": 1.0})
     kept = run_episode(base, record=False).metrics
     bare = run_episode(base.with_overrides({"force_filter": 0.0, "w_leakage": 0.0}), record=False).metrics
-    assert kept.w_norm < 60.0 < 300.0 < bare.w_norm
+    assert kept.w_norm < 150.0 and bare.w_norm > 8 * kept.w_norm
     assert kept.force_rms_late < 0.7 * bare.force_rms_late
 
 
@@ -150,3 +150,9 @@ def test_the_learning_preset_is_the_documented_deviations() -> None:
     assert {k: getattr(LEARN, k) for k in LEARNING} == LEARNING
     assert LEARN.gamma_w == 10.0 and LEARN.kd == 200.0  # derived from gamma_w_dt and kd_dt instead
 
+
+
+def test_every_deviation_has_its_reason() -> None:
+    from hfpc.presets import REASONS
+
+    assert list(REASONS) == list(LEARNING) and all(len(v) > 30 for v in REASONS.values())

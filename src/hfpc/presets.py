@@ -24,34 +24,61 @@ IMPROVED: Final[dict[str, Any]] = {
 }
 """The former ``improved`` preset's deviations from ``paper`` (retired: it tuned the bound
 and the gains around an inert network; 2.11 N late force RMS on MuJoCo, worse than
-Raibert-Craig's 1.73 N, and 1573 N m peak torque). Kept for ``scripts/ablation.py`` and
-``docs/ablation.md``; ``--set`` reproduces it on any preset."""
+Raibert-Craig's 1.73 N, and 1573 N m peak torque). Kept for ``scripts/ablation.py`` and its
+table in docs/learning.md; ``--set`` reproduces it on any preset."""
 
 SIZED: Final[dict[str, Any]] = {
-    "rbf_centres": "reference",  # centres on the path the episode visits, not in [-2, 2]^7
-    "rbf_scale_force": 0.0,  # F by its mean (20 N): y's entries of comparable size
-    "n_centres": 50,  # 10 points on that path are 0.6 apart (scaled): too coarse for their width
-    "rbf_span": 15.0,  # the centres cover the paper's 15 s whatever the duration (same network at 60 s)
+    "rbf_centres": "reference",
+    "rbf_scale_force": 0.0,
+    "n_centres": 50,
+    "rbf_span": 15.0,
 }
-"""The network sized from the signals it sees: with these four changes (and Gamma_W) the
-paper's network is active at all (README, "the learning preset")."""
+"""The network sized from the signals it sees: with these four changes (and a Gamma_W that
+follows u) the paper's network is active at all (docs/learning.md, "Sizing the network")."""
 
 LEARNING: Final[dict[str, Any]] = {
-    **SIZED,
-    # each gain a fraction of its sampled loop's stability limit (hfpc.control.gains)
-    "gamma_w_dt": 0.7,  # Gamma_W S dt = 0.7 K_d: the adaptation loop's limit is g dt < K_d
-    "kd_dt": 0.45,  # K_d dt = 0.9 lambda_min(M^): within the limit 2 down to a nominal arm twice too heavy
-    "force_damping": 100.0,  # lambda_F = kappa / 100 N s/m: the paper's 100 1/s at its 1e4 N/m wall
-    "lam_force_dt": 0.7,  # lambda_F dt <= 0.7 on stiff walls (the force row goes unstable near 1)
-    "robust_gain": 300.0,  # the bound's term -beta r/|r| no steeper than 300 N m s/rad
-    "sigma": 0.8,  # wider activations: the state feeds back through W^ d(zeta)/dy less
-    # robust-adaptive modifications
-    "w_leakage": 0.1,  # W^ bounded over long runs and under noise (sigma-modification)
-    "force_filter": 0.01,  # the force through a 10 ms wall-model observer: sensor noise filtered, no lag
-    "stiffness_estimate": 0.2,  # kappa learnt from F and the penetration: the wall need not be told
+    "rbf_centres": "reference",
+    "rbf_scale_force": 0.0,
+    "rbf_span": 15.0,
+    "sigma": 0.8,
+    "gamma_w_dt": 0.7,
+    "kd_dt": 0.45,
+    "force_damping": 100.0,
+    "lam_force_dt": 0.7,
+    "robust_gain": 300.0,
+    "w_leakage": 0.1,
+    "force_filter": 0.01,
+    "stiffness_estimate": 0.2,
 }
-"""The ``learning`` preset's deviations from ``paper`` (README, "the learning preset": each
-one's reason and its measured effect, one change at a time)."""
+"""The ``learning`` preset's deviations from ``paper``; REASONS says why each, and
+docs/learning.md measures each one's effect, one change at a time."""
+
+REASONS: Final[dict[str, str]] = {
+    "rbf_centres": "centres on the path the episode visits (the nominal arm tracking the reference exactly), "
+                   "not in [-2, 2]^7 where y never goes",
+    "rbf_scale_force": "F by its mean (20 N): y's entries of comparable size; in newtons F dwarfs r, q, dq",
+    "rbf_span": "the centres cover the paper's 15 s whatever the episode's length (the same network at "
+                "300 s)",
+    "sigma": "wider activations (a width of 0.9 against the paper's 10 centres 0.6 apart along the scaled "
+             "path): the state feeds back through W^ d(zeta)/dy less, which grows with |W^| where the "
+             "network carries much (a nominal arm 0.3 times too light)",
+    "gamma_w_dt": "Gamma_W from K_d, dt and the path's activations: g dt = 0.7 K_d, under the "
+                  "adaptation loop's sampled limit g dt < K_d on any dt and network",
+    "kd_dt": "K_d = 0.9 lambda_min(M^) / dt: under the r-loop's sampled limit 2, also for a nominal arm "
+             "twice too heavy; a larger K_d allows a larger Gamma_W",
+    "force_damping": "lambda_F = kappa / 100 N s/m (the paper's 100 1/s at its 1e4 N/m wall): a force error "
+                     "asks the tip for the same velocity on any wall",
+    "lam_force_dt": "lambda_F dt <= 0.7: the force row's sampled loop goes unstable near 1 on stiff walls",
+    "robust_gain": "the bound's -beta r / |r| no steeper than 300 N m s/rad: a growing beta^ cannot push the "
+                   "r-loop past its sampled limit",
+    "w_leakage": "W^ decays at 0.1 1/s where no activation drives it: bounded over long runs and under "
+                 "noise",
+    "force_filter": "the force through a 10 ms observer that moves with the wall model: the noise in r (and "
+                    "so in W^) filtered, no lag on the reference's motion",
+    "stiffness_estimate": "kappa estimated online from F and the penetration: the law need not be told the "
+                          "wall (forgetting 0.2 s)",
+}
+"""Why each of LEARNING's deviations (the docs' deviation table shows them)."""
 
 PRESETS: Final[dict[str, Scenario]] = {
     "paper": Scenario(),
