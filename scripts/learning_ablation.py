@@ -41,7 +41,8 @@ def variants(plant: str) -> list[tuple[str, Scenario]]:
     rows += [(f"sized without {k} (paper's {num(getattr(default, k))})",
               sized.with_overrides({k: getattr(default, k)})) for k in SIZED_LAW]
     rows += [
-        ("sized, network off (`--controller model+bound`)", sized.with_overrides({"controller": "model+bound"})),
+        ("sized, network off (`--controller model+bound`)",
+         sized.with_overrides({"controller": "model+bound"})),
         ("sized, bound off (`--controller model+nn`)", sized.with_overrides({"controller": "model+nn"})),
         ("raibert-craig", paper.with_overrides({"controller": "raibert-craig"})),
     ]

@@ -1,92 +1,123 @@
-"""The horizon of every claim: force error RMS per time window over 60 s episodes.
+"""The horizon of every claim: the force error per 30 s window over 300 s episodes.
 
-    python scripts/long_horizon.py [--duration 60] [--out docs/figures]
+    python scripts/long_horizon.py [--duration 300] [--out docs/figures] [--workers 2]
 
-Runs the literal ``paper`` law, its bound alone (``model+bound``) and the
-``learning`` preset on both plants for ``--duration`` seconds, prints one
-Markdown table (force error RMS over 0-2, 2-10, 10-20, 20-30, 30-45 and 45-60 s,
-beta_hat at the end, peak |tau|, the share of u the network cancels over t >= 10 s)
-and writes ``long_horizon.png``: |F - F_s| over time, log scale, one line each.
-The ``learning`` preset's centres cover its first 15 s (``rbf_span``), so the
-60 s run uses the same network as the 15 s one.
+MuJoCo, T_d = 80 N m at 2 rad/s, friction on. Runs the ``learning`` preset (noise-free and
+with 0.2 N of sensor noise), ``learning`` without its W^ leakage, without the robust term's
+slope limit (both with 0.2 N of noise) and with the centres spread over the whole episode
+(``--rbf-span 0``), the sized network alone (the former learning preset), the literal
+``paper`` law and Raibert-Craig. Prints one Markdown table: the force error RMS of each
+window, the late (t >= 2 s) RMS and max / RMS, |W^| at 30 s, at its largest and at the end,
+the status and the tracking verdict; writes ``long_horizon.png``: the 1 s moving RMS of
+F - F_s over time, one line each.
 """
 
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from hfpc.presets import preset
-from hfpc.sim.episode import run_episode
+WINDOW = 30.0
+"""Length of each window [s]."""
+DURATION = 300.0
+"""Length of each episode [s]."""
 
-WINDOWS = ((0.0, 2.0), (2.0, 10.0), (10.0, 20.0), (20.0, 30.0), (30.0, 45.0), (45.0, 60.0))
-CASES = (
-    ("paper", "paper", "ideal"),
-    ("paper", "model+bound", "ideal"),
-    ("learning", "paper", "ideal"),
-    ("paper", "paper", "mujoco"),
-    ("learning", "paper", "mujoco"),
+CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("learning", "learning", {}),
+    ("learning, 0.2 N noise", "learning", {"sensor_noise": 0.2}),
+    ("learning, 0.2 N noise, no W^ leakage", "learning", {"sensor_noise": 0.2, "w_leakage": 0.0}),
+    ("learning, 0.2 N noise, no slope limit", "learning", {"sensor_noise": 0.2, "robust_gain": 0.0}),
+    ("learning, centres over the whole run", "learning", {"rbf_span": 0.0}),
+    ("the sized network alone", "paper", {"gamma_w": 1.0e4, "rbf_centres": "reference",
+                                          "rbf_scale_force": 0.0, "n_centres": 50, "rbf_span": 15.0}),
+    ("paper (literal)", "paper", {}),
+    ("raibert-craig", "paper", {"controller": "raibert-craig"}),
 )
+"""(label, preset, overrides)."""
 
 
-def window_rms(t: np.ndarray, e: np.ndarray, a: float, b: float) -> float:
-    k = (t >= a - 1e-9) & (t < b - 1e-9)
-    return float(np.sqrt(np.mean(e[k] ** 2))) if k.any() else float("nan")
+def run_case(case: tuple[str, str, dict[str, Any]], duration: float) -> dict[str, Any]:
+    """One case's episode: its time, force error and |W^| per step, metrics and verdict."""
+    from hfpc.presets import preset
+    from hfpc.sim.episode import run_episode
+
+    label, name, over = case
+    t: list[float] = []
+    e: list[float] = []
+    w: list[float] = []
+
+    def keep(st: Any) -> None:
+        t.append(st.t)
+        e.append(st.force - st.cmd.F_s)
+        w.append(st.cmd.w_norm)
+
+    r = run_episode(preset(name).with_overrides({**over, "duration": duration}), record=False, on_step=keep)
+    return {"label": label, "t": np.array(t), "e": np.array(e), "w": np.array(w), "metrics": r.metrics,
+            "verdict": r.verdict}
 
 
-def table(duration: float) -> tuple[str, list[tuple[str, np.ndarray, np.ndarray]]]:
-    """The Markdown table over ``duration`` s episodes, and each case's (label, t, F - F_s)."""
-    wins = [w for w in WINDOWS if w[0] < duration]
-    head = " | ".join(f"{a:g}-{b:g} s" for a, b in wins)
-    lines = [f"| preset / controller / plant | {head} | final beta_hat [N m] | peak abs(tau) [N m] "
-             "| nn cancels u, t>=10 s [%] | status |",
-             "|---|" + "---|" * len(wins) + "---|---|---|---|"]
-    curves = []
-    for name, controller, plant in CASES:
-        s = preset(name).with_overrides({"controller": controller, "plant": plant, "duration": duration})
-        r = run_episode(s, record=True)
-        t = r.series["t"]
-        e = r.series["force"] - r.series["force_des"]
-        m = r.metrics
-        cells = " | ".join(f"{window_rms(t, e, a, b):.3g}" for a, b in wins)
-        lines.append(f"| {name} / {controller} / {plant} | {cells} | {m.beta_hat:.4g} | {m.tau_peak:.4g} "
-                     f"| {100 * m.nn_share:.1f} | {m.status} |")
-        curves.append((f"{name} / {controller} / {plant}", t, e))
-    return "\n".join(lines) + "\n", curves
+def runs(duration: float, workers: int | None = None) -> list[dict[str, Any]]:
+    with ProcessPoolExecutor(max_workers=workers or 2) as pool:
+        return list(pool.map(run_case, CASES, [duration] * len(CASES)))
+
+
+def table(results: list[dict[str, Any]], duration: float) -> str:
+    edges = np.arange(0.0, duration, WINDOW)
+    head = [f"{a:g}-{a + WINDOW:g} s" for a in edges]
+    lines = ["| case | " + " | ".join(head) + " | late RMS [N] | late max / RMS "
+             "| \\|W^\\| at 30 s / max / end | status | tracking |", "|---|" + "---|" * (len(head) + 5)]
+    for r in results:
+        t, e, w, m = r["t"], r["e"], r["w"], r["metrics"]
+        cells = []
+        for a in edges:
+            k = (t >= a - 1e-9) & (t < a + WINDOW - 1e-9)
+            cells.append(f"{np.sqrt(np.mean(e[k] ** 2)):.3g}" if k.any() else "-")
+        i30 = int(np.searchsorted(t, WINDOW))
+        weights = f"{w[min(i30, len(w) - 1)]:.3g} / {w.max():.3g} / {w[-1]:.3g}" if w.max() > 1e-6 else "-"
+        ratio = m.force_max_late / m.force_rms_late if m.force_rms_late > 0 else float("nan")
+        lines.append(f"| {r['label']} | " + " | ".join(cells) + f" | {m.force_rms_late:.3g} | {ratio:.3g} | "
+                     f"{weights} | {m.status} | {r['verdict'].level} |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(results: list[dict[str, Any]], path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.5, 4.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    for r in results:
+        n = 1000  # a 1 s moving RMS keeps the curves readable
+        rms = np.sqrt(np.convolve(r["e"] ** 2, np.ones(n) / n, mode="same"))
+        ax.semilogy(r["t"][::50], np.maximum(rms, 1e-4)[::50], label=r["label"], lw=1.0)
+    ax.axvline(15.0, color="0.5", ls=":", lw=0.8)
+    ax.text(16.0, 30.0, "15 s (the paper's horizon)", fontsize=7, color="0.4")
+    ax.axhline(0.1, color="0.3", ls="--", lw=0.6)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force error, 1 s moving RMS [N]")
+    ax.set_title("Force error over 300 s (MuJoCo, T_d = 80 N m, friction)")
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=6.5, loc="upper right", ncol=2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--duration", type=float, default=DURATION)
     ap.add_argument("--out", type=Path, default=Path("docs/figures"))
+    ap.add_argument("--workers", type=int, default=None)
     args = ap.parse_args()
-    print(f"force error RMS [N] per window, {args.duration:g} s episodes, T_d = 80 N m, friction on\n")
-    text, curves = table(args.duration)
-    print(text)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8.0, 4.5), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
-    for label, t, e in curves:
-        # 0.5 s moving RMS keeps the curves readable
-        n = 500
-        rms = np.sqrt(np.convolve(e**2, np.ones(n) / n, mode="same"))
-        ax.semilogy(t, np.maximum(rms, 1e-4), label=label, lw=1.0)
-    ax.axvline(15.0, color="0.5", ls=":", lw=0.8)
-    ax.text(15.2, 12.0, "15 s (the paper's horizon)", fontsize=7, color="0.4")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("force error, 0.5 s moving RMS [N]")
-    ax.set_title("Force error over a long horizon")
-    ax.grid(True, alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="lower left")
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "long_horizon.png"
-    fig.savefig(path, dpi=110)
-    print(f"\nfigure: {path}")
+    results = runs(args.duration, args.workers)
+    print(f"force error RMS [N] per {WINDOW:g} s window, {args.duration:g} s episodes, MuJoCo\n")
+    print(table(results, args.duration))
+    figure(results, args.out / "long_horizon.png")
+    print(f"figure: {args.out / 'long_horizon.png'}")
     return 0
 
 

@@ -101,13 +101,10 @@ def sized(**over: float) -> Scenario:
     return preset("paper").with_overrides({**SIZED, "gamma_w": 1.0e4, **over})
 
 
-def main() -> int:
-    print("### 1. The network sized for 1e4 N/m, on stiffer walls\n")
-    print("g_max dt / K_d: the adaptation loop's largest stable gain, linear model, the force one step "
-          "old; the sized network runs at g dt / K_d = 0.7. Last columns: episodes of that law without "
-          "its bound (`--controller model+nn`), MuJoCo, 15 s, late force RMS.\n")
-    print("| wall / law's kappa | g_max dt / K_d at 1 ms | at 0.5 ms | episode, 1 ms [N] | episode, 0.5 ms [N] |")
-    print("|---|---|---|---|---|")
+def sized_table() -> str:
+    """g_max dt / K_d against the wall over the law's stiffness, and episodes of that law."""
+    lines = ["| wall / law's kappa | g_max dt / K_d, 1 ms | g_max dt / K_d, 0.5 ms | episode, 1 ms [N] "
+             "| episode, 0.5 ms [N] |", "|---|---|---|---|---|"]
     for ratio in (0.1, 1.0, 3.0, 5.0, 7.0, 10.0, 20.0):
         cells = []
         for dt in (0.001, 0.0005):
@@ -118,29 +115,53 @@ def main() -> int:
             episode = sized(wall_stiffness=1e4 * ratio, dt=dt).with_overrides({"controller": "model+nn"})
             m = run_episode(episode, record=False).metrics
             cells.append(f"{m.force_rms_late:.3g}" + ("" if m.status == "completed" else f" ({m.status})"))
-        print(f"| {ratio:g} | " + " | ".join(cells) + " |", flush=True)
-    print("\n### 2. Each loop's own limit (linear model, 1e4 N/m wall, told, no network)\n")
-    print("| gain | largest stable value | in dt units |")
-    print("|---|---|---|")
+        lines.append(f"| {ratio:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def limits_table() -> str:
+    """The largest stable K_d and lambda alone (no network), 1e4 N/m wall, told."""
     base = sized(gamma_w=10.0)
+    light = lightest(base)
     kd = largest_stable(lambda k: rho(base.with_overrides({"kd": k}), 0.0), 50.0, 2e4)
     lam = largest_stable(lambda v: rho(base.with_overrides({"lam": v}), 0.0), 10.0, 1e5)
-    print(f"| K_d [N m s/rad] | {kd:.4g} | K_d dt / (2 lambda_min(M^)) = {kd * base.dt / (2 * 0.7594):.3g} |")
-    print(f"| lambda [1/s] | {lam:.4g} | lambda dt = {lam * base.dt:.3g} |")
-    print("\n### 3. The learning preset's loops (linear model, network as the integrator its gains give)\n")
+    return ("| gain | largest stable value | in units of dt |\n|---|---|---|\n"
+            f"| K_d [N m s/rad] | {kd:.4g} | K_d dt / (2 lambda_min(M^)) = "
+            f"{kd * base.dt / (2 * light):.3g} |\n"
+            f"| lambda [1/s] | {lam:.4g} | lambda dt = {lam * base.dt:.3g} |\n")
+
+
+def lightest(s: Scenario) -> float:
+    from hfpc.control.gains import lightest_inertia, reference_path
+
+    arm = nominal(s, build_plant(s))
+    return lightest_inertia(reference_path(s, arm)[1], arm)
+
+
+def learning_table() -> str:
+    """rho and g_max of the learning preset's loops on told walls (no observer, estimate or leak)."""
     learn = preset("learning")
     law = make_law(learn, nominal(learn, build_plant(learn)))
     S = learn.gamma_w_dt * law.gains.kd / (learn.dt * law.gains.gamma_w)  # gamma_w_dt's definition
-    print(f"K_d = {law.gains.kd:.4g} N m s/rad, Gamma_W = {law.gains.gamma_w:.4g}, sum zeta^2 along the path "
-          f"S = {S:.3g}, lambda_F = kappa / 100 N s/m up to 700 1/s.\n")
-    print("| wall = law's kappa [N/m] | rho at g = Gamma_W S | g_max dt / K_d |")
-    print("|---|---|---|")
     g = law.gains.gamma_w * S
-    robust = learn.with_overrides({"w_leakage": 0.0, "force_filter": 0.0, "stiffness_estimate": 0.0})
+    plain = learn.with_overrides({"w_leakage": 0.0, "force_filter": 0.0, "stiffness_estimate": 0.0})
+    lines = [f"| wall = law's kappa [N/m] | rho at g = Gamma_W S = {g:.3g} N m s/rad | g_max dt / K_d |",
+             "|---|---|---|"]
     for k in (1e3, 1e4, 1e5, 2e5):
-        s = robust.with_overrides({"wall_stiffness": k, "nominal_stiffness": k})
+        s = plain.with_overrides({"wall_stiffness": k, "nominal_stiffness": k})
         gm = largest_stable(lambda gg, s=s: rho(s, gg), 1e2, 1e8)
-        print(f"| {k:g} | {rho(s, g):.4f} | {gm * s.dt / law.gains.kd:.3g} |", flush=True)
+        lines.append(f"| {k:g} | {rho(s, g):.4f} | {gm * s.dt / law.gains.kd:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    print("g_max dt / K_d of the sized network (lambda = 100, K_d = 200; it runs at 0.7), and its "
+          "episodes without the bound (MuJoCo, 15 s, late force RMS):\n")
+    print(sized_table())
+    print("each loop's own limit (no network):\n")
+    print(limits_table())
+    print("the learning preset's loops:\n")
+    print(learning_table())
     return 0
 
 

@@ -39,6 +39,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))  # the sibling scripts that hold a table's own logic
 
@@ -149,12 +151,21 @@ def state_fields_table() -> str:
 
 
 def learning_deviations_table() -> str:
-    from hfpc.presets import LEARNING
-    from hfpc.scenario import PARAMS, Scenario
+    from hfpc.presets import LEARNING, REASONS
+    from hfpc.scenario import Scenario
 
     paper = Scenario()
-    rows = [[f"`{k}`", num(getattr(paper, k)), num(v), PARAMS[k].help] for k, v in LEARNING.items()]
-    return md(["parameter", "`paper`", "`learning`", "meaning"], rows)
+    rows = [[f"`{k}`", num(getattr(paper, k)), num(v), REASONS[k]] for k, v in LEARNING.items()]
+    return md(["parameter", "`paper`", "`learning`", "why"], rows)
+
+
+def verdict_thresholds_table() -> str:
+    from hfpc.scenario import PARAMS, Scenario
+
+    default = Scenario()
+    rows = [[f"`{k}`", num(getattr(default, k)), f"[{num(p.lo)}, {num(p.hi)}]",
+             p.help.removeprefix("verdict: ")] for k, p in PARAMS.items() if k.startswith("verdict_")]
+    return md(["parameter", "default", "allowed", "meaning"], rows)
 
 
 # --- cheap: a few 15 s episodes ----------------------------------------------------------------
@@ -241,57 +252,145 @@ def faults_table() -> str:
 
 # --- full: the learning preset's evidence ------------------------------------------------------
 
-TARGET_SWEEP = ("hfpc sweep --preset learning --controllers paper,model+bound "
-                "--grid seed=0,1,2,3,4 --grid mass_scale=0.6,1.0")
-GAIN_2E4 = ("hfpc run learning --gamma-w 2e4", "hfpc run learning --mass-scale 0.6 --gamma-w 2e4")
-SHARE_RUNS = ("hfpc run learning", "hfpc run learning --mass-scale 0.6")
-HEAVY_RUN = "hfpc run learning --mass-scale 1.2"
+
+def is_learning(field: str, value: float) -> bool:
+    """Whether ``value`` is the learning preset's ``field``: its row or cell is bold."""
+    from hfpc.presets import PRESETS
+
+    return _same(getattr(PRESETS["learning"], field), value)
+
+
+def bold(text: str, on: bool) -> str:
+    return f"**{text}**" if on else text
+
+
+def poorly(r: dict[str, Any]) -> str:
+    """A sweep row's late force RMS, marked ! when it tracked poorly and x when it did not complete."""
+    if r["status"] != "completed":
+        return f"x {r['status']}"
+    return ("! " if r["tracking"] in ("degraded", "failed") else "") + f"{r['force_rms_late']:.3g}"
+
+
+def map_table(name: str) -> str:
+    import validity_map
+
+    m = validity_map.MAPS[name]
+    rows = validity_map.rows_of(m, sweep)
+    validity_map.figure(m, rows, ROOT / "docs" / "figures" / f"map_{name}.png")
+    return validity_map.summary(m, rows)
+
+
+def map_runs(name: str) -> tuple[str, ...]:
+    import validity_map
+
+    return validity_map.commands(validity_map.MAPS[name])
+
+
+@functools.cache
+def horizon_results() -> Any:
+    import long_horizon
+
+    results = long_horizon.runs(long_horizon.DURATION)
+    long_horizon.figure(results, ROOT / "docs" / "figures" / "long_horizon.png")
+    return results
+
+
+def horizon_table() -> str:
+    import long_horizon
+
+    return long_horizon.table(horizon_results(), long_horizon.DURATION)
+
+
+HOLDS = (
+    "hfpc run learning",
+    "hfpc run learning --plant ideal",
+    "hfpc sweep --preset learning --grid mass_scale=0.3,0.5,0.8,1.2,1.5,2",
+    "hfpc sweep --preset learning --grid payload=1,5",
+    "hfpc sweep --preset learning --grid dt=0.0005,0.002",
+    "hfpc sweep --preset learning --grid integrator=RK4,implicit,implicitfast",
+    "hfpc sweep --preset learning --grid force_freq=0.5,2 --grid force_amp=0.2,0.8",
+    "hfpc sweep --preset learning --grid force_mean=5,50",
+)
+"""What held before the robust-adaptive modifications and must still hold: <= 0.05 N at the
+paper point on both plants, <= 0.1 N elsewhere."""
 
 
 def targets_table() -> str:
-    rows = sweep(TARGET_SWEEP)
+    import long_horizon
+    import validity_map as vm
 
-    def law(mass: float, controller: str = "paper") -> list[dict[str, Any]]:
-        return [r for r in rows if _same(r["mass_scale"], mass) and r["controller"] == controller]
-
-    def seeds(mass: float) -> tuple[str, float]:
-        vals = [r["force_rms_late"] for r in law(mass)]
-        same = max(vals) == min(vals)
-        return (f"{vals[0]:.4g} N, every seed" if same else f"{min(vals):.4g}-{max(vals):.4g} N"), max(vals)
+    def mine(name: str) -> list[dict[str, Any]]:
+        return [r for r in vm.rows_of(vm.MAPS[name], sweep) if (r["preset"], r["controller"]) == vm.LAWS[0]]
 
     def yes(ok: bool) -> str:
-        return "yes" if ok else "no"
+        return "yes" if ok else "**no**"
 
-    one, worst_one = seeds(1.0)
-    six, worst_six = seeds(0.6)
-    g1, g6 = (run(c).force_rms_late for c in GAIN_2E4)
-    best1, best6 = law(1.0)[0]["force_rms_late"], law(0.6)[0]["force_rms_late"]
-    tau1, tau6 = max(r["tau_peak"] for r in law(1.0)), max(r["tau_peak"] for r in law(0.6))
-    heavy = run(HEAVY_RUN).tau_peak
-    steps = [round(r["contact_fraction"] * r["steps"]) for r in law(1.0) + law(0.6)]
-    n = law(1.0)[0]["steps"]
-    bound1, bound6 = (law(mass, "model+bound")[0]["force_rms_late"] for mass in (1.0, 0.6))
-    sh1, sh6 = (run(c).nn_share for c in SHARE_RUNS)
-    body = [
-        ["late force RMS <= 0.1 N at mass_scale 1.0, seeds 0-4", one, f"`{TARGET_SWEEP}`",
-         yes(worst_one <= 0.1)],
-        ["... at mass_scale 0.6, seeds 0-4", six, "(same sweep)", yes(worst_six <= 0.1)],
-        ["stretch: <= 0.03 N", f"{best1:.3g} / {best6:.3g} N; {g1:.3g} / {g6:.3g} N with `--gamma-w 2e4` "
-         "(not the preset, see the gain table)", "`hfpc run learning [--mass-scale 0.6] --gamma-w 2e4`",
-         "preset " + yes(max(best1, best6) <= 0.03)],
-        ["peak abs(tau) <= 1000 N m", f"{tau1:.1f} N m (1.0), {tau6:.1f} N m (0.6); at mass_scale 1.2 it is "
-         f"{heavy:.0f} N m (the model term's first step)", f"(same sweep), `{HEAVY_RUN}`",
-         f"{yes(max(tau1, tau6) <= 1000)} at 1.0 and 0.6"],
-        ["tip on the wall for t >= 2 s", f"every step but the first (t = 0, touching at 0 N): contact "
-         f"{min(steps)} of {n} steps" if min(steps) == n - 1 else f"contact {min(steps)} of {n} steps",
-         "(same sweep)", yes(min(steps) >= n - 1)],
-        ["`--controller model+bound` >= 10x worse", f"{bound1:.4g} N ({bound1 / best1:.0f}x) at 1.0, "
-         f"{bound6:.4g} N ({bound6 / best6:.0f}x) at 0.6", "(same sweep)",
-         yes(min(bound1 / best1, bound6 / best6) >= 10)],
-        ["network cancels >= 80 % of u over t >= 10 s", f"{100 * sh1:.1f} % (1.0), {100 * sh6:.1f} % (0.6)",
-         ", ".join(f"`{c}`" for c in SHARE_RUNS), yes(min(sh1, sh6) >= 0.8)],
-    ]  # fmt: skip
-    return md(["target", "measured", "command", "met?"], body)
+    def worst(rows: Sequence[dict[str, Any]]) -> float:
+        return max(r["force_rms_late"] if r["status"] == "completed" else math.inf for r in rows)
+
+    body = []
+    walls = mine("wall")
+    told = [r for r in walls if _same(r["wall_stiffness"], r["nominal_stiffness"])]
+    untold = [r for r in walls if _same(r["nominal_stiffness"], 1e4)]
+    for label, rows in (("told (nominal = wall)", told), ("not told (nominal 1e4)", untold),
+                        ("any nominal 1e3-2e5", walls)):
+        w = worst(rows)
+        body.append([f"walls 1e3-2e5 N/m, {label}: <= 0.1 N (stretch 0.05 N)", f"largest {w:.3g} N",
+                     "`map-wall`", f"{yes(w <= 0.1)} (stretch {yes(w <= 0.05)})"])
+    noise = mine("noise")
+    rc_rows = [r for r in vm.rows_of(vm.MAPS["noise"], sweep) if (r["preset"], r["controller"]) == vm.LAWS[1]]
+    for level, target in vm.NOISE_TARGET.items():
+        if level == 0.0:
+            continue
+        here = [r for r in noise if _same(r["sensor_noise"], level)]
+        rc = min(r["force_rms_late"] for r in rc_rows if _same(r["sensor_noise"], level))
+        w = worst(here)
+        body.append([f"sensor noise {level:g} N, seeds 0-4: <= {target:g} N, below Raibert-Craig",
+                     f"largest {w:.3g} N; Raibert-Craig's smallest {rc:.3g} N", "`map-noise`",
+                     yes(w <= target and w < rc)])
+    td = worst(mine("disturbance"))
+    body.append(["T_d up to 160 N m and 5 rad/s: <= 0.1 N", f"largest {td:.3g} N", "`map-disturbance`",
+                 yes(td <= 0.1)])
+    for r in horizon_results()[:2]:
+        t, e, wn, m = r["t"], r["e"], r["w"], r["metrics"]
+        windows = [float(np.sqrt(np.mean(e[(t >= a) & (t < a + long_horizon.WINDOW)] ** 2)))
+                   for a in np.arange(0.0, long_horizon.DURATION, long_horizon.WINDOW)][1:]
+        ratio = m.force_max_late / m.force_rms_late
+        i30 = int(np.searchsorted(t, long_horizon.WINDOW))
+        body.append([f"{long_horizon.DURATION:g} s, {r['label']}: every 30 s window <= 0.1 N, late max "
+                     "<= 10x late RMS, \\|W^\\| bounded",
+                     f"windows after 30 s {min(windows):.3g}-{max(windows):.3g} N; max / RMS {ratio:.3g}; "
+                     f"\\|W^\\| {wn[i30]:.3g} at 30 s, {wn[i30:].max():.3g} at most after", "`horizon`",
+                     yes(max(windows) <= 0.1 and ratio <= 10 and wn[i30:].max() <= 3 * wn[i30])])
+    paper_point = run("hfpc run learning").force_rms_late
+    ideal = run("hfpc run learning --plant ideal").force_rms_late
+    body.append(["the paper point: <= 0.05 N", f"{paper_point:.3g} N (MuJoCo), {ideal:.3g} N (ideal plant)",
+                 "`hfpc run learning [--plant ideal]`", yes(max(paper_point, ideal) <= 0.05)])
+    for cmd in HOLDS[2:]:
+        rows = sweep(cmd)
+        w = worst(rows)
+        axis = cmd.split("--grid ", 1)[1]
+        body.append([f"{axis}: <= 0.1 N", f"largest {w:.3g} N", f"`{cmd}`", yes(w <= 0.1)])
+    judged = [r for name in vm.MAPS for r in vm.rows_of(vm.MAPS[name], sweep)]
+    wrong_ok = [r for r in judged if r["tracking"] == "ok" and r["status"] == "completed"
+                and r["force_rms_late"] > 0.1 * r["force_ref_late"]]
+    false_alarm = [r for r in judged if (r["preset"], r["controller"]) == vm.LAWS[0]
+                   and r["tracking"] != "ok" and r["force_rms_late"] <= 0.1]
+    body.append(["the verdict: no `ok` above 10 % of the mean force; no alarm on a learning run within its "
+                 "target", f"{len(wrong_ok)} such `ok` and {len(false_alarm)} such alarms in the "
+                 f"{len(judged)} episodes of the three maps", "the maps",
+                 yes(not wrong_ok and not false_alarm)])
+    peak = max(r["tau_peak"] for name in vm.MAPS for r in mine(name))
+    body.append(["(kept from before) peak abs(tau) <= 1000 N m", f"{peak:.0f} N m at most over the maps: the "
+                 "first steps, where F_s(0) = 20 N meets F = 0 and K_d is 3.4x the paper's", "the maps",
+                 yes(peak <= 1000)])
+    return md(["target (MuJoCo, 15 s unless stated, T_d 80 N m at 2 rad/s, friction)", "measured", "from",
+               "met?"], body)
+
+
+def target_runs() -> tuple[str, ...]:
+    maps = (c for n in ("wall", "noise", "disturbance") for c in map_runs(n))
+    return (*maps, "python scripts/long_horizon.py", *HOLDS)
 
 
 RANDOM_SWEEP = ("hfpc sweep --preset learning --controllers paper --set rbf_centres=reference-random "
@@ -305,50 +404,39 @@ def reference_random_table() -> str:
     return md(["mass_scale", "seed 0", "1", "2", "3", "4"], body)
 
 
-GAINS, MASSES = ("3e3", "1e4", "2e4", "3e4", "5e4"), ("0.6", "0.8", "1.0", "1.2")
-GAIN_SWEEP = (f"hfpc sweep --preset learning --controllers paper --grid gamma_w={','.join(GAINS)} "
+GAINS, MASSES = ("0.3", "0.5", "0.7", "0.9", "1.1"), ("0.3", "0.6", "1.0", "2.0")
+GAIN_SWEEP = (f"hfpc sweep --preset learning --controllers paper --grid gamma_w_dt={','.join(GAINS)} "
               f"--grid mass_scale={','.join(MASSES)}")
-
-
-def is_learning(field: str, value: float) -> bool:
-    """Whether ``value`` is the learning preset's ``field``: its row or cell is bold."""
-    from hfpc.presets import PRESETS
-
-    return _same(getattr(PRESETS["learning"], field), value)
-
-
-def bold(text: str, on: bool) -> str:
-    return f"**{text}**" if on else text
+KDS = ("0.2", "0.3", "0.45", "0.6", "0.8")
+KD_SWEEP = (f"hfpc sweep --preset learning --controllers paper --grid kd_dt={','.join(KDS)} "
+            f"--grid mass_scale={','.join(MASSES)}")
 
 
 def gain_table() -> str:
     rows = sweep(GAIN_SWEEP)
-    body = []
-    for g in GAINS:
-        cells = []
-        for mass in MASSES:
-            r = pick(rows, gamma_w=float(g), mass_scale=float(mass))
-            cells.append(f"{r['force_rms_late']:.3g} / {r['tau_peak']:.0f} / {share(r)}")
-        body.append([bold(g, is_learning("gamma_w", float(g))), *cells])
-    return md(["gamma_w", *(f"mass {m}" for m in MASSES)], body)
+    body = [[bold(g, is_learning("gamma_w_dt", float(g)))]
+            + [poorly(pick(rows, gamma_w_dt=float(g), mass_scale=float(m))) for m in MASSES] for g in GAINS]
+    return md(["gamma_w_dt", *(f"mass {m}" for m in MASSES)], body)
 
 
-SIGMAS, NS = ("0.05", "0.1", "0.2", "0.4", "0.8"), ("25", "50", "100")
-WIDTH_SWEEP = (f"hfpc sweep --preset learning --controllers paper --set rbf_width=0 "
-               f"--grid sigma={','.join(SIGMAS)} --grid n_centres={','.join(NS)} --grid mass_scale=0.6,1.0")
+def kd_table() -> str:
+    rows = sweep(KD_SWEEP)
+    body = [[bold(k, is_learning("kd_dt", float(k)))]
+            + [poorly(pick(rows, kd_dt=float(k), mass_scale=float(m))) for m in MASSES] for k in KDS]
+    return md(["kd_dt", *(f"mass {m}" for m in MASSES)], body)
+
+
+SIGMAS, WIDTH_WALLS = ("0.2", "0.4", "0.8", "1.6", "3.2"), ("1e4", "2e5")
+WIDTH_SWEEP = (f"hfpc sweep --preset learning --controllers paper --grid sigma={','.join(SIGMAS)} "
+               f"--grid wall_stiffness={','.join(WIDTH_WALLS)} --grid mass_scale=0.3,1.0")
 
 
 def width_table() -> str:
     rows = sweep(WIDTH_SWEEP)
-    body = []
-    for sg in SIGMAS:
-        cells = []
-        for n in NS:
-            cell = [pick(rows, sigma=float(sg), n_centres=int(n), mass_scale=m) for m in (0.6, 1.0)]
-            pair = " / ".join(f"{r['force_rms_late']:.3g}" for r in cell)
-            cells.append(bold(pair, is_learning("sigma", float(sg)) and is_learning("n_centres", int(n))))
-        body.append([bold(sg, is_learning("sigma", float(sg))), *cells])
-    return md(["sigma", "N = 25 (0.6 / 1.0)", "N = 50", "N = 100"], body)
+    body = [[bold(sg, is_learning("sigma", float(sg)))]
+            + [poorly(pick(rows, sigma=float(sg), wall_stiffness=float(w), mass_scale=m))
+               for w in WIDTH_WALLS for m in (0.3, 1.0)] for sg in SIGMAS]  # fmt: skip
+    return md(["sigma", "1e4 N/m, mass 0.3", "1e4 N/m, mass 1", "2e5 N/m, mass 0.3", "2e5 N/m, mass 1"], body)
 
 
 ABLATION_CONTROLLERS = ("paper", "model", "model+nn", "model+bound", "raibert-craig")
@@ -375,16 +463,23 @@ def ablation_table(plant: str) -> str:
     return md(head, body)
 
 
-def learning_ablation_table() -> str:
+def sizing_table() -> str:
     import learning_ablation
 
     return learning_ablation.table("mujoco")
 
 
-def horizon_table() -> str:
-    import long_horizon
+def learning_effect_table() -> str:
+    import learning_effect
 
-    return long_horizon.table(60.0)[0]
+    return learning_effect.table()
+
+
+def loop_table(which: str) -> str:
+    import loop_stability
+
+    return {"sized": loop_stability.sized_table, "limits": loop_stability.limits_table,
+            "learning": loop_stability.learning_table}[which]()
 
 
 def improved_table() -> str:
@@ -412,21 +507,31 @@ TABLES: tuple[Table, ...] = (
     Table("params", "static", ("hfpc params",), params_table),
     Table("state-fields", "static", ("src/hfpc/log/schema.py",), state_fields_table),
     Table("learning-deviations", "static", ("src/hfpc/presets.py",), learning_deviations_table),
+    Table("verdict-thresholds", "static", ("src/hfpc/scenario.py",), verdict_thresholds_table),
     Table("paper", "cheap", PAPER_RUNS, paper_table),
     Table("presets", "cheap", preset_runs(), presets_table),
     Table("controllers", "cheap", (CONTROLLER_SWEEP, "hfpc run learning"), controllers_table),
     Table("faults", "cheap", tuple(f"hfpc run paper {f}".strip() for _, f in FAULTS), faults_table),
-    Table("learning-ablation", "full", ("python scripts/learning_ablation.py --plant mujoco",),
-          learning_ablation_table),
-    Table("targets", "full", (TARGET_SWEEP, *GAIN_2E4, HEAVY_RUN, *SHARE_RUNS), targets_table),
+    Table("sizing", "full", ("python scripts/learning_ablation.py --plant mujoco",), sizing_table),
+    Table("learning-effect", "full", ("python scripts/learning_effect.py",), learning_effect_table),
+    Table("loop-sized", "full", ("python scripts/loop_stability.py",),
+          functools.partial(loop_table, "sized")),
+    Table("loop-limits", "full", ("python scripts/loop_stability.py",),
+          functools.partial(loop_table, "limits")),
+    Table("loop-learning", "full", ("python scripts/loop_stability.py",),
+          functools.partial(loop_table, "learning")),
+    *(Table(f"map-{n}", "full", map_runs(n), functools.partial(map_table, n))
+      for n in ("wall", "noise", "disturbance")),
+    Table("horizon", "full", ("python scripts/long_horizon.py",), horizon_table),
+    Table("targets", "full", target_runs(), targets_table),
     Table("reference-random", "full", (RANDOM_SWEEP,), reference_random_table),
     Table("gain", "full", (GAIN_SWEEP,), gain_table),
+    Table("kd", "full", (KD_SWEEP,), kd_table),
     Table("width", "full", (WIDTH_SWEEP,), width_table),
     Table("ablation-mujoco", "full", (ABLATION_SWEEP.format(plant="mujoco"),),
           functools.partial(ablation_table, "mujoco")),
     Table("ablation-ideal", "full", (ABLATION_SWEEP.format(plant="ideal"),),
           functools.partial(ablation_table, "ideal")),
-    Table("horizon", "full", ("python scripts/long_horizon.py",), horizon_table),
     Table("improved", "full", ("python scripts/ablation.py",), improved_table),
     Table("bench", "bench", ("python scripts/bench.py --repeat 7",), bench_table),
     Table("mutation", "mutmut", ("mutmut run --max-children 2", "python scripts/mutation_scores.py"),

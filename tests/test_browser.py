@@ -5,7 +5,7 @@ and opened through the app's remote-file data source with the project's
 layout, seeked to t = 5 s. The page is loaded once per module; each test
 reads it: every panel and its title, the plot legends against the log's
 values at the seek time, the 3D panel's pixels, the Image panel's pixels,
-no page errors. Live: ``hfpc run paper --live --port 0 --rate 1`` with the
+no page errors. Live: ``hfpc run learning --live --port 0 --rate 1`` with the
 app on its WebSocket: the legends change and the 3D panel moves while the
 episode runs.
 
@@ -375,6 +375,9 @@ def test_no_page_errors(file_view: FileView) -> None:
 # --- live ----------------------------------------------------------------------------------
 
 LIVE_DURATION_S = "3600"
+# The learning preset: every plotted value keeps changing for the whole run (the literal
+# paper's |W^| moves only while the tip is off the wall, before t = 9 s), so the checks may
+# start at any time.
 """The longest episode a scenario allows: paced at real time it outlasts the checks on any
 machine, however slow or loaded (they take ~25 s here, minutes on a slow one); the test
 stops the run with SIGTERM when the checks are done, so no check races the episode's end."""
@@ -423,7 +426,7 @@ def _pixels_changed(a: np.ndarray, b: np.ndarray) -> int:
 
 def test_live_plots_fill_and_the_arm_moves(chromium: Any, tmp_path: Path) -> None:
     with (tmp_path / "stderr.txt").open("w") as stderr:
-        args = ["run", "paper", "--live", "--port", "0", "--rate", "1", "--duration", LIVE_DURATION_S,
+        args = ["run", "learning", "--live", "--port", "0", "--rate", "1", "--duration", LIVE_DURATION_S,
                 "--no-plot", "--out", str(tmp_path / "out"), "--name", "live"]  # fmt: skip
         proc = run_cli(args, stderr=stderr)
     try:

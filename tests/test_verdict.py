@@ -156,7 +156,7 @@ def test_late_contact_losses_chatter_mean_force_and_weights() -> None:
     assert m.chatter_late == pytest.approx(want, rel=1e-12)
 
 
-def test_a_second_of_chatter_is_noted_once_while_it_lasts() -> None:
+def test_a_second_of_chatter_is_noted_once() -> None:
     dt = 0.001
     acc = MetricsAccumulator()
     # a smooth torque for a second: nothing
@@ -171,10 +171,10 @@ def test_a_second_of_chatter_is_noted_once_while_it_lasts() -> None:
     assert notes[0][1].startswith("torque chatter: from t = 1.00")
     assert f"at least {100 * CHATTER_SHARE:g} % of its RMS in every 0.2 s (200 % in the last, RMS |tau| 500 N m" \
         in notes[0][1]
-    # after a smooth spell, a new run of chatter is noted again
+    # after a smooth spell, a new run of chatter is not noted again
     acc.add([_step(2.901 + k * dt, (100.0, 0.0)) for k in range(500)])
     acc.add([_step(3.401 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1300)])
-    assert len(acc.pop_chatter_notes()) == 1
+    assert acc.pop_chatter_notes() == []
 
 
 def test_isolated_jumps_are_not_chatter() -> None:

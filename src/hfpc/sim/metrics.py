@@ -144,8 +144,9 @@ class MetricsAccumulator:
         self.chattering_since = math.nan
         """Start [s] of the run of chattering blocks that ends at the last block, or NaN."""
         self.chatter_notes: list[tuple[float, str]] = []
-        """(t [s], warning) of each run of chattering blocks that lasted CHATTER_WINDOW, when
-        it had; the episode loop takes them (:meth:`pop_chatter_notes`) for /events."""
+        """(t [s], warning) of the first run of chattering blocks that lasted CHATTER_WINDOW,
+        when it had (later runs are not noted again: the verdict judges the whole late
+        window); the episode loop takes it (:meth:`pop_chatter_notes`) for /events."""
         self._noted = False
 
     def add(self, steps: Sequence[Step]) -> None:
@@ -214,10 +215,10 @@ class MetricsAccumulator:
                             f"torque chatter: from t = {since:.3f} to {t:.3f} s the torque's step-to-step "
                             f"change was at least {100 * CHATTER_SHARE:g} % of its RMS in every "
                             f"{CHATTER_BLOCK:g} s ({100 * math.sqrt(wd / wt):.3g} % in the last, "
-                            f"RMS |tau| {math.sqrt(wt / n_block):.4g} N m); the sampled loop oscillates")))
+                            f"RMS |tau| {math.sqrt(wt / n_block):.4g} N m); the sampled loop oscillates "
+                            f"(noted once; the tracking verdict judges the rest)")))
                 else:
                     self.chattering_since = math.nan
-                    self._noted = False
                 w0, wd, wt, n_block = t, 0.0, 0.0, 0
             was_contact, p1, p2 = contact, tau1, tau2
             n_contact += contact
