@@ -77,7 +77,7 @@ def main() -> int:
     print(f"    activations over the fit period: singular values {sv[0]:.3g} ... {sv[-1]:.3g}, "
           f"{int(np.sum(sv > 1e-6 * sv[0]))} of {len(sv)} above 1e-6 of the largest")
     f_mean = s.force_mean
-    Y = np.array([(st.cmd.r1, st.cmd.r2, st.measured / f_mean, st.q1, st.q2, st.dq1, st.dq2)
+    Y = np.array([(st.cmd.r1, st.cmd.r2, st.cmd.force_used / f_mean, st.q1, st.q2, st.dq1, st.dq2)
                   for st in online])
     t_ext = 3.5 * math.pi  # an extremum of F_s = 20 (1 - 0.5 sin t)
     i = int(np.argmin(abs(t - (t_ext - 0.7))))

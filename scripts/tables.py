@@ -155,7 +155,8 @@ def learning_deviations_table() -> str:
     from hfpc.scenario import Scenario
 
     paper = Scenario()
-    rows = [[f"`{k}`", num(getattr(paper, k)), num(v), REASONS[k]] for k, v in LEARNING.items()]
+    rows = [[f"`{k}`", num(getattr(paper, k)), num(v), REASONS[k].replace("|", "\\|")]
+            for k, v in LEARNING.items()]
     return md(["parameter", "`paper`", "`learning`", "why"], rows)
 
 

@@ -59,9 +59,9 @@ REASONS: Final[dict[str, str]] = {
     "rbf_scale_force": "F by its mean (20 N): y's entries of comparable size; in newtons F dwarfs r, q, dq",
     "rbf_span": "the centres cover the paper's 15 s whatever the episode's length (the same network at "
                 "300 s)",
-    "sigma": "wider activations (a width of 0.9 against the paper's 10 centres 0.6 apart along the scaled "
-             "path): the state feeds back through W^ d(zeta)/dy less, which grows with |W^| where the "
-             "network carries much (a nominal arm 0.3 times too light)",
+    "sigma": "a width of 0.9 in the scaled y for the paper's 10 centres 0.6 apart along the path: the "
+             "paper's 0.45 leaves gaps between them and feeds the state back through W^ d(zeta)/dy more "
+             "(a 2e5 N/m wall, a nominal arm 0.3 times too light)",
     "gamma_w_dt": "Gamma_W from K_d, dt and the path's activations: g dt = 0.7 K_d, under the "
                   "adaptation loop's sampled limit g dt < K_d on any dt and network",
     "kd_dt": "K_d = 0.9 lambda_min(M^) / dt: under the r-loop's sampled limit 2, also for a nominal arm "
