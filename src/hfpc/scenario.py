@@ -400,5 +400,6 @@ def markdown_table() -> str:
             allowed = ", ".join(p.choices or ())
         shown = str(default).lower() if isinstance(default, bool) else f"{default:g}" if isinstance(
             default, float) else str(default)
-        lines.append(f"| `{name}` | {shown} | {p.unit or '-'} | {allowed} | {p.help} |")
+        meaning = p.help.replace("|", "\\|")  # a bare | would end the cell
+        lines.append(f"| `{name}` | {shown} | {p.unit or '-'} | {allowed} | {meaning} |")
     return "\n".join(lines) + "\n"
