@@ -1,5 +1,5 @@
 """Helpers shared by tests (not fixtures): the static press on the wall, made-up steps, a
-full disk."""
+full disk, and what a test needs from the machine (:func:`require`)."""
 
 from __future__ import annotations
 
@@ -136,3 +136,26 @@ def fill_disk_at_close(monkeypatch: pytest.MonkeyPatch) -> None:
         return close(self, status, reason)
 
     monkeypatch.setattr(writer.EpisodeLog, "_close", failing_close)
+
+
+def on_ci() -> bool:
+    """Whether this is CI (``CI=true``): there every test runs, none may skip."""
+    return os.environ.get("CI", "").lower() == "true"
+
+
+def require(missing: str | None) -> None:
+    """Go on if ``missing`` is None; else skip with that one-line reason, or, with CI=true,
+    fail: CI provides everything the tests need (``.ci/run``), so a missing piece there is a
+    broken CI, not a test to leave out."""
+    if missing is None:
+        return
+    if on_ci():
+        pytest.fail(f"CI=true but this test cannot run: {missing}")
+    pytest.skip(missing)
+
+
+def require_module(name: str, why: str) -> None:
+    """:func:`require` the importable module ``name``; ``why`` says what needs it."""
+    import importlib.util
+
+    require(None if importlib.util.find_spec(name) is not None else f"{why}: {name} is not installed")

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import enospc, fill_disk_at_close
+from helpers import enospc, fill_disk_at_close, require
 from hfpc.log.reader import read_states
 from rel_helpers import assert_clean, hfpc, inproc
 
@@ -28,15 +28,13 @@ SIZE = 256 * 1024
 
 @pytest.fixture
 def small_fs(tmp_path: Path) -> Iterator[Path]:
-    """A real 256 KiB tmpfs (skipped unless this process may mount one)."""
+    """A real 256 KiB tmpfs (skipped unless this process may mount one; CI runs as root)."""
     where = tmp_path / "small"
     where.mkdir()
-    if os.geteuid() != 0 or shutil.which("mount") is None:
-        pytest.skip("mounting a tmpfs needs root")
+    require(None if os.geteuid() == 0 and shutil.which("mount") else "mounting a tmpfs needs root and mount")
     r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={SIZE}", "tmpfs", str(where)],
                        capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs: {r.stderr.strip()}")
+    require(None if r.returncode == 0 else f"cannot mount a tmpfs: {r.stderr.strip()}")
     try:
         yield where
     finally:
@@ -115,3 +113,42 @@ def test_disk_full_at_the_close(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert r.code == 1, (r.out, r.err)
     assert len(r.err_lines) == 1 and "failed at its close" in r.err, r.err
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["c.mcap.part"]
+
+
+def _fill(where: Path, leave: int = 0) -> None:
+    """Take every free block of the file system at ``where`` with one file, ``filler``, then
+    give back ``leave`` bytes of it."""
+    fd = os.open(where / "filler", os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+    try:
+        while os.write(fd, b"\0" * 4096):
+            pass
+    except OSError:  # ENOSPC: full
+        pass
+    finally:
+        os.close(fd)
+    size = (where / "filler").stat().st_size
+    os.truncate(where / "filler", max(0, size - leave))
+
+
+def test_a_disk_full_before_the_start_leaves_nothing(small_fs: Path, tmp_path: Path) -> None:
+    """Not a block left: the lock file can be made but not written; it is removed again, so
+    the folder holds what it held (no empty lock file)."""
+    _fill(small_fs)
+    r = hfpc("run", "paper", "--out", str(small_fs), "--name", "x", "--duration", "0.05", cwd=tmp_path)
+    assert r.code == 1, r.err
+    assert_clean(r)
+    assert len(r.err_lines) == 1 and "No space left on device" in r.err and "lock file" in r.err, r.err
+    assert sorted(p.name for p in small_fs.iterdir()) == ["filler"]
+
+
+def test_a_disk_that_fills_while_the_figures_are_saved_leaves_no_png(small_fs: Path, tmp_path: Path) -> None:
+    """12 KiB left, less than one figure: exit 1 with one line, and no PNG, whole or not, and
+    no figures folder stay (they are written under temporary names and renamed at the end)."""
+    assert inproc("run", "paper", "--out", str(tmp_path / "o"), "--name", "f", "--duration", "0.2",
+                  "--no-plot").code == 0
+    _fill(small_fs, leave=12 * 1024)
+    r = hfpc("plot", str(tmp_path / "o" / "f.mcap"), "--out", str(small_fs / "figs"), cwd=tmp_path)
+    assert r.code == 1, r.err
+    assert_clean(r)
+    assert len(r.err_lines) == 1 and "No space left on device" in r.err, r.err
+    assert sorted(p.name for p in small_fs.iterdir()) == ["filler"]

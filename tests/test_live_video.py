@@ -18,6 +18,7 @@ import json
 import os
 import queue
 import re
+import signal
 import socket
 import struct
 import subprocess
@@ -32,9 +33,10 @@ import numpy as np
 import pytest
 
 import hfpc.view.live
+from helpers import require, require_module
 from hfpc.cli import main
 from hfpc.log.channels import TOPICS
-from hfpc.log.reader import read_states
+from hfpc.log.reader import read_metadata, read_states
 from hfpc.view.live import MIN_SLEEP_S, Pacer, TimeBroadcaster
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
@@ -225,7 +227,8 @@ def _wait_for_port(lines: queue.Queue[str | None], printed: list[str], deadline:
 def test_live_streams_the_episode_channels(tmp_path: Path) -> None:
     from hfpc.log.schema import STATE_MESSAGE_SIZE
 
-    args = _run_args(tmp_path, "--live", "--port", "0", "--rate", "2", duration="1.0")
+    # an episode that outlasts the client on any machine (the test stops it with SIGTERM)
+    args = _run_args(tmp_path, "--live", "--port", "0", "--rate", "2", duration="3600")
     cmd = [sys.executable, "-u", "-m", "hfpc", *args]  # -u: each line arrives as it is printed
     env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -236,7 +239,8 @@ def test_live_streams_the_episode_channels(tmp_path: Path) -> None:
     try:
         port = _wait_for_port(lines, printed, time.monotonic() + 60.0)
         assert port > 0
-        seen = asyncio.run(_client(port, time.monotonic() + 30.0))
+        seen = asyncio.run(_client(port, time.monotonic() + 60.0))
+        proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=60)
         reader.join(timeout=10)
         err = proc.stderr.read() if proc.stderr is not None else ""
@@ -250,19 +254,21 @@ def test_live_streams_the_episode_channels(tmp_path: Path) -> None:
     while (line := lines.get(timeout=10)) is not None:  # the rest, up to the reader's end mark
         printed.append(line)
     out = "".join(printed)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 143, err
     assert f"live: ws://127.0.0.1:{port}" in out
     assert seen["info"] is not None and "time" in seen["info"]["capabilities"]
     assert set(TOPICS) <= set(seen["topics"]), seen["topics"].keys()
     assert seen["topics"]["/hfpc/state"]["encoding"] == "protobuf"
     states = seen["states"]
-    assert len(states) >= 10, f"{len(states)} state messages received"
+    assert len(states) == 200, f"{len(states)} state messages received"
     times = [t for t, _ in states]
-    assert times == sorted(times) and all(0 <= t < 1_000_000_000 for t in times)
+    assert times == sorted(times) and all(t >= 0 for t in times)
     assert {n for _, n in states} == {STATE_MESSAGE_SIZE}
     assert seen["times"] and all(t % 10_000_000 == 0 for t in seen["times"])
-    # the MCAP sink got everything, whatever the client saw
-    assert len(read_states(tmp_path / "out" / "e.mcap")["t"]) == 1000
+    # the MCAP sink got everything the episode ran, whatever the client saw
+    log = tmp_path / "out" / "e.mcap"
+    steps = int(read_metadata(log)["result"]["steps"])
+    assert len(read_states(log)["t"]) == steps and steps * 1_000_000 > times[-1]
 
 
 # --- video ------------------------------------------------------------------------------------
@@ -276,7 +282,8 @@ def gl() -> str:
         with CameraRenderer(video_model()) as r:
             return r.backend
     except RenderError as exc:
-        pytest.skip(f"no headless OpenGL here (needs EGL or OSMesa): {exc}")
+        require(f"no headless OpenGL here (needs EGL or OSMesa): {exc}")
+        raise
 
 
 def _images(path: Path) -> list[tuple[int, Any]]:
@@ -319,24 +326,44 @@ def test_video_shows_the_contact_force_arrow(gl: str) -> None:
 
 
 def test_video_mp4(tmp_path: Path, gl: str) -> None:
-    ffmpeg = pytest.importorskip("imageio_ffmpeg", reason="--mp4 needs the optional extra 'video'")
+    require_module("imageio_ffmpeg", "--mp4 needs the extra 'video'")
+    import imageio_ffmpeg as ffmpeg
     mp4 = tmp_path / "side.mp4"
     assert main(_run_args(tmp_path, "--video", "--mp4", str(mp4), duration="0.3")) == 0
     frames, secs = ffmpeg.count_frames_and_secs(str(mp4))
     assert frames == 9 and abs(secs - 0.3) < 0.05
 
 
-def test_video_without_gl_is_refused_before_anything_runs(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import hfpc.view.video
-    from hfpc.view.video import RenderError
+def test_video_without_gl_is_refused_before_anything_runs(tmp_path: Path) -> None:
+    """For real, not through a mock: MUJOCO_GL=osmesa where libOSMesa is not installed (it is
+    not on this machine, and CI does not install it): exit 2 with the one line, nothing
+    written, and none of the "Exception ignored in GLContext.__del__" traceback that the
+    half-built OSMesa context printed at exit."""
+    import ctypes.util
 
-    def no_gl(width: int, height: int) -> Any:
-        raise RenderError("offscreen rendering unavailable (MUJOCO_GL egl / osmesa): egl: OSError: no EGL")
+    from rel_helpers import Ran, cmd, env
 
-    monkeypatch.setattr(hfpc.view.video, "make_gl_context", no_gl)
-    assert main(_run_args(tmp_path, "--video")) == 2
-    err = capsys.readouterr().err
-    assert "offscreen rendering unavailable" in err and err.count("\n") == 1, err
-    assert not (tmp_path / "out").exists()
+    require(None if ctypes.util.find_library("OSMesa") is None
+            else "libOSMesa is installed here: this test needs a GL backend that is absent")
+    no_gl = {**env(), "MUJOCO_GL": "osmesa"}
+    p = subprocess.run(cmd(*_run_args(tmp_path, "--video")), cwd=tmp_path, env=no_gl, capture_output=True,
+                       text=True, timeout=120)
+    r = Ran(p.returncode, p.stdout, p.stderr)
+    assert r.code == 2, r.err
+    assert r.err_lines == [r.err_lines[0]] and "offscreen rendering unavailable" in r.err_lines[0], r.err
+    assert "osmesa" in r.err and "Traceback" not in r.err and "Exception ignored" not in r.err
+    assert r.out == "" and not (tmp_path / "out").exists()
+
+
+def test_mp4_replaces_a_planted_link_without_writing_through_it(tmp_path: Path, gl: str) -> None:
+    """ffmpeg opens its output by name (and -y overwrites): it writes in a private folder and
+    the finished video is renamed over the link; the link's target is untouched."""
+    require_module("imageio_ffmpeg", "--mp4 needs the extra 'video'")
+    target = tmp_path / "precious.txt"
+    target.write_text("kept")
+    (tmp_path / "side.mp4").symlink_to(target)
+    args = _run_args(tmp_path, "--video", "--mp4", str(tmp_path / "side.mp4"), "--force", duration="0.1")
+    assert main(args) == 0
+    assert target.read_text() == "kept"
+    assert not (tmp_path / "side.mp4").is_symlink() and (tmp_path / "side.mp4").stat().st_size > 1000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "precious.txt", "side.mp4"]

@@ -88,7 +88,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         print(f"hfpc plot: {log} is unfinished; read its readable prefix: {n} states, "
               f"t = {states['t'][0]:g} to {states['t'][-1]:.3f} s{of}")
     try:
-        figures = plot_states(states, out)
+        figures = plot_states(states, out, follow_link=bool(args.out))  # a named --out may be a link
     except OSError as exc:
         raise StorageError(f"cannot write the figures to {str(out)!r}: {exc.strerror or exc}") from None
     for f in figures:

@@ -25,6 +25,7 @@ from hfpc.log.channels import LEVELS, EpisodeChannels
 from hfpc.log.lock import NameLock
 from hfpc.log.scene import FORCE_ARROW_SCALE, ArmGeometry
 from hfpc.log.schema import SCHEMA_NAME
+from hfpc.safe_files import check_path, check_replaceable, create_new
 
 if TYPE_CHECKING:
     from hfpc.sim.step import Step
@@ -81,9 +82,10 @@ class FileSink:
     """
 
     def __init__(self, path: Path, overwrite: bool) -> None:
-        flags = os.O_WRONLY | os.O_CREAT | os.O_CLOEXEC | (os.O_TRUNC if overwrite else os.O_EXCL)
         try:
-            self.fd: int | None = os.open(path, flags, 0o644)
+            if overwrite:  # an old .part is removed, not truncated: a link is removed, never its target
+                Path(path).unlink(missing_ok=True)
+            self.fd: int | None = create_new(path)
         except FileExistsError:
             raise ConfigError(f"path must not exist unless overwrite=True, got existing '{path}'") from None
         except OSError as exc:
@@ -143,7 +145,8 @@ class EpisodeLog:
     geometry: what /scene draws and /tf uses (link lengths).
     metadata: named string maps, each written as one MCAP metadata record.
     attachments: name -> bytes, each one MCAP attachment (media type guessed from the name).
-    overwrite: replace an existing ``path`` (and a stale ``.part``); otherwise ConfigError.
+    overwrite: replace an existing ``path`` (and a stale ``.part``), otherwise ConfigError;
+    a link at either is replaced, never written through, and a folder there is refused.
     tf_rate_hz, scene_rate_hz: rates of /tf and /scene in simulation time [Hz].
     If an exception leaves the ``with`` block, close("error", its one-line reason) runs.
     The log's name is locked (:class:`hfpc.log.lock.NameLock`) from before any file is
@@ -168,7 +171,7 @@ class EpisodeLog:
         scene_rate_hz: float = 50.0,
         context: foxglove.Context | None = None,
     ) -> None:
-        path = Path(path)
+        path = check_path("path", path)
         tf_rate = check_positive("tf_rate_hz", tf_rate_hz, "Hz")
         scene_rate = check_positive("scene_rate_hz", scene_rate_hz, "Hz")
         check_metadata(metadata, RESERVED_METADATA)
@@ -179,7 +182,8 @@ class EpisodeLog:
         self._lock = NameLock(path).acquire()  # before anything is looked at or touched
         try:
             for p in (path, part):
-                if p.exists() and not overwrite:
+                check_replaceable("path", p)
+                if os.path.lexists(p) and not overwrite:
                     raise ConfigError(f"path must not exist unless overwrite=True, got existing '{p}'")
             self._sink = FileSink(part, overwrite)
         except BaseException:
@@ -326,9 +330,13 @@ class EpisodeLog:
         self._sink.close()  # a delayed write error (NFS, quota) shows here, before the rename
         if self._sink.error is not None:
             return self.part
-        if self.path.exists() and not self._overwrite:
+        if os.path.lexists(self.path) and not self._overwrite:
             raise HfpcError(f"path '{self.path}' appeared during the episode; the log stays at '{self.part}'")
-        os.replace(self.part, self.path)
+        try:
+            os.replace(self.part, self.path)  # replaces a link at path itself, never its target
+        except OSError as exc:  # a folder made at that name during the episode
+            raise HfpcError(f"the log cannot be renamed to '{self.path}' ({exc.strerror}); it stays at "
+                            f"'{self.part}'") from None
         return self.path
 
     @property

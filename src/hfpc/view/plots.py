@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -17,6 +18,7 @@ from matplotlib.figure import Figure
 
 from hfpc.errors import HfpcError
 from hfpc.log.reader import read_states
+from hfpc.safe_files import Folder
 
 States = dict[str, np.ndarray]
 DPI = 120
@@ -92,38 +94,52 @@ FIGURES: tuple[tuple[str, str, Callable[[Figure, States], None]], ...] = (
 """(file name, title after the paper's caption, drawing function) per figure."""
 
 
+def draw_figure(states: States, title: str, draw: Callable[[Figure, States], None]) -> Figure:
+    """One figure of FIGURES drawn from ``states`` (as :func:`hfpc.log.reader.read_states`
+    returns them), titled ``title``."""
+    fig = Figure(figsize=(7.0, 4.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    draw(fig, states)
+    fig.suptitle(title)
+    for ax in fig.axes:
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
 def draw_figures(states: States) -> Iterator[tuple[str, Figure]]:
-    """Each figure of FIGURES drawn from ``states`` (as :func:`hfpc.log.reader.read_states`
-    returns them): (file name, Figure), one at a time."""
+    """Each figure of FIGURES drawn from ``states``: (file name, Figure), one at a time."""
     for name, title, draw in FIGURES:
-        fig = Figure(figsize=(7.0, 4.5), layout="constrained")
-        FigureCanvasAgg(fig)
-        draw(fig, states)
-        fig.suptitle(title)
-        for ax in fig.axes:
-            ax.grid(True, alpha=0.3)
-        yield name, fig
+        yield name, draw_figure(states, title, draw)
 
 
-def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False) -> list[Path]:
+def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False,
+                       follow_link: bool = False) -> list[Path]:
     """Write Figures 1-6 as PNG into ``out_dir`` (created if missing); return their paths.
 
     recover=True reads an unclosed ``.part`` log up to its last complete chunk.
+    follow_link: see :func:`plot_states`.
     """
     states = read_states(Path(log_path), recover=recover)
     if len(states["t"]) == 0:
         raise HfpcError(f"log '{log_path}' has no /hfpc/state messages to plot")
-    return plot_states(states, out_dir)
+    return plot_states(states, out_dir, follow_link=follow_link)
 
 
-def plot_states(states: States, out_dir: Path) -> list[Path]:
-    """Figures 1-6 of the series ``states`` (what :func:`read_states` returns) into ``out_dir``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, fig in draw_figures(states):
-        path = out / name
-        fig.savefig(path, dpi=DPI)
-        fig.clear()
-        paths.append(path)
-    return paths
+def plot_states(states: States, out_dir: Path, *, follow_link: bool = False) -> list[Path]:
+    """Figures 1-6 of the series ``states`` (what :func:`read_states` returns) into ``out_dir``.
+
+    All or nothing: each PNG is written under a temporary name and the six are renamed into
+    place once all are written (:class:`hfpc.safe_files.Folder`), so a full disk leaves the
+    folder as it was. ``out_dir`` may be a link only with follow_link (a folder the user
+    named); an existing PNG, or a link in its place, is replaced, never written through.
+    """
+
+    def save(title: str, draw: Callable[[Figure, States], None]) -> Callable[[BinaryIO], None]:
+        def write(f: BinaryIO) -> None:
+            fig = draw_figure(states, title, draw)
+            fig.savefig(f, format="png", dpi=DPI)
+            fig.clear()
+        return write
+
+    with Folder(Path(out_dir), what="the figures folder", follow_link=follow_link, create=True) as folder:
+        return folder.replace_all([(name, save(title, draw)) for name, title, draw in FIGURES])

@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import io
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Generator
 from pathlib import Path
@@ -41,8 +43,9 @@ from typing import Any, Final
 import mujoco
 import numpy as np
 
-from hfpc.errors import ConfigError, HfpcError, check_positive
+from hfpc.errors import ConfigError, HfpcError, StorageError, check_positive
 from hfpc.log.scene import FORCE_ARROW_SCALE  # [m/N], as /scene: 20 N draws 0.2 m
+from hfpc.log.writer import one_line
 from hfpc.sim.step import Step
 
 VIDEO_TOPIC: Final = "/camera/side"
@@ -79,13 +82,33 @@ def make_gl_context(width: int, height: int) -> tuple[Any, str]:
                 from mujoco.egl import GLContext
             else:
                 from mujoco.osmesa import GLContext
-            ctx = GLContext(width, height)
+            ctx = _freed_if_made(GLContext)(width, height)
             ctx.make_current()
             return ctx, name
         except Exception as exc:  # ImportError, OSError, GL errors: try the next one
             text = str(exc).strip().splitlines()
             failures.append(f"{name}: {type(exc).__name__}{': ' + text[0] if text else ''}")
     raise RenderError("offscreen rendering unavailable (MUJOCO_GL egl / osmesa): " + "; ".join(failures))
+
+
+def _freed_if_made(backend: type) -> type:
+    """The backend's GLContext class, whose ``__del__`` frees only a context its
+    ``__init__`` finished making: OSMesa's, when the library is missing, fails in
+    ``__init__`` before it sets its attributes, and its ``__del__`` would then print
+    "Exception ignored in: GLContext.__del__" with a traceback at exit."""
+
+    class Made(backend):
+        _made = False
+
+        def __init__(self, width: int, height: int) -> None:
+            super().__init__(width, height)
+            self._made = True
+
+        def __del__(self) -> None:
+            if self._made:
+                super().__del__()
+
+    return Made
 
 
 class CameraRenderer:
@@ -210,10 +233,13 @@ def mp4_available() -> bool:
 
 def check_mp4_path(path: Path, overwrite: bool = False) -> Path:
     """``path`` if an MP4 can be written there, else ConfigError (one line)."""
+    from hfpc.safe_files import check_replaceable
+
     path = Path(path)
     if path.suffix.lower() != ".mp4":
         raise ConfigError(f"--mp4 must be a path ending in .mp4, got {str(path)!r}")
-    if path.exists() and not overwrite:
+    check_replaceable("--mp4", path)
+    if os.path.lexists(path) and not overwrite:
         raise ConfigError(f"--mp4 {path} already exists; pass --force to overwrite it")
     if not mp4_available():
         raise ConfigError("--mp4 needs imageio-ffmpeg (pip install 'hfpc[video]'); it is not installed")
@@ -221,7 +247,13 @@ def check_mp4_path(path: Path, overwrite: bool = False) -> Path:
 
 
 class Mp4Writer:
-    """Frames piped to the ffmpeg binary of imageio-ffmpeg (H.264, yuv420p) at ``fps`` [1/s]."""
+    """Frames piped to the ffmpeg binary of imageio-ffmpeg (H.264, yuv420p) at ``fps`` [1/s].
+
+    ffmpeg opens its output by name and would follow a link planted there, so it writes
+    into a private folder made beside ``path`` (``mkdtemp``: mode 0700, a new name), and
+    :meth:`close` renames the finished file over ``path`` (a link there is replaced, never
+    written through); a video that cannot be finished is removed with its folder.
+    """
 
     def __init__(self, path: Path, width: int, height: int, fps: float) -> None:
         import imageio_ffmpeg
@@ -229,16 +261,28 @@ class Mp4Writer:
         self.path = Path(path)
         self.frames = 0
         size = (width, height)
+        self._gen: Generator[None, bytes, None] | None = None
+        self._private: Path | None = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._gen: Generator[None, bytes, None] | None = imageio_ffmpeg.write_frames(
-                str(self.path), size, fps=fps, quality=7, macro_block_size=16, ffmpeg_log_level="error"
+            self._private = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", dir=self.path.parent))
+            gen = imageio_ffmpeg.write_frames(
+                str(self._private / "video.mp4"), size, fps=fps, quality=7, macro_block_size=16,
+                ffmpeg_log_level="error",
             )
-            self._gen.send(None)  # starts ffmpeg
+            gen.send(None)  # starts ffmpeg
+            self._gen = gen
         except Exception as exc:
+            self._discard()
             text = str(exc).strip().splitlines()
             why = text[0] if text else type(exc).__name__
             raise ConfigError(f"--mp4 {self.path} cannot be written ({why})") from None
+
+    def _discard(self) -> None:
+        """Remove the private folder and what is in it."""
+        if self._private is not None:
+            shutil.rmtree(self._private, ignore_errors=True)
+            self._private = None
 
     def write(self, frame: np.ndarray) -> None:
         """Append one (H, W, 3) uint8 RGB frame."""
@@ -248,10 +292,18 @@ class Mp4Writer:
         self.frames += 1
 
     def close(self) -> None:
-        """Finish the file (idempotent)."""
-        if self._gen is not None:
-            gen, self._gen = self._gen, None
+        """Finish the file and rename it to ``path`` (idempotent); StorageError (and no file)
+        if ffmpeg cannot finish it."""
+        if self._gen is None or self._private is None:
+            return
+        gen, self._gen = self._gen, None
+        try:
             gen.close()
+            os.replace(self._private / "video.mp4", self.path)
+        except Exception as exc:
+            raise StorageError(f"--mp4 {self.path} cannot be finished: {one_line(exc)}") from None
+        finally:
+            self._discard()
 
 
 class VideoRecorder:
