@@ -34,8 +34,8 @@ ARM_REACH: Final = 0.864
 class Param:
     """What a scenario field means: help text, unit, and its allowed values.
 
-    lo, hi: inclusive bounds of a number (lo exclusive with ``gt``); choices:
-    the allowed strings.
+    lo, hi: inclusive bounds of a number (lo exclusive with ``gt``); or_zero: 0 is allowed
+    too (a switch: "0 = use sigma"), below lo; choices: the allowed strings.
     """
 
     help: str
@@ -44,6 +44,7 @@ class Param:
     hi: float | None = None
     gt: bool = False
     choices: tuple[str, ...] | None = None
+    or_zero: bool = False
 
     def allowed(self) -> str:
         """The allowed values, as a message fragment."""
@@ -53,12 +54,26 @@ class Param:
         hi = "" if self.hi is None else f"<= {self.hi:g}"
         unit = f" [{self.unit}]" if self.unit else ""
         bounds = " and ".join(b for b in (lo, hi) if b)
-        return f"a finite number {bounds}{unit}" if bounds else f"a finite number{unit}"
+        zero = "0 or " if self.or_zero else ""
+        return f"{zero}a finite number {bounds}{unit}" if bounds else f"a finite number{unit}"
+
+    def admits(self, v: float) -> bool:
+        """Whether the number ``v`` is within the bounds."""
+        if self.or_zero and v == 0.0:
+            return True
+        below = self.lo is not None and (v <= self.lo if self.gt else v < self.lo)
+        return not below and not (self.hi is not None and v > self.hi)
 
 
 def _p(default: Any, help: str, unit: str = "", lo: float | None = None, hi: float | None = None,
-       gt: bool = False, choices: tuple[str, ...] | None = None) -> Any:
-    return field(default=default, metadata={"param": Param(help, unit, lo, hi, gt, choices)})
+       gt: bool = False, choices: tuple[str, ...] | None = None, or_zero: bool = False) -> Any:
+    return field(default=default, metadata={"param": Param(help, unit, lo, hi, gt, choices, or_zero)})
+
+
+SMALLEST_DIVISOR: Final = 1e-6
+"""Lower bound of the RBF input's divisors, width and width factor: far smaller ones make
+y or |y - c|^2 / sigma overflow to inf (and inf - inf = nan) in the network's exponent,
+whose activations are exactly 0 long before."""
 
 
 MAX_STEPS: Final = 100_000_000
@@ -67,6 +82,9 @@ MAX_STEPS: Final = 100_000_000
 
 BIG: Final = 1e9
 """Upper bound of gains and amplitudes: far beyond anything a stable episode uses."""
+MIN_DT: Final = 1e-6
+"""The smallest physics step [s], and of x2_tau: the reference's acceleration x2_final /
+x2_tau^2 overflows (ZeroDivisionError) for x2_tau below about 1e-154 s."""
 
 
 @dataclass(frozen=True)
@@ -81,7 +99,7 @@ class Scenario:
     controller: str = _p("paper", "controller: the paper's law, its ablations or the baseline",
                          choices=CONTROLLERS)
     duration: float = _p(15.0, "episode length", "s", 0.0, 3600.0, gt=True)
-    dt: float = _p(0.001, "physics step", "s", 1e-6, 0.01)
+    dt: float = _p(0.001, "physics step", "s", MIN_DT, 0.01)
     integrator: str = _p("Euler", "MuJoCo integrator", choices=INTEGRATORS)
     seed: int = _p(0, "seed of the RBF centres and the sensor noise", "", 0, 2**32 - 1)
     model: str = _p(str(SCENE), "MJCF scene file (its first <include> is the arm Pinocchio reads)")
@@ -107,7 +125,8 @@ class Scenario:
     gamma_phi: float = _p(5.0, "Gamma_phi = gamma_phi I (paper 5)", "", 0.0, BIG, gt=True)
     n_centres: int = _p(10, "RBF centres N (paper 10)", "", 1, 10_000)
     centre_range: float = _p(2.0, "centres uniform in [-c, c]^7 (paper 2)", "", 0.0, 1e6, gt=True)
-    sigma: float = _p(0.2, "RBF width sigma in exp(-|y - c|^2 / sigma) (paper 0.2)", "", 0.0, 1e12, gt=True)
+    sigma: float = _p(0.2, "RBF width sigma in exp(-|y - c|^2 / sigma) (paper 0.2)", "", SMALLEST_DIVISOR,
+                      1e12)
     # the network sized from the signals (defaults: the literal paper)
     rbf_centres: str = _p("random", "deviation: RBF centres: uniform in [-c, c]^7 (paper), or at the "
                           "scaled y of the nominal arm tracking the reference exactly (r = 0) over "
@@ -115,16 +134,17 @@ class Scenario:
                           "N seeded uniform random points along it (reference-random)", choices=RBF_CENTRES)
     rbf_span: float = _p(0.0, "deviation: the reference centres cover its times [0, span]; 0 = duration",
                          "s", 0.0, 3600.0)
-    rbf_scale_r: float = _p(1.0, "deviation: divisor of r in the RBF input (paper 1)", "rad/s", 0.0, BIG,
-                            gt=True)
+    rbf_scale_r: float = _p(1.0, "deviation: divisor of r in the RBF input (paper 1)", "rad/s",
+                            SMALLEST_DIVISOR, BIG)
     rbf_scale_force: float = _p(1.0, "deviation: divisor of F in the RBF input; 0 = abs(force_mean) "
-                                "(paper 1)", "N", 0.0, BIG)
-    rbf_scale_q: float = _p(1.0, "deviation: divisor of q in the RBF input (paper 1)", "rad", 0.0, BIG,
-                            gt=True)
-    rbf_scale_dq: float = _p(1.0, "deviation: divisor of dq in the RBF input (paper 1)", "rad/s", 0.0,
-                             BIG, gt=True)
+                                "(paper 1)", "N", SMALLEST_DIVISOR, BIG, or_zero=True)
+    rbf_scale_q: float = _p(1.0, "deviation: divisor of q in the RBF input (paper 1)", "rad",
+                            SMALLEST_DIVISOR, BIG)
+    rbf_scale_dq: float = _p(1.0, "deviation: divisor of dq in the RBF input (paper 1)", "rad/s",
+                             SMALLEST_DIVISOR, BIG)
     rbf_width: float = _p(0.0, "deviation: sigma = (rbf_width d)^2, d the median spacing of consecutive "
-                          "scaled centres; 0 = use sigma (paper 0)", "spacings", 0.0, 1e6)
+                          "scaled centres; 0 = use sigma (paper 0)", "spacings", SMALLEST_DIVISOR, 1e6,
+                          or_zero=True)
     # deviations from the paper (defaults: the literal paper)
     input_norm: bool = _p(False, "deviation: scale the RBF input y by [1 rad/s, 1 rad/s, F_mean N, "
                           "1 rad, 1 rad, 1 rad/s, 1 rad/s] (paper false)")
@@ -144,7 +164,7 @@ class Scenario:
     force_amp: float = _p(0.5, "F_s = mean (1 - amp sin(freq t)) (paper 0.5)", "", 0.0, 100.0)
     force_freq: float = _p(1.0, "F_s frequency (paper 1)", "rad/s", 0.0, 1e4)
     x2_final: float = _p(0.5, "x2s = final (1 - exp(-t / tau)) (paper 0.5)", "m", -1.0, 1.0)
-    x2_tau: float = _p(1.0, "x2s time constant (paper 1)", "s", 0.0, 1e4, gt=True)
+    x2_tau: float = _p(1.0, "x2s time constant (paper 1)", "s", MIN_DT, 1e4)  # ddx2s divides by tau^2
     x2_start: float = _p(0.0, "initial tip height on the wall, at rest, touching with zero force", "m",
                          -1.0, 1.0)
     singular_sigma: float = _p(0.02, "below this sigma_min(H) use the damped least-squares inverse "
@@ -298,7 +318,7 @@ def check_value(f: Field[Any], value: Any) -> Any:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ConfigError(f"{name} must be {p.allowed()}, got {_short(value)}")
         v = float(value)
-        if (p.lo is not None and (v <= p.lo if p.gt else v < p.lo)) or (p.hi is not None and v > p.hi):
+        if not p.admits(v):
             raise ConfigError(f"{name} must be {p.allowed()}, got {_short(value)}")
         return v
     if f.type == "int":
@@ -334,8 +354,8 @@ def markdown_table() -> str:
         f = FIELDS[name]
         default = getattr(defaults, name)
         if f.type == "float":
-            allowed = (f"{'(' if p.gt else '['}{p.lo:g}, {p.hi:g}]" if p.lo is not None and p.hi is not None
-                       else p.allowed())
+            allowed = (f"{'0 or ' if p.or_zero else ''}{'(' if p.gt else '['}{p.lo:g}, {p.hi:g}]"
+                       if p.lo is not None and p.hi is not None else p.allowed())
         elif f.type == "int":
             allowed = f"integer in [{p.lo:.0f}, {p.hi:.0f}]"
         elif f.type == "bool":

@@ -17,6 +17,7 @@ import numpy as np
 
 from hfpc.errors import ModelError
 from hfpc.model.contact import solref_solimp
+from hfpc.model.inputs import check_model_files
 
 if TYPE_CHECKING:
     from hfpc.model.arm import TwoLinkArm
@@ -104,6 +105,7 @@ def load_spec(path: Path) -> mujoco.MjSpec:
     path = Path(path)
     if not path.is_file():
         raise ModelError(f"model file not found: {path}")
+    check_model_files(path)  # a FIFO or a device among its files would hang MuJoCo
     try:
         return mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError with a multi-line text
