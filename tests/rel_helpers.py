@@ -12,6 +12,12 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+HANG_S = 60.0
+"""Upper bound [s] for what must return at once rather than hang or loop (a refusal, a
+schedule computed in one step): generous, so a machine starved by other jobs still passes,
+while a hang or an endless loop fails."""
 
 SRC = Path(os.environ.get("HFPC_TEST_SRC") or Path(__file__).resolve().parents[1] / "src")
 """The hfpc source a subprocess runs (HFPC_TEST_SRC: another checkout's src, to see a test fail)."""
@@ -89,3 +95,62 @@ def assert_clean(r: Ran) -> None:
     """No traceback, no Rust panic, no SDK error print."""
     for bad in ("Traceback", "panicked", "PanicException", "error logging message", "McapError"):
         assert bad not in r.err, r.err
+
+
+class Watched:
+    """A process started by :func:`start` whose output is read as it comes (by two threads),
+    so a test can wait for a line on stderr while the process runs."""
+
+    def __init__(self, proc: subprocess.Popen[str]) -> None:
+        import threading
+
+        self.proc = proc
+        self.out_lines: list[str] = []
+        self.err_lines: list[str] = []
+        self._readers = [threading.Thread(target=self._read, args=(stream, lines), daemon=True)
+                         for stream, lines in ((proc.stdout, self.out_lines), (proc.stderr, self.err_lines))]
+        for t in self._readers:
+            t.start()
+
+    @staticmethod
+    def _read(stream: Any, lines: list[str]) -> None:
+        for line in stream:
+            lines.append(line.rstrip("\n"))
+
+    def has_line(self, text: str) -> bool:
+        return any(text in line for line in self.err_lines)
+
+    def finish(self, timeout: float = 120.0) -> Ran:
+        """Wait for the process to end (killing its group after ``timeout`` s) and return
+        what it printed."""
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, 9)
+            self.proc.wait()
+            for stream in (self.proc.stdout, self.proc.stderr):
+                if stream is not None:
+                    stream.close()
+            raise AssertionError(f"still running after {timeout} s; stderr: {self.err_lines}") from None
+        for t in self._readers:
+            t.join(timeout=30)
+        for stream in (self.proc.stdout, self.proc.stderr):
+            if stream is not None:
+                stream.close()
+        return Ran(self.proc.returncode, "".join(f"{line}\n" for line in self.out_lines),
+                   "".join(f"{line}\n" for line in self.err_lines))
+
+
+def group_alive(pgid: int) -> list[str]:
+    """The processes still running in the process group ``pgid`` (zombies, which hold nothing
+    but their pid, are not counted), as 'pid cmdline'."""
+    import psutil
+
+    out = []
+    for p in psutil.process_iter(["pid", "status", "cmdline"]):
+        try:
+            if os.getpgid(p.pid) == pgid and p.info["status"] != psutil.STATUS_ZOMBIE:
+                out.append(f"{p.pid} {' '.join(p.info['cmdline'] or [])[:120]}")
+        except (ProcessLookupError, psutil.Error):
+            pass
+    return out

@@ -22,10 +22,9 @@ import threading
 from typing import NoReturn
 
 import hfpc
-from hfpc.cli.plot import add_plot_parser
-from hfpc.cli.run import add_run_parser
-from hfpc.cli.sweep import add_sweep_parser
 from hfpc.errors import HfpcError, StorageError
+
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 
 class Parser(argparse.ArgumentParser):
@@ -58,6 +57,10 @@ def cmd_info(_: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from hfpc.cli.plot import add_plot_parser
+    from hfpc.cli.run import add_run_parser
+    from hfpc.cli.sweep import add_sweep_parser
+
     parser = Parser(prog="hfpc", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"hfpc {hfpc.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -72,17 +75,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command; return its exit code (SystemExit from argparse for --help and usage errors)."""
-    from hfpc.sim.episode import Terminated, raise_terminated
+    """Run one command; return its exit code (SystemExit from argparse for --help and usage errors).
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    check_values(parser, args)
+    Ctrl-C and SIGTERM are held (blocked) from the first line until the handlers are in
+    place: one that comes while the modules load (the first ~0.5 s) is taken then, and
+    ends the command with its one line and code, not a traceback.
+    """
+    on_main = threading.current_thread() is threading.main_thread()
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS) if on_main else None
     previous = None
-    if threading.current_thread() is threading.main_thread():
-        # SIGTERM (timeout, systemd, batch schedulers) is handled like Ctrl-C
-        previous = signal.signal(signal.SIGTERM, raise_terminated)
     try:
+        from hfpc.sim.episode import raise_terminated
+
+        parser = build_parser()
+        if on_main:
+            # SIGTERM (timeout, systemd, batch schedulers) is handled like Ctrl-C
+            previous = signal.signal(signal.SIGTERM, raise_terminated)
+        if held is not None:
+            mask, held = held, None
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a signal held so far arrives here
+        args = parser.parse_args(argv)
+        check_values(parser, args)
         return int(args.func(args))
     except StorageError as exc:
         print(f"hfpc: error: {one_line(exc)}", file=sys.stderr)
@@ -91,22 +104,34 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hfpc: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # stdout closed early (hfpc ... | head): stop quietly
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())  # the flush at exit must not fail again
-            os.close(devnull)
-        except (OSError, ValueError, AttributeError):  # stdout is not a file (redirected in-process)
-            pass
+        quiet_stdout()
         return 1
-    except Terminated:
-        print("hfpc: terminated (SIGTERM)", file=sys.stderr)
-        return 128 + signal.SIGTERM
-    except KeyboardInterrupt:
+    except OSError as exc:  # stdout (or stderr) refused a line after the work: a full device
+        quiet_stdout()
+        print(f"hfpc: error: cannot write the report to stdout: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:  # Terminated (SIGTERM) is one too
+        if getattr(exc, "signum", signal.SIGINT) == signal.SIGTERM:
+            print("hfpc: terminated (SIGTERM)", file=sys.stderr)
+            return 128 + signal.SIGTERM
         print("hfpc: interrupted", file=sys.stderr)
-        return 130
+        return 128 + signal.SIGINT
     finally:
+        if held is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def quiet_stdout() -> None:
+    """Point stdout at /dev/null after it failed, so the flush at exit cannot fail again and
+    print Python's "Exception ignored" lines."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (redirected in-process)
+        pass
 
 
 APPEND_FLAGS = ("grid", "set")

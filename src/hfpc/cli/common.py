@@ -13,6 +13,7 @@ from typing import Any, Final
 
 from hfpc.errors import ConfigError
 from hfpc.presets import load_toml, preset
+from hfpc.safe_files import check_path
 from hfpc.scenario import PARAMS, Scenario
 
 
@@ -51,26 +52,6 @@ def scenario_from_args(args: argparse.Namespace, preset_name: str) -> Scenario:
 
 MAX_NAME: Final = 200
 """Longest log name [bytes of UTF-8]: ``.<name>.mcap.lock`` must fit the 255 bytes of a file name."""
-MAX_PATH: Final = 3000
-"""Longest path hfpc accepts for an input or output [bytes]; PATH_MAX is 4096 on Linux."""
-
-
-def check_path(flag: str, text: str) -> Path:
-    """A path given on the command line, or a one-line ConfigError: not empty, no NUL byte,
-    encodable, no component longer than 255 bytes and at most MAX_PATH bytes in all."""
-    if text == "":
-        raise ConfigError(f"{flag} must be a path, got ''")
-    try:
-        raw = os.fsencode(text)
-    except UnicodeError:
-        raise ConfigError(f"{flag} must be an encodable path, got {text!r}") from None
-    if b"\0" in raw:
-        raise ConfigError(f"{flag} must not contain a NUL byte, got {text!r}")
-    if len(raw) > MAX_PATH or any(len(part) > 255 for part in raw.split(b"/")):
-        raise ConfigError(
-            f"{flag} is too long (at most {MAX_PATH} bytes, 255 per name), got {len(raw)} bytes"
-        )
-    return Path(text)
 
 
 def check_name(text: str) -> str:
@@ -91,6 +72,21 @@ def _encodable(text: str) -> bool:
     except UnicodeError:
         return False
     return True
+
+
+def say(line: str) -> None:
+    """Print the first line of a command's report and flush it at once: a stdout that
+    cannot take it (a full device) is refused in one line before the work it announces."""
+    try:
+        print(line, flush=True)
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        from hfpc.cli import quiet_stdout
+
+        quiet_stdout()
+        raise ConfigError(f"stdout must be writable (hfpc prints its report there), got {exc.strerror}") \
+            from None
 
 
 def check_out_dir(out: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from datetime import datetime
 from pathlib import Path
@@ -14,6 +15,7 @@ from hfpc.cli.common import (
     check_out_dir,
     check_path,
     made_dirs,
+    say,
     scenario_from_args,
 )
 from hfpc.errors import ConfigError, HfpcError, StorageError, check_positive
@@ -114,10 +116,9 @@ def check_rate(text: object) -> float:
 
 
 
-def open_outputs(args: argparse.Namespace, scenario: Any) -> EpisodeOutputs:
+def open_outputs(options: OutputOptions, scenario: Any, overwrite: bool) -> EpisodeOutputs:
     """EpisodeOutputs of ``hfpc run``'s flags, with a one-line note of each on stdout."""
-    options = options_from_args(args)
-    out = EpisodeOutputs.open(options, scenario, overwrite=bool(getattr(args, "force", False)))
+    out = EpisodeOutputs.open(options, scenario, overwrite=overwrite)
     if out.server is not None:
         url = f"ws://{HOST}:{out.port}"
         print(f"live: {url} at {options.pace:g}x real time\n"
@@ -132,6 +133,23 @@ def open_outputs(args: argparse.Namespace, scenario: Any) -> EpisodeOutputs:
 
 
 
+def check_outputs(log_path: Path, figures: Path | None) -> None:
+    """Refuse, before the episode, names its outputs cannot take: a folder (or a FIFO, a
+    device) where the log or its ``.part`` goes (``--force`` replaces only a file), and a
+    link or a file where the figures' folder goes (hfpc does not write through links)."""
+    from hfpc.log.writer import part_path
+    from hfpc.safe_files import check_replaceable, kind_at, link_refused
+
+    for p in (log_path, part_path(log_path)):
+        check_replaceable("--name", p)
+    kind = kind_at(figures) if figures is not None else None
+    if figures is not None and kind == "link":
+        raise link_refused("the figures folder", figures)
+    if figures is not None and kind not in (None, "folder"):
+        raise ConfigError(f"the figures folder must be a folder, got {str(figures)!r} (a file); "
+                          "remove it, choose another --name or pass --no-plot")
+
+
 def _default_name(s: Scenario) -> str:
     return f"{datetime.now():%Y%m%d-%H%M%S}-{s.plant}-{s.controller.replace('+', '_')}-seed{s.seed}"
 
@@ -144,6 +162,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from hfpc.presets import preset
     from hfpc.sim.build import make_sim
     from hfpc.sim.episode import run_episode
+    from hfpc.sim.estimate import long_work_note
 
     preset(args.preset)  # the preset's name first, then its overrides
     if args.scenario is not None:
@@ -154,9 +173,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     log_path = out / f"{name}.mcap"
     check_out_dir(out)
     check_not_in_use(log_path)  # a running episode's name is refused, whatever the flags
-    if log_path.exists() and not args.force:
+    check_outputs(log_path, None if args.no_plot else out / name)
+    if os.path.lexists(log_path) and not args.force:
         raise ConfigError(f"log {log_path} already exists; pass --force to overwrite it")
-    if part_path(log_path).exists() and not args.force:
+    if os.path.lexists(part_path(log_path)) and not args.force:
         raise ConfigError(
             f"{part_path(log_path)} is left by an unfinished run (hfpc plot reads it); "
             "pass --force to overwrite it"
@@ -168,13 +188,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     except Exception as exc:  # numbers the bounds let through but the controller cannot use
         first = (str(exc).strip().splitlines() or [""])[0]
         raise ConfigError(f"the scenario cannot be built: {type(exc).__name__}: {first}") from None
-    outputs = open_outputs(args, scenario)  # --live / --viewer / --video: refused here, before any output
+    options = options_from_args(args)
+    outputs = open_outputs(options, scenario, args.force)  # --live / --viewer / --video: refused here
     try:
+        say(f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
+            f"{scenario.duration:g} s at dt = {scenario.dt:g} s -> {log_path}")
+        note = long_work_note(f"{scenario.n_steps:.3g} steps ({scenario.duration:g} s at dt = "
+                              f"{scenario.dt:g} s)", [scenario], 1, options.pace)
+        if note:
+            print(note, file=sys.stderr, flush=True)
         with made_dirs(out):  # a refused run leaves no empty folder
-            print(
-                f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
-                f"{scenario.duration:g} s at dt = {scenario.dt:g} s -> {log_path}"
-            )
             kw = outputs.episode_kwargs()
             result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=False, **kw)
     finally:
