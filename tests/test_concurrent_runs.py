@@ -3,6 +3,7 @@ no run truncates or renames another's log; a SIGKILLed run blocks nothing."""
 
 from __future__ import annotations
 
+import csv
 import os
 import signal
 from pathlib import Path
@@ -10,14 +11,14 @@ from pathlib import Path
 import pytest
 
 from hfpc.errors import ConfigError
-from hfpc.log.lock import NameLock, lock_path
+from hfpc.log.lock import NameLock, SweepLock, lock_path
 from hfpc.log.reader import read_events, read_metadata, read_states
 from hfpc.log.scene import ArmGeometry
 from hfpc.log.writer import EpisodeLog
 from rel_helpers import assert_refused, hfpc, inproc, start, wait_for
 
-# 15 s of simulation at 5x real time: about 3 s of wall time, long enough to collide with
-LONG = ("run", "paper", "--name", "same", "--rate", "5", "--no-plot")
+# an hour of simulation at 5x real time: it outlasts any test on any machine, which stops it
+LONG = ("run", "paper", "--name", "same", "--duration", "3600", "--rate", "5", "--no-plot")
 
 
 def test_second_run_of_a_running_name_is_refused_even_with_force(tmp_path: Path) -> None:
@@ -33,17 +34,18 @@ def test_second_run_of_a_running_name_is_refused_even_with_force(tmp_path: Path)
             assert_refused(b)
             assert "in use by a running episode" in b.err and f"pid {a.pid}" in b.err, b.err
         assert part.exists() and part.stat().st_size >= size_before  # A's file untouched
+        a.send_signal(signal.SIGTERM)
         out_a, err_a = a.communicate(timeout=120)
     finally:
         if a.poll() is None:
             a.kill()
             a.communicate()
-    assert a.returncode == 0, err_a
+    assert a.returncode == 143, err_a
     log = out / "same.mcap"
     assert log.exists() and not (out / "same.mcap.part").exists()
     assert not lock_path(log).exists()
-    assert read_metadata(log)["result"]["status"] == "completed"
-    assert read_states(log)["t"][-1] == pytest.approx(15.0, abs=2e-3)
+    result = read_metadata(log)["result"]
+    assert result["status"] == "interrupted" and len(read_states(log)["t"]) == int(result["steps"])
     assert "stays at" not in err_a
 
 
@@ -104,7 +106,8 @@ def test_cli_refuses_running_name_in_process(tmp_path: Path) -> None:
     assert sorted(p.name for p in out.iterdir()) == []
 
 
-def test_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path: Path) -> None:
+def test_a_stopped_sweeps_part_log_is_refused_naming_force(tmp_path: Path) -> None:
+    """A .part left by a killed sweep's episode: refused, naming --force; --force replaces it."""
     mcap = tmp_path / "sw" / "mcap"
     mcap.mkdir(parents=True)
     from hfpc.log.writer import part_path
@@ -112,10 +115,13 @@ def test_second_sweep_into_a_running_sweeps_folder_is_refused(tmp_path: Path) ->
 
     first = build_episodes({"duration": 0.05}, (), ["paper"], ["paper"], mcap)[0].log_path
     assert first is not None
-    part_path(first).write_bytes(b"")  # what a running sweep's episode leaves
+    part_path(first).write_bytes(b"")  # what a killed sweep's episode leaves
     r = inproc("sweep", "--out", str(tmp_path / "sw"), "--mcap", "--serial", "--duration", "0.05")
     assert_refused(r)
-    assert "running or unfinished sweep" in r.err
+    assert "of an unfinished sweep" in r.err and "--force" in r.err
+    r = inproc("sweep", "--out", str(tmp_path / "sw"), "--mcap", "--serial", "--duration", "0.05", "--force")
+    assert r.code == 0, r.err
+    assert sorted(p.name for p in mcap.iterdir()) == [first.name]
 
 
 def test_simultaneous_starts_one_wins(tmp_path: Path) -> None:
@@ -135,3 +141,52 @@ def test_simultaneous_starts_one_wins(tmp_path: Path) -> None:
         assert read_metadata(log)["result"]["status"] == "completed"
         assert read_states(log)["t"][-1] == pytest.approx(1.0, abs=2e-3)
         assert sorted(p.name for p in out.iterdir()) == ["race.mcap"]
+
+
+# --- one sweep per output folder ------------------------------------------------------------
+
+TINY_SWEEP = ("sweep", "--grid", "kd=150,250", "--serial", "--quiet", "--duration", "0.02")
+
+
+def test_a_second_sweep_into_a_folder_in_use_is_refused_naming_its_pid(tmp_path: Path) -> None:
+    sw = tmp_path / "sw"
+    sw.mkdir()
+    with SweepLock(sw):  # what a running sweep holds
+        r = inproc(*TINY_SWEEP, "--out", str(sw), "--force")
+    assert_refused(r)
+    assert "in use by a running sweep" in r.err and f"pid {os.getpid()}" in r.err, r.err
+    assert list(sw.iterdir()) == []
+
+
+def test_a_finished_sweeps_results_are_replaced_only_with_force(tmp_path: Path) -> None:
+    sw = tmp_path / "sw"
+    assert inproc(*TINY_SWEEP, "--out", str(sw)).code == 0
+    before = {p.name: p.read_bytes() for p in sw.iterdir()}
+    assert set(before) == {"results.csv", "results.md", "heatmap.png"}
+    r = inproc("sweep", "--grid", "kd=350", "--serial", "--quiet", "--duration", "0.02", "--out", str(sw))
+    assert_refused(r)
+    assert "holds a finished sweep's results (results.csv); pass --force" in r.err, r.err
+    assert {p.name: p.read_bytes() for p in sw.iterdir()} == before
+    r = inproc("sweep", "--grid", "kd=350", "--serial", "--quiet", "--duration", "0.02", "--out", str(sw),
+               "--force")
+    assert r.code == 0, r.err
+    with open(sw / "results.csv", newline="") as f:
+        assert [row["kd"] for row in csv.DictReader(f)] == ["350.0"]
+
+
+def test_two_mcap_sweeps_started_together_one_runs(tmp_path: Path) -> None:
+    """Whichever takes the folder first runs; the other is refused in one line, naming the
+    first's pid if it still runs, its finished results if not; never both running."""
+    args = ("sweep", "--grid", "kd=150,250", "--serial", "--quiet", "--mcap", "--duration", "0.05",
+            "--out", str(tmp_path / "sw"))
+    procs = [start(*args, cwd=tmp_path) for _ in range(2)]
+    ran = [(p.pid, p.returncode, err) for p in procs for _out, err in [p.communicate(timeout=180)]]
+    codes = sorted(code for _pid, code, _err in ran)
+    assert codes == [0, 2], ran
+    (winner, _, _), = [r for r in ran if r[1] == 0]
+    (_, _, err), = [r for r in ran if r[1] == 2]
+    assert len(err.strip().splitlines()) == 1, err
+    assert f"in use by a running sweep (pid {winner})" in err or "holds a finished sweep's results" in err, \
+        err
+    logs = sorted((tmp_path / "sw" / "mcap").iterdir())
+    assert len(logs) == 2 and all(read_metadata(p)["result"]["status"] == "completed" for p in logs)

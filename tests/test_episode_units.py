@@ -91,20 +91,33 @@ def hook_at(k: int, action: Callable[[], None], done: list[float]) -> Callable[[
 # --- the stop flag ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_first_signal_sets_the_flag_and_the_second_raises(cli_handlers: None, sig: int) -> None:
-    """The first signal only asks the episode to stop; the flag then steps aside, so a second
-    one stops the process as it would without the flag (KeyboardInterrupt / Terminated)."""
-    before = signal.getsignal(sig)
+def test_first_ctrl_c_sets_the_flag_and_the_second_raises(cli_handlers: None) -> None:
+    """The first Ctrl-C only asks the episode to stop; the flag then steps aside, so a second
+    one stops the process as it would without the flag (KeyboardInterrupt)."""
+    before = signal.getsignal(signal.SIGINT)
     with _StopFlag() as stop:
         assert not stop.requested and stop.signum is None
-        caught(sig)
-        assert stop.requested and stop.signum == sig
-        assert signal.getsignal(sig) is before
+        caught(signal.SIGINT)
+        assert stop.requested and stop.signum == signal.SIGINT
+        assert signal.getsignal(signal.SIGINT) is before
         with pytest.raises(KeyboardInterrupt) as exc:
-            signal.raise_signal(sig)
-        assert type(exc.value) is (KeyboardInterrupt if sig == signal.SIGINT else Terminated)
-    assert signal.getsignal(sig) is before
+            signal.raise_signal(signal.SIGINT)
+        assert type(exc.value) is KeyboardInterrupt
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_repeated_sigterm_is_ignored_until_the_block_ends(cli_handlers: None) -> None:
+    """GNU timeout sends SIGTERM to the command and then to its group, and a sweep passes it
+    on to workers that got it already: the same request, which must not cut the log's close."""
+    before = signal.getsignal(signal.SIGTERM)
+    with _StopFlag() as stop:
+        caught(signal.SIGTERM)
+        assert stop.requested and stop.signum == signal.SIGTERM
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_IGN
+        for _ in range(3):
+            signal.raise_signal(signal.SIGTERM)  # ignored: nothing raises, the test goes on
+        assert stop.signum == signal.SIGTERM
+    assert signal.getsignal(signal.SIGTERM) is before
 
 
 def test_the_first_of_two_signals_is_the_one_reported(cli_handlers: None) -> None:
@@ -207,19 +220,37 @@ def test_a_signal_ends_the_episode_after_its_step(
     assert signal.getsignal(sig) is (signal.default_int_handler if sig == signal.SIGINT else raise_terminated)
 
 
-@pytest.mark.parametrize(("sig", "why"), [(signal.SIGINT, "interrupted by the user (Ctrl-C)"),
-                                          (signal.SIGTERM, "terminated by SIGTERM")])
-def test_a_second_signal_stops_within_the_step(cli_handlers: None, sig: int, why: str) -> None:
+def test_a_second_ctrl_c_stops_within_the_step(cli_handlers: None) -> None:
     done: list[float] = []
 
     def twice() -> None:
-        caught(sig)
-        signal.raise_signal(sig)  # raises out of the hook: the episode ends at once
+        caught(signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)  # raises out of the hook: the episode ends at once
 
     r = run_episode(SHORT, on_step=hook_at(10, twice, done))
     assert len(done) == 10  # the hook of step 10 never finished
-    assert (r.metrics.status, r.metrics.reason, r.stop_signal) == ("interrupted", why, sig)
+    assert (r.metrics.status, r.metrics.reason, r.stop_signal) == \
+        ("interrupted", "interrupted by the user (Ctrl-C)", signal.SIGINT)
     assert r.metrics.steps == 11  # the step itself was taken before the hook ran
+
+
+def test_a_repeated_sigterm_ends_the_episode_as_one_does(cli_handlers: None, tmp_path: Path) -> None:
+    """Three SIGTERMs in one step: the step's hook finishes, the episode ends after it, the
+    log is closed and says SIGTERM once."""
+    done: list[float] = []
+
+    def thrice() -> None:
+        caught(signal.SIGTERM)
+        for _ in range(2):
+            signal.raise_signal(signal.SIGTERM)
+
+    path = tmp_path / "t.mcap"
+    r = run_episode(SHORT, log_path=path, on_step=hook_at(10, thrice, done))
+    assert len(done) == 11 and r.metrics.steps == 11
+    assert (r.metrics.status, r.metrics.reason, r.stop_signal) == \
+        ("interrupted", "terminated by SIGTERM", signal.SIGTERM)
+    assert read_events(path)[-1].message == "episode end: status=interrupted: terminated by SIGTERM"
+    assert signal.getsignal(signal.SIGTERM) is raise_terminated
 
 
 def test_sigterm_then_ctrl_c_reports_sigterm(cli_handlers: None) -> None:
@@ -418,11 +449,12 @@ def test_a_signal_in_the_last_step_completes_the_episode_and_is_reported(
 
 
 @pytest.mark.parametrize(("sig", "fallback"), [(signal.SIGINT, signal.default_int_handler),
-                                               (signal.SIGTERM, signal.SIG_DFL)])
+                                               (signal.SIGTERM, signal.SIG_IGN)])
 def test_a_signal_before_the_previous_handler_is_known_falls_back_to_pythons(
         cli_handlers: None, sig: int, fallback: object) -> None:
-    """A signal between installing the handler and noting the previous one: the second
-    signal then gets Python's own behaviour (KeyboardInterrupt for SIGINT), not a kill."""
+    """A signal between installing the handler and noting the previous one: a second Ctrl-C
+    then gets Python's own behaviour (KeyboardInterrupt), a second SIGTERM is ignored; never
+    a kill."""
     before = signal.getsignal(sig)
     try:
         flag = _StopFlag()

@@ -5,21 +5,28 @@
 
 Exit codes: 0 every episode completed, 1 some did not (the table says why),
 2 bad input (nothing was run), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM);
-on either signal or an error every worker process is stopped and reaped.
+on either signal (to the sweep, to its workers or to its whole group) or an error every
+worker process is stopped and reaped. A sweep owns its --out while it runs: a second one
+into it is refused, and a finished sweep's results there are replaced only with --force.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
+from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from hfpc.cli.common import check_out_dir, check_path, made_dirs
+from hfpc.cli.common import check_out_dir, check_path, made_dirs, say
 from hfpc.errors import ConfigError
 from hfpc.presets import PRESETS
 from hfpc.scenario import CONTROLLERS
+
+if TYPE_CHECKING:
+    from hfpc.sim.sweep import EpisodeSpec
 
 
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -48,6 +55,8 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--mcap", action="store_true", help="write one MCAP log per episode to DIR/mcap/")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="submit the episodes to a dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results and logs a finished sweep left in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
     return p
@@ -96,14 +105,27 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = check_path("--out", args.out) if args.out else \
         Path("runs") / "sweeps" / f"{datetime.now():%Y%m%d-%H%M%S}"
     check_out_dir(out)
+    def before_start(episodes: Sequence[EpisodeSpec], used: int) -> None:
+        from hfpc.sim.estimate import long_work_note
+
+        say(f"hfpc sweep: {len(episodes)} episodes {where(used)} -> {out}")
+        note = long_work_note(f"{len(episodes)} episodes, {sum(e.scenario.n_steps for e in episodes):.3g} "
+                              "steps in all", [e.scenario for e in episodes], max(used, 1), log=args.mcap)
+        if note and args.dask is None:  # dask's workers are the scheduler's: their number is unknown here
+            print(note, file=sys.stderr, flush=True)
+
+    def where(used: int) -> str:
+        procs = f"on {used} process{'es' if used > 1 else ''}"
+        return "serially" if args.serial else (f"on dask {args.dask}" if args.dask else procs)
+
     with made_dirs(out):  # a refused, failed or stopped sweep leaves no empty folder
         result = run_sweep(
             overrides, grid, presets, controllers, out=out, workers=workers, serial=args.serial,
-            dask_address=args.dask, mcap=args.mcap, quiet=args.quiet,
+            dask_address=args.dask, mcap=args.mcap, quiet=args.quiet, force=args.force,
+            before_start=before_start,
         )
-    procs = f"on {result.workers} process{'es' if result.workers > 1 else ''}"
-    where = "serially" if args.serial else (f"on dask {args.dask}" if args.dask else procs)
-    print(f"hfpc sweep: {len(result.table)} episodes {where}; {result.n_failed} did not complete")
+    print(f"hfpc sweep: {len(result.table)} episodes {where(result.workers)}; "
+          f"{result.n_failed} did not complete")
     for f in result.files:
         if f.suffix != ".mcap":
             print(f)

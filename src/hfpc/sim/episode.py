@@ -312,10 +312,11 @@ class _StopFlag:
     """Within the block, Ctrl-C (SIGINT) and SIGTERM set ``requested`` instead of raising
     at a random point (inside the MuJoCo callback or the log writer): the episode loop
     checks it once per step and ends cleanly with status "interrupted"; ``signum`` says
-    which signal. A second signal raises as usual (KeyboardInterrupt, or Terminated /
-    the default action). Only in the main thread; SIGINT only if Python's default handler
-    is installed, SIGTERM if its handler is the default or :func:`raise_terminated`;
-    otherwise a no-op."""
+    which signal. A repeated SIGTERM is ignored until the block ends (schedulers, GNU
+    timeout and a sweep send it more than once); a second Ctrl-C raises KeyboardInterrupt
+    as usual, for a user who wants out at once. Only in the main thread; SIGINT only if
+    Python's default handler is installed, SIGTERM if its handler is the default or
+    :func:`raise_terminated`; otherwise a no-op."""
 
     def __init__(self) -> None:
         self.requested = False
@@ -325,8 +326,12 @@ class _StopFlag:
     def _handler(self, signum: int, frame: object) -> None:
         self.requested = True
         self.signum = self.signum or signum
-        fallback = signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL
-        previous = self._previous.get(signum, fallback)  # absent only if it came mid-__enter__
+        if signum == signal.SIGTERM:
+            # the same request again (GNU timeout sends it to the command, then to its group;
+            # a sweep passes it on to workers that got it too): it must not cut the log's close
+            signal.signal(signum, signal.SIG_IGN)
+            return
+        previous = self._previous.get(signum, signal.default_int_handler)  # absent only mid-__enter__
         signal.signal(signum, previous)  # type: ignore[arg-type]
 
     def __enter__(self) -> _StopFlag:

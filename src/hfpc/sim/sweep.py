@@ -13,20 +13,23 @@ Precedence: grid value > controller > ``--set`` > preset.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import itertools
 import math
 import os
 import re
 import sys
 import threading
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO, Final
 
 from hfpc.errors import ConfigError, StorageError
 from hfpc.presets import PRESETS, preset
+from hfpc.safe_files import check_path
 from hfpc.scenario import CONTROLLERS, FIELDS, Scenario, coerce, label
 from hfpc.sim.metrics import Metrics
 
@@ -55,6 +58,8 @@ class EpisodeSpec:
     controller: str
     scenario: Scenario
     log_path: Path | None = None
+    overwrite: bool = False
+    """Replace the log at log_path if one is there (``hfpc sweep --force``)."""
 
 
 Row = dict[str, Value]
@@ -139,10 +144,12 @@ def build_episodes(
     presets: Sequence[str],
     controllers: Sequence[str],
     mcap_dir: Path | None = None,
+    overwrite: bool = False,
 ) -> list[EpisodeSpec]:
     """The grid's episodes in a fixed order (grid points in row-major order, then presets,
     then controllers); every scenario is built (and so validated) here. ``overrides``
-    (``--set``) apply to every preset before the controller and the grid point."""
+    (``--set``) apply to every preset before the controller and the grid point; overwrite:
+    each episode replaces its log in ``mcap_dir`` if one is there."""
     if not controllers:
         raise ConfigError("--controllers must list one or more controllers, got none")
     bases = {p: preset(p).with_overrides(overrides) for p in presets}
@@ -162,7 +169,7 @@ def build_episodes(
                 if mcap_dir is not None:
                     parts = [f"{a.name}={v}" for a, v in zip(axes, point, strict=True)]
                     log = mcap_dir / _slug(f"{idx:04d}-{p}-{c}-{'-'.join(parts)}.mcap")
-                episodes.append(EpisodeSpec(idx, tuple(point), p, c, scenario, log))
+                episodes.append(EpisodeSpec(idx, tuple(point), p, c, scenario, log, overwrite))
     return episodes
 
 
@@ -172,8 +179,6 @@ _EPISODE_LOCK = threading.Lock()
 
 MAX_EPISODES = 10_000
 """Most episodes one sweep may have (grid points x presets x controllers)."""
-REAP_GRACE_S = 5.0
-"""How long stopped workers get to close their episode logs before SIGKILL [s]."""
 
 
 def run_one(ep: EpisodeSpec) -> tuple[int, dict[str, Any]]:
@@ -193,18 +198,19 @@ def _run(ep: EpisodeSpec) -> tuple[int, dict[str, Any], int | None]:
 
     with _EPISODE_LOCK:
         if _STOPPED:
-            return ep.index, _failed("not run: the sweep was stopped"), _STOPPED[0]
+            return ep.index, failed_row("not run: the sweep was stopped"), _STOPPED[0]
         try:
-            result = run_episode(ep.scenario, log_path=ep.log_path, record=False)
+            result = run_episode(ep.scenario, log_path=ep.log_path, overwrite=ep.overwrite, record=False)
             if result.stop_signal is not None:
                 _STOPPED.append(result.stop_signal)
             return ep.index, result.metrics.to_dict(), result.stop_signal
         except Exception as exc:  # building the sim or opening the log failed
             why = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-            return ep.index, _failed(why), None
+            return ep.index, failed_row(why), None
 
 
-def _failed(reason: str) -> dict[str, Any]:
+def failed_row(reason: str) -> dict[str, Any]:
+    """The metrics of an episode that did not run or whose process ended (status "error")."""
     out: dict[str, Any] = {k: math.nan for k in METRIC_FIELDS}
     out.update(status="error", reason=reason, steps=0, t_end=0.0)
     return out
@@ -239,6 +245,8 @@ def run_serial(episodes: Sequence[EpisodeSpec], quiet: bool = False) -> list[dic
 
 
 def _mp_context() -> Any:
+    """A multiprocessing context that does not fork this process (``forkserver`` or
+    ``spawn``): MuJoCo's control callback is process-global."""
     import multiprocessing as mp
 
     methods = mp.get_all_start_methods()
@@ -255,82 +263,17 @@ def pool_size(workers: int | None, n_episodes: int) -> int:
 def run_parallel(
     episodes: Sequence[EpisodeSpec], workers: int | None = None, quiet: bool = False
 ) -> list[dict[str, Any]]:
-    """Episodes in a pool of :func:`pool_size` processes, results in order.
+    """Episodes in :func:`pool_size` worker processes (:mod:`hfpc.sim.pool`), results in order.
 
-    However the sweep ends (SIGINT, SIGTERM, an error), every worker is stopped and
-    reaped before this returns or raises (:func:`reap`), and the forkserver is stopped.
+    However the sweep ends (SIGINT, SIGTERM to this process or to any of its workers, to
+    one or to all of them, an error), every worker is stopped and reaped before this
+    returns or raises.
     """
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from hfpc.sim.pool import run_pool
 
-    n = pool_size(workers, len(episodes))
-    results: dict[int, dict[str, Any]] = {}
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=_mp_context())
-    try:
-        with _progress(len(episodes), quiet) as bar:
-            futures = [pool.submit(run_one, ep) for ep in episodes]
-            for fut in as_completed(futures):
-                idx, metrics = fut.result()
-                results[idx] = metrics
-                bar.update(1)
-    except BaseException:
-        reap(pool)
-        raise
-    else:
-        pool.shutdown(wait=True)
-    finally:
-        stop_forkserver()
+    with _progress(len(episodes), quiet) as bar:
+        results = run_pool(episodes, pool_size(workers, len(episodes)), lambda: bar.update(1))
     return [results[ep.index] for ep in episodes]
-
-
-def reap(pool: Any, grace_s: float = REAP_GRACE_S) -> None:
-    """Stop every worker of a ProcessPoolExecutor: pending episodes are cancelled, running
-    ones get SIGTERM (each ends at its next step and closes its log), and any still alive
-    after ``grace_s`` gets SIGKILL; returns once all have exited."""
-    import signal
-
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    main = threading.current_thread() is threading.main_thread()
-    # a second Ctrl-C / SIGTERM waits until every worker is gone (it is delivered then)
-    masked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM}) if main else None
-    try:
-        _stop_workers(pool, procs, grace_s)
-    finally:
-        if masked is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, masked)
-
-
-def _stop_workers(pool: Any, procs: list[Any], grace_s: float) -> None:
-    import signal
-    import time
-    from multiprocessing.connection import wait
-
-    pool.shutdown(wait=False, cancel_futures=True)
-    for sig, timeout in ((signal.SIGTERM, grace_s), (signal.SIGKILL, grace_s)):
-        alive = [p for p in procs if p.exitcode is None and p.pid is not None]
-        for p in alive:
-            try:
-                os.kill(p.pid, sig)
-            except ProcessLookupError:
-                pass
-        deadline = time.monotonic() + timeout
-        waiting = {p.sentinel: p for p in alive}
-        while waiting and time.monotonic() < deadline:
-            for s in wait(list(waiting), timeout=max(0.0, deadline - time.monotonic())):
-                waiting.pop(s)
-        if not waiting:
-            break
-
-
-def stop_forkserver() -> None:
-    """Stop multiprocessing's forkserver process, if this process started one."""
-    try:
-        from multiprocessing import forkserver
-
-        server: Any = forkserver._forkserver
-        if getattr(server, "_forkserver_pid", None) is not None:
-            server._stop()
-    except Exception:  # not started, or already gone
-        pass
 
 
 _DASK_ADDRESS = re.compile(
@@ -395,13 +338,14 @@ def columns(axes: Sequence[GridAxis]) -> list[str]:
     return [a.name for a in axes] + ["preset", "controller", *METRIC_FIELDS]
 
 
-def write_csv(path: Path, table: Sequence[Row], cols: Sequence[str]) -> None:
+def csv_text(table: Sequence[Row], cols: Sequence[str]) -> str:
     """CSV with full-precision numbers (repr), one row per episode."""
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for row in table:
-            w.writerow([_csv_cell(row[c]) for c in cols])
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(cols)
+    for row in table:
+        w.writerow([_csv_cell(row[c]) for c in cols])
+    return buf.getvalue()
 
 
 def _csv_cell(v: Value) -> str:
@@ -422,17 +366,18 @@ def markdown(table: Sequence[Row], cols: Sequence[str]) -> str:
 
 
 def heatmaps(
-    path: Path,
+    target: Path | BinaryIO,
     axes: Sequence[GridAxis],
     labels: Sequence[str],
     table: Sequence[Row],
     metric: str = "force_rms_late",
     title: str = "late (t >= 2 s) RMS force error [N]",
-) -> Path | None:
+) -> Path | BinaryIO | None:
     """One panel per :func:`panel` label (controller, or preset/controller when the sweep
     has several presets): ``metric`` over the first two grid axes (the mean over any
     further axes), log colour scale shared by all panels; cells of episodes that did not
-    complete are marked x. None (no file) when the grid has no axis."""
+    complete are marked x, saved as PNG to ``target`` (a path or a binary file); returns
+    ``target``, or None (nothing written) when the grid has no axis."""
     if not axes:
         return None
     import matplotlib
@@ -499,9 +444,11 @@ def heatmaps(
     fig.suptitle(title + extra + "; x = did not complete", fontsize=9)
     if im is not None:
         fig.colorbar(im, ax=panels[0, :].tolist(), shrink=0.9, label=metric + " [N]")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    try:
+        fig.savefig(target, dpi=110, format="png")
+    finally:
+        plt.close(fig)
+    return target
 
 
 def panel(row: Row, several_presets: bool) -> str:
@@ -526,6 +473,14 @@ class SweepResult:
         return sum(1 for r in self.table if r["status"] != "completed")
 
 
+RESULT_FILES: Final = ("results.csv", "results.md", "heatmap.png")
+"""What a finished sweep leaves in its folder (beside mcap/ with --mcap)."""
+
+BeforeStart = Callable[[Sequence[EpisodeSpec], int], None]
+"""Called with the episodes and the process count once the sweep owns its folder, just
+before the first episode starts (the CLI prints its banner and estimate there)."""
+
+
 def run_sweep(
     overrides: dict[str, Value],
     grid: Sequence[tuple[str, Sequence[Any]]],
@@ -538,10 +493,17 @@ def run_sweep(
     dask_address: str | None = None,
     mcap: bool = False,
     quiet: bool = False,
+    force: bool = False,
+    before_start: BeforeStart | None = None,
 ) -> SweepResult:
     """Validate everything, run the episodes, write results.csv, results.md and heatmap.png
     to ``out`` (if given; MCAP logs to out/mcap/ with ``mcap``). Raises ConfigError before any
-    episode runs when an input is wrong."""
+    episode runs when an input is wrong.
+
+    The sweep owns ``out`` while it runs (:func:`owned_folder`): a second sweep into it is
+    refused naming this one's pid, and a finished sweep's results and logs there are
+    replaced only with ``force``.
+    """
     labels = parse_controllers(",".join(controllers))
     names = parse_presets(",".join(presets))
     if workers is not None and (isinstance(workers, bool) or workers < 1):
@@ -550,6 +512,8 @@ def run_sweep(
         raise ConfigError("--mcap needs an output folder (--out)")
     if dask_address is not None:
         check_dask_address(dask_address)
+    if out is not None:
+        out = check_path("--out", out)
     axes = make_axes(preset(names[0]).with_overrides(overrides), grid)
     n_episodes = math.prod(len(a.values) for a in axes) * len(names) * len(labels)
     if n_episodes > MAX_EPISODES:
@@ -558,46 +522,77 @@ def run_sweep(
             f"(grid points x presets x controllers)"
         )
     mcap_dir = out / "mcap" if (mcap and out is not None) else None
-    episodes = build_episodes(overrides, axes, names, labels, mcap_dir)
-    if mcap_dir is not None:
-        from hfpc.log.writer import part_path
-
-        existing = [p for ep in episodes if ep.log_path is not None
-                    for p in (ep.log_path, part_path(ep.log_path)) if p.exists()]
-        if existing:
-            what = "of a running or unfinished sweep " if existing[0].suffix == ".part" else ""
-            raise ConfigError(f"log {existing[0]} {what}already exists; choose another --out")
-        mcap_dir.mkdir(parents=True, exist_ok=True)
-    if dask_address is not None:
-        metrics, used = run_dask(episodes, dask_address, quiet), 0
-    elif serial:
-        metrics, used = run_serial(episodes, quiet), 1
-    else:
-        used = pool_size(workers, len(episodes))
-        metrics = run_parallel(episodes, workers, quiet)
-    table = rows(axes, episodes, metrics)
-    files: list[Path] = []
-    if out is not None:
-        try:
-            files += write_results(out, axes, names, labels, table)
-        except OSError as exc:  # a full disk: one line, exit 1
-            raise StorageError(f"cannot write the sweep's results to {str(out)!r}: {exc.strerror or exc}") \
-                from None
-        files += [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
+    episodes = build_episodes(overrides, axes, names, labels, mcap_dir, overwrite=force)
+    used = 0 if dask_address is not None else 1 if serial else pool_size(workers, len(episodes))
+    with owned_folder(out, episodes, force) if out is not None else contextlib.nullcontext():
+        if before_start is not None:
+            before_start(episodes, used)
+        if dask_address is not None:
+            metrics = run_dask(episodes, dask_address, quiet)
+        elif serial:
+            metrics = run_serial(episodes, quiet)
+        else:
+            metrics = run_parallel(episodes, workers, quiet)
+        table = rows(axes, episodes, metrics)
+        files: list[Path] = []
+        if out is not None:
+            try:
+                files += write_results(out, axes, names, labels, table)
+            except OSError as exc:  # a full disk: one line, exit 1
+                raise StorageError(f"cannot write the sweep's results to {str(out)!r}: "
+                                   f"{exc.strerror or exc}") from None
+            files += [ep.log_path for ep in episodes if ep.log_path is not None and ep.log_path.exists()]
     return SweepResult(axes, names, labels, table, files, used)
+
+
+@contextlib.contextmanager
+def owned_folder(out: Path, episodes: Sequence[EpisodeSpec], force: bool) -> Iterator[None]:
+    """Hold the sweep's lock on ``out`` (:class:`hfpc.log.lock.SweepLock`) for the block;
+    before it, refuse a finished sweep's results and any existing episode log (a finished,
+    stopped or killed sweep's) unless ``force``, and a link where ``out/mcap`` goes."""
+    from hfpc.log.lock import SweepLock
+    from hfpc.log.writer import part_path
+    from hfpc.safe_files import check_replaceable, kind_at, link_refused
+
+    out.mkdir(parents=True, exist_ok=True)
+    with SweepLock(out):
+        found = [out / n for n in RESULT_FILES if os.path.lexists(out / n)]
+        for f in found:
+            check_replaceable("--out", f)
+        if found and not force:
+            raise ConfigError(f"--out {str(out)!r} holds a finished sweep's results ({found[0].name}); "
+                              "pass --force to replace them, or choose another --out")
+        logs = [ep.log_path for ep in episodes if ep.log_path is not None]
+        if logs:
+            mcap_dir = logs[0].parent
+            if kind_at(mcap_dir) == "link":
+                raise link_refused("the sweep's mcap folder", mcap_dir)
+            existing = [p for log in logs for p in (log, part_path(log)) if os.path.lexists(p)]
+            for p in existing:
+                check_replaceable("--out", p)
+            if existing and not force:
+                what = "of an unfinished sweep " if existing[0].suffix == ".part" else ""
+                raise ConfigError(f"log {existing[0]} {what}already exists; pass --force to replace it, "
+                                  "or choose another --out")
+            mcap_dir.mkdir(exist_ok=True)
+        yield
 
 
 def write_results(out: Path, axes: Sequence[GridAxis], names: Sequence[str], labels: Sequence[str],
                   table: Sequence[Row]) -> list[Path]:
-    """results.csv, results.md and heatmap.png (when the grid has an axis) in ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
+    """results.csv, results.md and heatmap.png (when the grid has an axis) in ``out``, all or
+    none: each is written under a temporary name and renamed over the old one
+    (:class:`hfpc.safe_files.Folder`), never through a link."""
+    from hfpc.safe_files import Folder
+
     cols = columns(axes)
-    write_csv(out / "results.csv", table, cols)
-    (out / "results.md").write_text(markdown(table, cols))
-    files = [out / "results.csv", out / "results.md"]
     several = len(names) > 1
     panels = [f"{p}/{c}" if several else c for p in names for c in labels] if several else list(labels)
-    png = heatmaps(out / "heatmap.png", axes, panels, table)
-    if png is not None:
-        files.append(png)
-    return files
+    items: list[tuple[str, Callable[[BinaryIO], object]]] = [
+        ("results.csv", lambda f: f.write(csv_text(table, cols).encode())),
+        ("results.md", lambda f: f.write(markdown(table, cols).encode())),
+    ]
+    if axes:
+        items.append(("heatmap.png", lambda f: heatmaps(f, axes, panels, table)))
+    with Folder(out, what="--out", follow_link=True, create=True) as folder:
+        return folder.replace_all(items)
