@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote, unquote, urlsplit
 
-import pytest
+from helpers import require
 
 REPO = Path(__file__).resolve().parents[1]
 LAYOUT = REPO / "src" / "hfpc" / "view" / "layouts" / "hfpc.json"
@@ -81,12 +81,7 @@ def missing() -> str | None:
 
 def require_browser() -> None:
     """Skip (or, with CI=true, fail) unless the app, Chromium and playwright are all here."""
-    reason = missing()
-    if reason is None:
-        return
-    if os.environ.get("CI", "").lower() == "true":
-        pytest.fail(f"CI=true but the browser tests cannot run: {reason}")
-    pytest.skip(reason)
+    require(missing())
 
 
 # --- HTTP: static files with Range and CORS ------------------------------------------------

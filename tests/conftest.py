@@ -1,10 +1,15 @@
-"""Shared fixtures: compiled plants and nominal models are cached per session."""
+"""Shared fixtures: compiled plants and nominal models are cached per session; with CI=true
+a test that skips fails instead (:func:`pytest_runtest_makereport`)."""
 
 from __future__ import annotations
+
+from collections.abc import Generator
+from typing import Any
 
 import mujoco
 import pytest
 
+from helpers import on_ci
 from hfpc.model.arm import TwoLinkArm
 from hfpc.model.plant import Plant, build_plant
 from hfpc.presets import preset
@@ -31,3 +36,15 @@ def _restore_mjcb_control():  # type: ignore[no-untyped-def]
     after = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(before)
     assert after is before, "a test left a MuJoCo control callback installed"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Generator[None, Any, None]:
+    """With CI=true no test skips silently: CI provides everything the suite needs (.ci/run),
+    so a skip there, from whatever test, fixture or library call, is reported as a failure."""
+    outcome = yield
+    report = outcome.get_result()
+    if on_ci() and report.skipped and not hasattr(report, "wasxfail"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        report.outcome = "failed"
+        report.longrepr = f"CI=true but {item.nodeid} skipped: {reason}"

@@ -50,6 +50,7 @@ from browser import (
     require_browser,
     static_server,
 )
+from helpers import require
 from hfpc.log.reader import read_states
 
 pytestmark = pytest.mark.browser
@@ -269,8 +270,8 @@ def file_view(chromium: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterat
     proc = run_cli(["run", "paper", "--duration", DURATION_S, "--video", "--no-plot",
                     "--out", str(data), "--name", "paper"])  # fmt: skip
     out, err = proc.communicate(timeout=120)
-    if proc.returncode != 0 and "headless GL" in err:
-        pytest.skip(f"--video needs headless GL: {err.strip().splitlines()[-1]}")
+    if proc.returncode != 0 and "offscreen rendering unavailable" in err:
+        require(f"--video needs headless GL (EGL or OSMesa): {err.strip().splitlines()[-1]}")
     assert proc.returncode == 0, err
     shutil.copy(LAYOUT, data / "hfpc.json")
     layout = json.loads(LAYOUT.read_text())

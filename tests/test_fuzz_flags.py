@@ -1,6 +1,7 @@
 """Random strings and numbers to every flag of ``run``, ``plot`` and ``sweep`` and to TOML
-values: the exit code is 0, 1 or 2; never a traceback; at most one stderr line for exit 2;
-nothing left in the output folder or the current folder after a refusal.
+values: the exit code is 0, 1 (only for an episode that diverged, with its reason) or 2;
+never a traceback, an exception inside an episode or a warning; at most one stderr line
+for exit 2; nothing left in the output folder or the current folder after a refusal.
 
 In-process through hfpc.cli.main (a refusal takes about 2 ms, a 10-step episode about
 35 ms). HFPC_FUZZ_EXAMPLES sets the examples per flag (default 24).
@@ -8,6 +9,7 @@ In-process through hfpc.cli.main (a refusal takes about 2 ms, a 10-step episode 
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -17,7 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from hfpc.cli import build_parser
@@ -64,9 +66,24 @@ def _cwd() -> Iterator[Path]:
 
 
 def _check(r: Ran, here: Path, before: set[str]) -> None:
+    """Exit 0 with nothing on stderr (a warning is a line there); 1 only for episodes that
+    diverged, each with its one-line reason (an exception inside an episode, status "error",
+    is an internal error, not a verdict); 2 with at most one line and nothing left behind."""
     assert r.code in (0, 1, 2), (r.code, r.err)
     assert "Traceback" not in r.err, r.err
     assert "MUJOCO_LOG.TXT" not in {p.name for p in here.iterdir()}
+    if r.code == 0:
+        assert r.err_lines == [], r.err
+    if r.code == 1:
+        tables = list(here.rglob("results.csv"))
+        if tables:  # a sweep: exit 1 when an episode did not complete, the table says why
+            assert r.err_lines == [], r.err
+            with open(tables[0], newline="") as f:
+                rows = list(csv.DictReader(f))
+            reasons = [row["reason"] for row in rows]
+            assert {row["status"] for row in rows} <= {"completed", "diverged"}, reasons
+        else:
+            assert len(r.err_lines) == 1 and r.err_lines[0].startswith("hfpc: episode diverged: "), r.err
     if r.code == 2:
         assert len(r.err_lines) <= 1, r.err
         assert {p.name for p in here.iterdir()} == before, (r.err, sorted(p.name for p in here.iterdir()))
@@ -103,6 +120,8 @@ RUN = ("run", "paper", "--duration", "0.01", "--no-plot", "--out", "out", "--nam
 @pytest.mark.parametrize("flag", _flags("run"))
 @FUZZ
 @given(value=VALUES)
+@example(value="5e-324")  # the smallest positive number and a tiny normal one: every flag
+@example(value="1e-300")  # that takes a divisor, a width or a time constant meets them
 def test_run_flag(flag: str, value: str) -> None:
     assume(not _writes_outside(flag, value) and not _long(flag, value))
     with _cwd() as here:

@@ -10,7 +10,6 @@ import struct
 import subprocess
 import sys
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +18,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.records import Footer
 
-from helpers import GEOM, synthetic_steps
+from helpers import GEOM, require, synthetic_steps
 from hfpc.errors import ConfigError, HfpcError
 from hfpc.log.channels import TOPICS
 from hfpc.log.reader import (
@@ -106,8 +105,7 @@ def test_file_validates_with_crcs(episode: Path) -> None:
 
 def test_pymcap_cli_doctor(episode: Path) -> None:
     exe = shutil.which("pymcap-cli") or str(Path(sys.executable).parent / "pymcap-cli")
-    if not Path(exe).exists():
-        pytest.skip("pymcap-cli is not installed beside this Python")
+    require(None if Path(exe).exists() else "pymcap-cli is not installed beside this Python (extra 'test')")
     res = subprocess.run([exe, "doctor", str(episode)], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "passed" in res.stdout
@@ -326,30 +324,21 @@ def test_sigkill_leaves_readable_prefix(tmp_path: Path) -> None:
     proc = subprocess.Popen(
         [sys.executable, "-c", _FOREVER, str(path)], stdout=subprocess.PIPE, text=True, env=env
     )
-    progress: list[tuple[float, int]] = []
     assert proc.stdout is not None
     assert proc.stdout.readline().strip() == "ready"
-
-    def reader() -> None:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            progress.append((time.monotonic(), int(line)))
-
-    th = threading.Thread(target=reader, daemon=True)
-    th.start()
-    time.sleep(1.0)
-    killed_at = time.monotonic()
+    written = 0
+    while written < 5000:  # steps handed to the log, as the writer reports them: an event, not a time
+        written = int(proc.stdout.readline())
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
-    th.join(timeout=5)
     proc.stdout.close()
     part = part_path(path)
     assert proc.returncode == -signal.SIGKILL and part.exists() and not path.exists()
-    written_early = max((k for when, k in progress if when < killed_at - 0.3), default=0)
-    assert written_early > 1000, progress[-3:]
     st = read_states(part, recover=True)
     n = len(st["t"])
-    assert n >= 0.9 * written_early, (n, written_early)
+    # what is lost is at most the chunk being filled (CHUNK_SIZE of state, about 700 steps),
+    # twice for margin: never the readable prefix before it
+    assert n >= written - 1400, (n, written)
     assert np.array_equal(st["t"], np.arange(n) * 1e-3)  # a clean prefix
     assert np.array_equal(st["q"][:, 0], st["t"])
     assert read_metadata(part, recover=True)["run"] == {"seed": "1"}

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import require
 from hfpc.log.reader import read_states
 from hfpc.view.plots import FIGURES
 from rel_helpers import assert_clean, assert_refused, hfpc, inproc
@@ -132,7 +133,7 @@ def test_out_is_a_file_or_unwritable(tmp_path: Path, good_log: Path) -> None:
     ro.mkdir()
     if os.geteuid() == 0 and shutil.which("mount"):
         if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)]).returncode != 0:
-            pytest.skip("cannot mount a read-only tmpfs")
+            require("cannot mount a read-only tmpfs")
         try:
             r = inproc("plot", str(good_log), "--out", str(ro / "figs"))
         finally:

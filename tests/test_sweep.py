@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import require_module
 from hfpc.cli import main
 from hfpc.errors import ConfigError
 from hfpc.presets import LEARNING, preset
@@ -71,7 +72,8 @@ def test_parallel_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) 
 
 
 def test_dask_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) -> None:
-    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
+    require_module("distributed", "--dask needs dask.distributed (extra 'test')")
+    import distributed
     # the scheduler's HTTP server on a free loopback port: dashboard_address=None falls back to
     # port 8787, and when another run holds that port the retry leaks a socket (ResourceWarning)
     with distributed.LocalCluster(

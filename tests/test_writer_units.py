@@ -14,7 +14,7 @@ import foxglove
 import pytest
 from mcap.records import Attachment
 
-from helpers import GEOM, enospc, synthetic_steps
+from helpers import GEOM, enospc, require, synthetic_steps
 from hfpc.errors import ConfigError, HfpcError, StorageError
 from hfpc.log.lock import NameLock, lock_path
 from hfpc.log.reader import iter_records, read_events, read_metadata, read_states, topic_schemas
@@ -486,10 +486,10 @@ def test_callers_context_channels_are_recorded(tmp_path: Path) -> None:
     assert set(topic_schemas(path)) == {"/hfpc/state", "/tf", "/scene", "/events", "/camera/side"}
 
 
-@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="counts OS threads in Linux's /proc")
 def test_log_starts_no_threads(tmp_path: Path) -> None:
     """Chunks are compressed in the thread that writes them: a sweep already runs one
     episode per core, and zstd workers per episode would oversubscribe the cores."""
+    require(None if os.path.isdir("/proc/self/task") else "counts OS threads in Linux's /proc")
     before = set(os.listdir("/proc/self/task"))
     log = _log(tmp_path / "ep.mcap")
     log.write(synthetic_steps(1500))  # more than one 128 KiB chunk
