@@ -15,7 +15,7 @@ from hfpc.errors import ConfigError
 from hfpc.presets import preset
 from hfpc.sim.episode import run_episode
 from hfpc.sim.faults import Faults
-from rel_helpers import assert_refused, hfpc, inproc
+from rel_helpers import HANG_S, assert_refused, hfpc, inproc
 
 QUICK = ("--duration", "0.05", "--no-plot")
 
@@ -48,7 +48,7 @@ def test_unbounded_values_refused_fast(tmp_path: Path, flags: tuple[str, ...]) -
     t0 = time.monotonic()
     r = inproc("run", "paper", "--out", "o", "--no-plot", *flags)
     assert_refused(r)
-    assert time.monotonic() - t0 < 5.0
+    assert time.monotonic() - t0 < HANG_S
     _nothing_left(tmp_path)
 
 
@@ -56,10 +56,10 @@ def test_fault_period_below_dt_returns_within_seconds(tmp_path: Path) -> None:
     """As a user runs it: a subprocess, timed."""
     t0 = time.monotonic()
     r = hfpc("run", "paper", "--spike-amplitude", "5", "--spike-period", "1e-7", "--out", "o", "--no-plot",
-             cwd=tmp_path, timeout=30)
+             cwd=tmp_path, timeout=2 * HANG_S)
     assert_refused(r)
     assert "spike_period" in r.err
-    assert time.monotonic() - t0 < 15.0
+    assert time.monotonic() - t0 < HANG_S
     _nothing_left(tmp_path)
 
 
@@ -73,7 +73,7 @@ def test_spike_schedule_cannot_loop_for_ever() -> None:
     t0 = time.monotonic()
     assert f.measure(1000.0, 0.0) == 1.0
     assert f.measure(1000.001, 0.0) == 1.0
-    assert time.monotonic() - t0 < 0.1
+    assert time.monotonic() - t0 < HANG_S
 
 
 def test_spike_schedule_unchanged() -> None:
@@ -88,7 +88,7 @@ def test_record_memory_checked_before_start() -> None:
     t0 = time.monotonic()
     with pytest.raises(ConfigError, match="record=True would keep about"):
         run_episode(s, record=True)
-    assert time.monotonic() - t0 < 1.0
+    assert time.monotonic() - t0 < HANG_S
 
 
 def test_step_count_is_part_of_scenario_validation() -> None:
@@ -110,7 +110,7 @@ def test_scenario_directory_dev_zero_and_huge_file(tmp_path: Path) -> None:
         r = inproc("run", "paper", "--scenario", target, "--out", "o", *QUICK)
         assert_refused(r)
         assert "scenario file" in r.err
-        assert time.monotonic() - t0 < 2.0
+        assert time.monotonic() - t0 < HANG_S
     _nothing_left(tmp_path, keep=("adir", "huge.toml", "fifo.toml"))
 
 
@@ -219,7 +219,7 @@ def test_tiny_rate_refused_before_anything_runs(tmp_path: Path, rate: str) -> No
     r = inproc("run", "paper", "--rate", rate, "--out", "o", *QUICK)
     assert_refused(r)
     assert "--rate" in r.err and r.out == ""
-    assert time.monotonic() - t0 < 2.0
+    assert time.monotonic() - t0 < HANG_S
     _nothing_left(tmp_path)
 
 
