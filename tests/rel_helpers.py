@@ -121,19 +121,20 @@ class Watched:
         return any(text in line for line in self.err_lines)
 
     def finish(self, timeout: float = 120.0) -> Ran:
-        """Wait for the process to end (killing its group after ``timeout`` s) and return
-        what it printed."""
+        """Wait for the process to end (killing its group after ``timeout`` s) and for its
+        output to close, and return what it printed. A process it started that still holds
+        its stdout or stderr fails the test (its streams are left open then: closing a
+        stream another thread is reading would block for ever)."""
         try:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             os.killpg(self.proc.pid, 9)
             self.proc.wait()
-            for stream in (self.proc.stdout, self.proc.stderr):
-                if stream is not None:
-                    stream.close()
             raise AssertionError(f"still running after {timeout} s; stderr: {self.err_lines}") from None
         for t in self._readers:
             t.join(timeout=30)
+        if any(t.is_alive() for t in self._readers):
+            raise AssertionError(f"a process started by pid {self.proc.pid} still holds its output")
         for stream in (self.proc.stdout, self.proc.stderr):
             if stream is not None:
                 stream.close()

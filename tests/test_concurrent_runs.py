@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from hfpc.errors import ConfigError
-from hfpc.log.lock import NameLock, SweepLock, lock_path
+from hfpc.log.lock import NameLock, lock_path
 from hfpc.log.reader import read_events, read_metadata, read_states
 from hfpc.log.scene import ArmGeometry
 from hfpc.log.writer import EpisodeLog
@@ -149,6 +149,8 @@ TINY_SWEEP = ("sweep", "--grid", "kd=150,250", "--serial", "--quiet", "--duratio
 
 
 def test_a_second_sweep_into_a_folder_in_use_is_refused_naming_its_pid(tmp_path: Path) -> None:
+    from hfpc.log.lock import SweepLock
+
     sw = tmp_path / "sw"
     sw.mkdir()
     with SweepLock(sw):  # what a running sweep holds

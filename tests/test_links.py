@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from hfpc.errors import ConfigError, HfpcError
-from hfpc.log.lock import NameLock, SweepLock, lock_path
+from hfpc.log.lock import NameLock, lock_path
 from hfpc.log.reader import read_metadata
 from rel_helpers import assert_refused, inproc
 
@@ -146,6 +146,8 @@ def test_a_link_as_the_sweeps_mcap_folder_is_refused(tmp_path: Path) -> None:
 
 
 def test_a_link_as_the_sweep_lock_is_refused(tmp_path: Path, target: Path) -> None:
+    from hfpc.log.lock import SweepLock
+
     sw = tmp_path / "sw"
     sw.mkdir()
     (sw / ".sweep.lock").symlink_to(target)

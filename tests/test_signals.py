@@ -8,6 +8,7 @@ from __future__ import annotations
 import signal
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -99,3 +100,38 @@ def test_serial_sweep_stops_at_sigterm(tmp_path: Path) -> None:
     logs = sorted((tmp_path / "sw" / "mcap").iterdir())
     assert len(logs) == 1 and logs[0].suffix == ".mcap", logs
     assert read_metadata(logs[0])["result"]["status"] == "interrupted"
+
+
+class _Boom:
+    """A progress bar whose first update raises: an error in the middle of a parallel sweep."""
+
+    def __init__(self, *a: Any, **k: Any) -> None:
+        pass
+
+    def __enter__(self) -> _Boom:
+        return self
+
+    def __exit__(self, *a: object) -> None:
+        pass
+
+    def update(self, n: int) -> None:
+        raise RuntimeError("boom")
+
+
+def test_sweep_error_reaps_every_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An error in the sweep process (here its progress bar) stops and reaps every worker,
+    and leaves no other process behind (the pool starts none besides its workers)."""
+    import psutil
+
+    import hfpc.sim.sweep as sw
+    from hfpc.presets import preset
+
+    me = psutil.Process()
+    before = {c.pid for c in me.children(recursive=True)}
+    monkeypatch.setattr(sw, "_progress", _Boom)
+    base = preset("paper").with_overrides({"duration": 0.5})
+    episodes = [sw.EpisodeSpec(i, (), "paper", "paper", base) for i in range(3)]
+    with pytest.raises(RuntimeError, match="boom"):
+        sw.run_parallel(episodes, workers=2, quiet=True)
+    started = [c for c in me.children(recursive=True) if c.pid not in before]
+    assert not started, [(c.pid, c.cmdline()) for c in started]

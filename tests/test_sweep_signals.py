@@ -47,8 +47,10 @@ def sweep(tmp_path: Path) -> Iterator[Sweep]:
     for w in started:
         if group_alive(w.proc.pid):
             os.killpg(w.proc.pid, signal.SIGKILL)
-        if w.proc.poll() is None:
-            w.finish()
+        try:
+            w.finish()  # closes its pipes, once nothing holds them
+        except AssertionError:
+            pass
 
 
 def _files(tmp_path: Path, suffix: str) -> list[Path]:
@@ -59,10 +61,11 @@ def _files(tmp_path: Path, suffix: str) -> list[Path]:
 def _stopped(w: Watched, tmp_path: Path, sig: int) -> list[Path]:
     """The sweep ended with 128 + sig and its one line, no process of its group is left, no
     log is left unfinished; returns its logs."""
+    w.proc.wait(timeout=120)
+    wait_for(lambda: not group_alive(w.proc.pid), timeout=60, what="every process of the sweep to end")
     r = w.finish()
     assert r.code == 128 + sig, (r.code, r.err)
     assert "Traceback" not in r.err and r.err_lines[-1] == LAST_LINE[sig], r.err
-    wait_for(lambda: not group_alive(w.proc.pid), timeout=60, what="every process of the sweep to end")
     assert _files(tmp_path, ".part") == []
     assert not (tmp_path / "sw" / "results.csv").exists()
     return _files(tmp_path, ".mcap")
@@ -143,8 +146,9 @@ def test_workers_of_a_killed_sweep_close_their_logs_and_end(sweep: Sweep, tmp_pa
     w = sweep(LONG_QUEUE, "--set", "duration=3600")
     wait_for(lambda: len(_files(tmp_path, ".part")) == 2, timeout=120, what="two running episodes")
     w.proc.send_signal(signal.SIGKILL)
-    assert w.finish().code == -signal.SIGKILL
+    assert w.proc.wait(timeout=120) == -signal.SIGKILL
     wait_for(lambda: not group_alive(w.proc.pid), timeout=60, what="the orphaned workers to end")
+    w.finish()
     assert _files(tmp_path, ".part") == []
     for log in _files(tmp_path, ".mcap"):
         assert read_metadata(log)["result"]["reason"] == WHY[signal.SIGTERM]
