@@ -53,6 +53,24 @@ def test_run_signal_closes_the_log(tmp_path: Path, sig: int, code: int, why: str
     assert read_metadata(log)["result"]["status"] == "interrupted"
 
 
+def test_run_under_gnu_timeouts_two_sigterms(tmp_path: Path) -> None:
+    """GNU timeout sends SIGTERM to the command, then to its process group: the run gets it
+    twice within microseconds. The second is the same request; the log closes whole."""
+    import os
+
+    out = tmp_path / "runs"
+    p = start("run", "paper", "--name", "t", "--duration", "3600", "--no-plot", "--out", str(out),
+              cwd=tmp_path)
+    wait_for(lambda: _states(out / "t.mcap.part") >= 100, what="100 steps in the .part")
+    p.send_signal(signal.SIGTERM)
+    os.killpg(p.pid, signal.SIGTERM)
+    _out, err = _communicate(p)
+    assert p.returncode == 143 and "Traceback" not in err, err
+    assert err.strip().splitlines()[-1] == "hfpc: episode interrupted: terminated by SIGTERM", err
+    result = read_metadata(out / "t.mcap")["result"]
+    assert result["status"] == "interrupted" and len(read_states(out / "t.mcap")["t"]) == int(result["steps"])
+
+
 def test_run_episode_sigterm_in_process(tmp_path: Path) -> None:
     """The Python API: SIGTERM during run_episode ends it "interrupted", stop_signal says
     SIGTERM. The signal is sent from another thread once the episode reaches step 100 (an
