@@ -29,7 +29,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO, Final
 
-from hfpc.errors import ConfigError
+from hfpc.errors import ConfigError, HfpcError
 
 MAX_PATH: Final = 3000
 """Longest path hfpc accepts for an input or output [bytes]; PATH_MAX is 4096 on Linux."""
@@ -130,7 +130,7 @@ class Folder:
         place; if any write fails, remove every temporary file (and the folder, if made here
         and now empty) and raise. Returns the paths written."""
         if self.fd is None:
-            raise ValueError(f"replace_all after close() of {self.path}")
+            raise HfpcError(f"replace_all after close() of {self.path}")
         for name, _ in items:
             check_replaceable(f"{self.what} entry", self.path / name, self.fd)
         temps: list[tuple[str, str]] = []

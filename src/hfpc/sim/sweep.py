@@ -183,7 +183,7 @@ MAX_EPISODES = 10_000
 
 def run_one(ep: EpisodeSpec) -> tuple[int, dict[str, Any]]:
     """Run one episode (in whatever process) -> (index, Metrics as a dict). Never raises."""
-    idx, metrics, _signal = _run(ep)
+    idx, metrics, _signal = run_spec(ep)
     return idx, metrics
 
 
@@ -192,7 +192,7 @@ _STOPPED: list[int] = []
 worker stopped by the sweep's SIGTERM does not go on with episodes already queued to it)."""
 
 
-def _run(ep: EpisodeSpec) -> tuple[int, dict[str, Any], int | None]:
+def run_spec(ep: EpisodeSpec) -> tuple[int, dict[str, Any], int | None]:
     """run_one, and the signal (SIGINT / SIGTERM) that interrupted the episode, if one did."""
     from hfpc.sim.episode import run_episode
 
@@ -234,7 +234,7 @@ def run_serial(episodes: Sequence[EpisodeSpec], quiet: bool = False) -> list[dic
     try:
         with _progress(len(episodes), quiet) as bar:
             for ep in episodes:
-                _idx, metrics, stopped = _run(ep)
+                _idx, metrics, stopped = run_spec(ep)
                 if stopped is not None:
                     raise Terminated() if stopped == signal.SIGTERM else KeyboardInterrupt()
                 out.append(metrics)

@@ -62,7 +62,7 @@ def main(parent: int) -> NoReturn:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a signal of the start-up ends it here
 
     from hfpc.sim.episode import raise_terminated
-    from hfpc.sim.sweep import EpisodeSpec, _run
+    from hfpc.sim.sweep import EpisodeSpec, run_spec
 
     # from here a signal between episodes raises (KeyboardInterrupt, Terminated) and ends
     # this process below; within an episode the episode's own stop flag takes it
@@ -78,7 +78,7 @@ def main(parent: int) -> NoReturn:
                 os._exit(0)
             if not isinstance(task, EpisodeSpec):
                 raise TypeError(f"a sweep worker takes EpisodeSpec, got {type(task).__name__}")
-            index, metrics, stopped = _run(task)
+            index, metrics, stopped = run_spec(task)
             signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)  # the answer goes out whole
             try:
                 outbox.send(("done", index, metrics, stopped))
