@@ -180,20 +180,24 @@ def _scene_including(tmp_path: Path, what: str) -> Path:
 def test_an_mjcf_that_includes_a_fifo_is_refused_at_once(tmp_path: Path) -> None:
     """MuJoCo would block for ever opening it (a subprocess, so the old hang is a timeout)."""
     os.mkfifo(tmp_path / "fifo.xml")
-    scene = _scene_including(tmp_path, "fifo.xml")
-    p = subprocess.run(cmd("run", "paper", "--model", str(scene), *QUICK, "--out", "o"), cwd=tmp_path,
-                       env=env(), capture_output=True, text=True, timeout=60)
-    r = Ran(p.returncode, p.stdout, p.stderr)
+    r = _run_model(tmp_path, _scene_including(tmp_path, "fifo.xml"))
     assert_refused(r)
     assert "must be a regular file" in r.err and "a FIFO" in r.err, r.err
     _nothing_in(tmp_path, keep=("fifo.xml", "scene.xml"))
 
 
+def _run_model(tmp_path: Path, scene: Path) -> Ran:
+    """``hfpc run --model SCENE`` in a subprocess: MuJoCo would block on a FIFO or read a
+    device for ever, so a regression is a timeout, never a hung suite."""
+    p = subprocess.run(cmd("run", "paper", "--model", str(scene), *QUICK, "--out", "o"), cwd=tmp_path,
+                       env=env(), capture_output=True, text=True, timeout=60)
+    return Ran(p.returncode, p.stdout, p.stderr)
+
+
 @pytest.mark.parametrize("what", ["/dev/zero", "adir"])
 def test_an_mjcf_that_includes_a_device_or_a_folder_is_refused(tmp_path: Path, what: str) -> None:
     (tmp_path / "adir").mkdir()
-    scene = _scene_including(tmp_path, what)
-    r = inproc("run", "paper", "--model", str(scene), *QUICK, "--out", str(tmp_path / "o"))
+    r = _run_model(tmp_path, _scene_including(tmp_path, what))
     assert_refused(r)
     assert "must be a regular file" in r.err, r.err
 
@@ -204,8 +208,7 @@ def test_a_mesh_that_is_a_fifo_is_refused(tmp_path: Path) -> None:
     os.mkfifo(tmp_path / "m.stl")
     (tmp_path / "arm.xml").write_text((SCENE.parent / "arm.xml").read_text())
     mesh = '<asset><mesh name="m" file="m.stl"/></asset>\n<worldbody>'
-    text = SCENE.read_text().replace("<worldbody>", mesh, 1)
-    (tmp_path / "scene.xml").write_text(text)
-    r = inproc("run", "paper", "--model", str(tmp_path / "scene.xml"), *QUICK, "--out", str(tmp_path / "o"))
+    (tmp_path / "scene.xml").write_text(SCENE.read_text().replace("<worldbody>", mesh, 1))
+    r = _run_model(tmp_path, tmp_path / "scene.xml")
     assert_refused(r)
     assert "<mesh file='m.stl'>" in r.err and "a FIFO" in r.err, r.err
