@@ -106,9 +106,11 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # stdout closed early (hfpc ... | head): stop quietly
         quiet_stdout()
         return 1
-    except OSError as exc:  # stdout (or stderr) refused a line after the work: a full device
-        quiet_stdout()
-        print(f"hfpc: error: cannot write the report to stdout: {exc.strerror or exc}", file=sys.stderr)
+    except OSError as exc:  # a write no other handler took: stdout refusing a line after the work
+        what = f"'{exc.filename}'" if exc.filename else "the report to stdout"
+        if not exc.filename:
+            quiet_stdout()
+        print(f"hfpc: error: cannot write {what}: {exc.strerror or exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:  # Terminated (SIGTERM) is one too
         if getattr(exc, "signum", signal.SIGINT) == signal.SIGTERM:

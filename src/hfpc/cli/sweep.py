@@ -105,6 +105,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = check_path("--out", args.out) if args.out else \
         Path("runs") / "sweeps" / f"{datetime.now():%Y%m%d-%H%M%S}"
     check_out_dir(out)
+
     def before_start(episodes: Sequence[EpisodeSpec], used: int) -> None:
         from hfpc.sim.estimate import long_work_note
 
