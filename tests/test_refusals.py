@@ -110,8 +110,8 @@ def test_force_with_a_log_name_that_is_a_folder_is_refused_before_the_episode(tm
 BREAKING = [
     ("--x2-tau", "1e-300", "x2_tau must be a finite number >= 1e-06"),
     ("--sigma", "5e-324", "sigma must be a finite number >= 1e-06"),
-    ("--rbf-width", "1e-160", "rbf_width must be 0 or a finite number >= 1e-06"),
-    ("--rbf-scale-force", "5e-324", "rbf_scale_force must be 0 or a finite number >= 1e-06"),
+    ("--rbf-width", "1e-160", "rbf_width must be a finite number >= 1e-06 and <= 1e+06 [spacings] or 0"),
+    ("--rbf-scale-force", "5e-324", "rbf_scale_force must be a finite number >= 1e-06 and <= 1e+09 [N] or 0"),
 ]
 
 

@@ -54,8 +54,8 @@ class Param:
         hi = "" if self.hi is None else f"<= {self.hi:g}"
         unit = f" [{self.unit}]" if self.unit else ""
         bounds = " and ".join(b for b in (lo, hi) if b)
-        zero = "0 or " if self.or_zero else ""
-        return f"{zero}a finite number {bounds}{unit}" if bounds else f"a finite number{unit}"
+        zero = " or 0" if self.or_zero else ""
+        return f"a finite number {bounds}{unit}{zero}" if bounds else f"a finite number{unit}"
 
     def admits(self, v: float) -> bool:
         """Whether the number ``v`` is within the bounds."""
@@ -354,7 +354,7 @@ def markdown_table() -> str:
         f = FIELDS[name]
         default = getattr(defaults, name)
         if f.type == "float":
-            allowed = (f"{'0 or ' if p.or_zero else ''}{'(' if p.gt else '['}{p.lo:g}, {p.hi:g}]"
+            allowed = (f"{'(' if p.gt else '['}{p.lo:g}, {p.hi:g}]{' or 0' if p.or_zero else ''}"
                        if p.lo is not None and p.hi is not None else p.allowed())
         elif f.type == "int":
             allowed = f"integer in [{p.lo:.0f}, {p.hi:.0f}]"
