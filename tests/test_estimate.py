@@ -31,10 +31,20 @@ def test_long_work_is_announced_with_its_size_and_estimate() -> None:
     assert "about 25 min on 2 processes" in (estimate_text("x", 100_000_000, 30e-6, 2) or "")
 
 
-def test_paced_work_is_at_least_its_simulated_time() -> None:
+def test_paced_work_is_at_least_its_simulated_time(monkeypatch: pytest.MonkeyPatch) -> None:
     text = estimate_text("x", 15_000, 30e-6, 1, paced_s=3600.0)
     assert text is not None and "about 60 min (paced to the wall clock)" in text
     assert "us a step" in text  # the measured cost is still said
+
+    def no_probe(*a: object) -> float:
+        raise AssertionError("paced work was measured")
+
+    monkeypatch.setattr(estimate, "step_cost", no_probe)
+    long_paced = preset("paper").with_overrides({"duration": 3600.0})
+    note = long_work_note("3.6e+06 steps", [long_paced], 1, pace=5.0)
+    assert note is not None
+    assert note.startswith("hfpc: 3.6e+06 steps: at least 12 min (paced to the wall clock);")
+    assert long_work_note("15000 steps", [preset("paper")], 1, pace=1.0) is None  # 15 s: not long
 
 
 @pytest.mark.parametrize(("seconds", "shown"), [(75, "75 s"), (840, "14 min"), (8280, "2.3 h"),

@@ -59,8 +59,8 @@ def test_run_under_gnu_timeouts_two_sigterms(tmp_path: Path) -> None:
     import os
 
     out = tmp_path / "runs"
-    p = start("run", "paper", "--name", "t", "--duration", "3600", "--no-plot", "--out", str(out),
-              cwd=tmp_path)
+    p = start("run", "paper", "--name", "t", "--duration", "3600", "--rate", "5", "--no-plot",
+              "--out", str(out), cwd=tmp_path)
     wait_for(lambda: _states(out / "t.mcap.part") >= 100, what="100 steps in the .part")
     p.send_signal(signal.SIGTERM)
     os.killpg(p.pid, signal.SIGTERM)

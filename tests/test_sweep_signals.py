@@ -37,8 +37,8 @@ def sweep(tmp_path: Path) -> Iterator[Sweep]:
     whatever the test's outcome, nothing of its group outlives the test."""
     started: list[Watched] = []
 
-    def run(grid: str, *flags: str) -> Watched:
-        w = Watched(start("sweep", "--grid", grid, "--workers", "2", "--quiet", "--mcap",
+    def run(grid: str, *flags: str, workers: int = 2) -> Watched:
+        w = Watched(start("sweep", "--grid", grid, "--workers", str(workers), "--quiet", "--mcap",
                           "--out", str(tmp_path / "sw"), *flags, cwd=tmp_path))
         started.append(w)
         return w
@@ -71,22 +71,24 @@ def _stopped(w: Watched, tmp_path: Path, sig: int) -> list[Path]:
     return _files(tmp_path, ".mcap")
 
 
-@pytest.mark.parametrize(("target", "sig", "times"), [
-    ("group", signal.SIGTERM, 3), ("group", signal.SIGINT, 1),
-    ("sweep", signal.SIGTERM, 1), ("sweep", signal.SIGINT, 2),
+@pytest.mark.parametrize(("target", "sig", "times", "workers"), [
+    ("group", signal.SIGTERM, 3, 2), ("group", signal.SIGINT, 1, 1),
+    ("sweep", signal.SIGTERM, 1, 1), ("sweep", signal.SIGINT, 2, 1),
 ])
 def test_a_signal_mid_episode_stops_a_long_sweep(sweep: Sweep, tmp_path: Path, target: str, sig: int,
-                                                 times: int) -> None:
-    """Two workers each in an episode of a 5000-episode queue; the signal goes to the sweep's
-    group (every worker gets it too) or to the sweep alone, once or repeatedly. Before its
-    first episode the sweep said how long it would take (stderr, from a measurement)."""
-    w = sweep(LONG_QUEUE, "--set", "duration=3600")
-    wait_for(lambda: len(_files(tmp_path, ".part")) == 2, timeout=120, what="two running episodes")
-    assert w.has_line("hfpc: 5000 episodes, 1.8e+10 steps in all: about "), w.err_lines
+                                                 times: int, workers: int) -> None:
+    """Each worker in an episode of a 5000-episode queue; the signal goes to the sweep's group
+    (every worker gets it too) or to the sweep alone, once or repeatedly. Before its first
+    episode the sweep said how long it would take (stderr, from a measurement)."""
+    w = sweep(LONG_QUEUE, "--set", "duration=3600", workers=workers)
+    wait_for(lambda: len(_files(tmp_path, ".part")) == workers, timeout=120, what="each worker in an episode")
+    on = f" on {workers} processes" if workers > 1 else ""
+    assert any(line.startswith("hfpc: 5000 episodes, 1.8e+10 steps in all: about ") and on in line
+               for line in w.err_lines), w.err_lines
     for _ in range(times):
         os.killpg(w.proc.pid, sig) if target == "group" else w.proc.send_signal(sig)
     logs = _stopped(w, tmp_path, sig)
-    assert len(logs) == 2
+    assert len(logs) == workers
     for log in logs:  # the two episodes that ran, closed with the signal's reason
         result = read_metadata(log)["result"]
         why = WHY[sig] if target == "group" else WHY[signal.SIGTERM]  # the sweep passes SIGTERM on

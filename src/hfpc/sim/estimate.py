@@ -20,10 +20,10 @@ from typing import Final
 
 from hfpc.scenario import Scenario
 
-PROBE_STEPS: Final = 1000
+PROBE_STEPS: Final = 500
 """Steps of the shorter measuring episode (the longer one has five times as many): the
-4,000 steps between them take 0.1 to 0.3 s here, several times the spread of building the
-simulation."""
+2,000 steps between them take 0.05 to 0.2 s here, a few times the spread of building the
+simulation (the estimate is good to a few tens of percent)."""
 PROBE_ABOVE_STEPS: Final = 1_000_000
 """Work of fewer physics steps is not measured: about 30 s at the ~30 us a step of the
 paper episode here, so under LONG_S unless a step costs over 60 us."""
@@ -59,9 +59,10 @@ def estimate_text(what: str, steps: int, cost_s: float, processes: int, paced_s:
         return None
     on = f" on {processes} processes" if processes > 1 else ""
     paced = " (paced to the wall clock)" if paced_s >= steps * cost_s / max(processes, 1) else ""
+    about = "at least" if paced and not cost_s else "about"
     measured = f", from {1e6 * cost_s:.3g} us a step measured here on {6 * PROBE_STEPS} steps" \
         if cost_s else ""
-    return (f"hfpc: {what}: about {duration_text(seconds)}{on}{paced}{measured}; Ctrl-C or SIGTERM stops "
+    return (f"hfpc: {what}: {about} {duration_text(seconds)}{on}{paced}{measured}; Ctrl-C or SIGTERM stops "
             "it with its logs closed")
 
 
@@ -69,13 +70,15 @@ def long_work_note(what: str, scenarios: Sequence[Scenario], processes: int, pac
                    log: bool = True) -> str | None:
     """The stderr note before running ``scenarios`` on ``processes`` processes (``pace``:
     simulated seconds per wall second, None unpaced), or None for work that is not long.
-    Measures (:func:`step_cost`) only work of PROBE_ABOVE_STEPS steps or more."""
+    Measures (:func:`step_cost`) only unpaced work of PROBE_ABOVE_STEPS steps or more; paced
+    work longer than LONG_S is announced at its paced length, a lower bound."""
     steps = sum(s.n_steps for s in scenarios)
     paced_s = max(s.duration for s in scenarios) / pace if pace else 0.0
-    if steps < PROBE_ABOVE_STEPS and paced_s <= LONG_S:
+    if paced_s > LONG_S:  # long whatever a step costs: the pace is a lower bound, nothing to measure
+        return estimate_text(what, steps, 0.0, processes, paced_s)
+    if steps < PROBE_ABOVE_STEPS:
         return None
-    cost = step_cost(max(scenarios, key=lambda s: s.n_steps), log) if steps >= PROBE_ABOVE_STEPS else 0.0
-    return estimate_text(what, steps, cost, processes, paced_s)
+    return estimate_text(what, steps, step_cost(max(scenarios, key=lambda s: s.n_steps), log), processes)
 
 
 def duration_text(seconds: float) -> str:
