@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import require_module
 from hfpc.cli import main
 from hfpc.errors import ConfigError
 from hfpc.presets import LEARNING, preset
@@ -71,7 +72,8 @@ def test_parallel_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) 
 
 
 def test_dask_sweep_gives_the_identical_table(serial: Path, tmp_path: Path) -> None:
-    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
+    require_module("distributed", "--dask needs dask.distributed (extra 'test')")
+    import distributed
     # the scheduler's HTTP server on a free loopback port: dashboard_address=None falls back to
     # port 8787, and when another run holds that port the retry leaks a socket (ResourceWarning)
     with distributed.LocalCluster(
@@ -218,5 +220,6 @@ def test_cli_sweep_presets_times_controllers(tmp_path: Path, capsys: pytest.Capt
     by = {(r["wall_stiffness"], r["preset"], r["controller"]): r["force_rms"] for r in rows}
     assert by[("5000.0", "paper", "paper")] != by[("5000.0", "learning", "paper")]
     md = (tmp_path / "results.md").read_text().splitlines()
-    assert md[0].startswith("| wall_stiffness | preset | controller | tracking | status |") and len(md) == 2 + 8
+    assert md[0].startswith("| wall_stiffness | preset | controller | tracking | status |")
+    assert len(md) == 2 + 8
     assert (tmp_path / "heatmap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -5,8 +5,10 @@
 
 Exit codes: 0 every episode completed, 1 some did not (the table says why) or, with
 --strict, some tracked poorly, 2 bad input (nothing was run), 130 interrupted (Ctrl-C),
-143 terminated (SIGTERM); on either signal or an error every worker process is stopped
-and reaped.
+143 terminated (SIGTERM); on either signal (to the sweep, to its workers or to its whole
+group) or an error every worker process is stopped and reaped. A sweep owns its --out
+while it runs: a second one into it is refused, and a finished sweep's results there are
+replaced only with --force.
 """
 
 from __future__ import annotations
@@ -14,15 +16,19 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Sequence
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from hfpc.cli.common import check_out_dir, check_path, made_dirs
+from hfpc.cli.common import check_out_dir, check_path, made_dirs, say
 from hfpc.cli.run import add_strict_flag, strict_fails
 from hfpc.errors import ConfigError
 from hfpc.presets import PRESETS
 from hfpc.scenario import CONTROLLERS
+
+if TYPE_CHECKING:
+    from hfpc.sim.sweep import EpisodeSpec
 
 
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -51,6 +57,8 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--mcap", action="store_true", help="write one MCAP log per episode to DIR/mcap/")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="submit the episodes to a dask.distributed scheduler (e.g. tcp://127.0.0.1:8786)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results and logs a finished sweep left in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_strict_flag(p)
     p.set_defaults(func=cmd_sweep)
@@ -100,16 +108,30 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = check_path("--out", args.out) if args.out else \
         Path("runs") / "sweeps" / f"{datetime.now():%Y%m%d-%H%M%S}"
     check_out_dir(out)
+
+    def before_start(episodes: Sequence[EpisodeSpec], used: int) -> None:
+        from hfpc.sim.estimate import long_work_note
+
+        say(f"hfpc sweep: {len(episodes)} episodes {where(used)} -> {out}")
+        note = long_work_note(f"{len(episodes)} episodes, {sum(e.scenario.n_steps for e in episodes):.3g} "
+                              "steps in all", [e.scenario for e in episodes], max(used, 1), log=args.mcap)
+        if note and args.dask is None:  # dask's workers are the scheduler's: their number is unknown here
+            print(note, file=sys.stderr, flush=True)
+
+    def where(used: int) -> str:
+        procs = f"on {used} process{'es' if used > 1 else ''}"
+        return "serially" if args.serial else (f"on dask {args.dask}" if args.dask else procs)
+
     with made_dirs(out):  # a refused, failed or stopped sweep leaves no empty folder
         result = run_sweep(
             overrides, grid, presets, controllers, out=out, workers=workers, serial=args.serial,
-            dask_address=args.dask, mcap=args.mcap, quiet=args.quiet,
+            dask_address=args.dask, mcap=args.mcap, quiet=args.quiet, force=args.force,
+            before_start=before_start,
         )
-    procs = f"on {result.workers} process{'es' if result.workers > 1 else ''}"
-    where = "serially" if args.serial else (f"on dask {args.dask}" if args.dask else procs)
     n, degraded, failed = len(result.table), result.n_tracking("degraded"), result.n_tracking("failed")
-    print(f"hfpc sweep: {n} episodes {where}; {result.n_failed} did not complete; {degraded + failed} of "
-          f"{n} tracked poorly ({degraded} degraded, {failed} failed: the tracking column says why)")
+    print(f"hfpc sweep: {n} episodes {where(result.workers)}; {result.n_failed} did not complete; "
+          f"{degraded + failed} of {n} tracked poorly ({degraded} degraded, {failed} failed: the tracking "
+          "column says why)")
     for f in result.files:
         if f.suffix != ".mcap":
             print(f)
