@@ -169,7 +169,8 @@ def test_a_second_of_chatter_is_noted_once() -> None:
     notes = acc.pop_chatter_notes()
     assert len(notes) == 1 and 2.0 <= notes[0][0] < 2.21
     assert notes[0][1].startswith("torque chatter: from t = 1.00")
-    want = f"at least {100 * CHATTER_SHARE:g} % of its RMS in every 0.2 s (200 % in the last, RMS |tau| 500 N m"
+    share = f"{100 * CHATTER_SHARE:g}"
+    want = f"at least {share} % of its RMS in every 0.2 s (200 % in the last, RMS |tau| 500 N m"
     assert want in notes[0][1]
     # after a smooth spell, a new run of chatter is not noted again
     acc.add([_step(2.901 + k * dt, (100.0, 0.0)) for k in range(500)])
