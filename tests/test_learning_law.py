@@ -71,9 +71,14 @@ def test_a_derived_gain_and_its_value_exclude_each_other() -> None:
     with pytest.raises(ConfigError, match="gamma_w must be left at 10 when gamma_w_dt > 0 derives it"):
         LEARN.with_overrides({"gamma_w": 1e4})
     assert LEARN.with_overrides({"kd_dt": 0, "kd": 300}).kd == 300.0
+    with pytest.raises(ConfigError, match="gamma_w_dt derives Gamma_W from the activations along the "
+                                          "reference path, .* it needs rbf_centres = reference or "
+                                          "reference-random, got gamma_w_dt = 0.7 with rbf_centres = random"):
+        _law(rbf_centres="random")
+    # centres on the path whose activations underflow there: refused as the law is built
     with pytest.raises(ConfigError, match="gamma_w_dt needs RBF activations along the reference path, got "
-                                          r"a mean sum of zeta\^2 of [0-9.e+-]+ \(rbf_centres = random\)"):
-        _law(rbf_centres="random", rbf_scale_force=1.0, sigma=0.2)
+                                          r"a mean sum of zeta\^2 of 0 \(rbf_centres = reference\)"):
+        _law(sigma=1e-6, rbf_scale_force=1e-6)
 
 
 def test_the_adaptation_loop_goes_unstable_past_its_sampled_limit() -> None:

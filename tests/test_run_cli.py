@@ -115,7 +115,8 @@ def test_params_prints_one_row_per_parameter(capsys: pytest.CaptureFixture[str])
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "| parameter | default | unit | allowed | meaning |"
     assert lines[1] == "|---|---|---|---|---|"
-    rows = [[c.strip() for c in line.strip("|").split(" | ")] for line in lines[2:]]
+    cells = (re.split(r"(?<!\\)\|", line.strip("|")) for line in lines[2:])  # an escaped \| is text
+    rows = [[c.strip().replace("\\|", "|") for c in row] for row in cells]
     assert all(len(r) == 5 for r in rows), rows
     assert [r[0] for r in rows] == [f"`{name}`" for name in TABLED]
     defaults = Scenario()

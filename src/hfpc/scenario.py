@@ -247,6 +247,12 @@ class Scenario:
                 raise ConfigError(
                     f"{name} must be <= {limit:.4g} N/m at dt = {self.dt:g} s (omega dt <= 0.5), got {k!r}"
                 )
+        if self.gamma_w_dt > 0.0 and self.rbf_centres == "random":
+            raise ConfigError(
+                f"gamma_w_dt derives Gamma_W from the activations along the reference path, which centres "
+                f"drawn in [-c, c]^7 do not reach: it needs rbf_centres = reference or reference-random, "
+                f"got gamma_w_dt = {self.gamma_w_dt:g} with rbf_centres = random"
+            )
         for rule, given in (("kd_dt", "kd"), ("gamma_w_dt", "gamma_w")):
             default = type(self).__dataclass_fields__[given].default
             if getattr(self, rule) > 0.0 and getattr(self, given) != default:
