@@ -37,14 +37,21 @@ CONDITIONS: tuple[tuple[str, dict[str, Any], float], ...] = (
 
 
 def laws() -> list[tuple[str, Scenario]]:
+    from hfpc.sim.build import paper_law
+
     learning = preset("learning")
     paper = Scenario()
+    derived = paper_law(learning).gains.gamma_w
     rows = [("**learning**", learning)]
     for k in LEARNING:
-        back = {k: getattr(paper, k)}
+        back: dict[str, Any] = {k: getattr(paper, k)}
+        note = ""
         if k == "gamma_w_dt":  # Gamma_W back to the paper's fixed value
             back["gamma_w"] = paper.gamma_w
-        rows.append((f"without `{k}` ({num(LEARNING[k])} -> {num(getattr(paper, k))})",
+        if k == "rbf_centres":  # random centres give no path activations to derive Gamma_W from
+            back.update(gamma_w_dt=0.0, gamma_w=derived)
+            note = f", Gamma_W kept at {derived:.3g}"
+        rows.append((f"without `{k}` ({num(LEARNING[k])} -> {num(getattr(paper, k))}{note})",
                      learning.with_overrides(back)))
     rows.append(("the sized network alone", paper.with_overrides(SIZED_LAW)))
     rows.append(("raibert-craig", paper.with_overrides({"controller": "raibert-craig"})))

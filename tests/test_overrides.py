@@ -190,6 +190,8 @@ DECOUPLE: dict[str, dict[str, float]] = {
     "verdict_force_failed": {"verdict_force_degraded": 5e-324},
     "verdict_chatter_degraded": {"verdict_chatter_failed": 10.0},
     "verdict_chatter_failed": {"verdict_chatter_degraded": 5e-324},
+    # gamma_w_dt derives Gamma_W from activations on the reference path
+    "gamma_w_dt": {"rbf_centres": "reference"},
 }
 """Fields whose bound meets a cross-field check at the paper's values, and the other
 fields' values that keep that check out of the way."""
