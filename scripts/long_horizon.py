@@ -7,9 +7,9 @@ with 0.2 N of sensor noise), ``learning`` without its W^ leakage, without the ro
 slope limit (both with 0.2 N of noise) and with the centres spread over the whole episode
 (``--rbf-span 0``), the sized network alone (the former learning preset), the literal
 ``paper`` law and Raibert-Craig. Prints one Markdown table: the force error RMS of each
-window, the late (t >= 2 s) RMS and max / RMS, |W^| at 30 s, at its largest and at the end,
-the status and the tracking verdict; writes ``long_horizon.png``: the 1 s moving RMS of
-F - F_s over time, one line each.
+window (the first from t = 2 s, after the approach), the late (t >= 2 s) RMS and max / RMS,
+|W^| at 30 s, at its largest and at the end, the status and the tracking verdict; writes
+``long_horizon.png``: the 1 s moving RMS of F - F_s over time, one line each.
 """
 
 from __future__ import annotations
@@ -65,17 +65,31 @@ def runs(duration: float, workers: int | None = None) -> list[dict[str, Any]]:
         return list(pool.map(run_case, CASES, [duration] * len(CASES)))
 
 
-def table(results: list[dict[str, Any]], duration: float) -> str:
+def windows(duration: float) -> list[tuple[float, float]]:
+    """The windows [s]: every WINDOW from 0, the first one starting at the late window's
+    start (the approach, t < 2 s, is no part of any claim)."""
+    from hfpc.sim.metrics import LATE_START
+
     edges = np.arange(0.0, duration, WINDOW)
-    head = [f"{a:g}-{a + WINDOW:g} s" for a in edges]
+    return [(max(float(a), LATE_START), float(a) + WINDOW) for a in edges]
+
+
+def window_rms(t: np.ndarray, e: np.ndarray, duration: float) -> list[float]:
+    """RMS of e [N] in each of windows(duration); nan where a window holds no step."""
+    out = []
+    for a, b in windows(duration):
+        k = (t >= a - 1e-9) & (t < b - 1e-9)
+        out.append(float(np.sqrt(np.mean(e[k] ** 2))) if k.any() else float("nan"))
+    return out
+
+
+def table(results: list[dict[str, Any]], duration: float) -> str:
+    head = [f"{a:g}-{b:g} s" for a, b in windows(duration)]
     lines = ["| case | " + " | ".join(head) + " | late RMS [N] | late max / RMS "
              "| \\|W^\\| at 30 s / max / end | status | tracking |", "|---|" + "---|" * (len(head) + 5)]
     for r in results:
         t, e, w, m = r["t"], r["e"], r["w"], r["metrics"]
-        cells = []
-        for a in edges:
-            k = (t >= a - 1e-9) & (t < a + WINDOW - 1e-9)
-            cells.append(f"{np.sqrt(np.mean(e[k] ** 2)):.3g}" if k.any() else "-")
+        cells = [f"{v:.3g}" if v == v else "-" for v in window_rms(t, e, duration)]
         i30 = int(np.searchsorted(t, WINDOW))
         weights = f"{w[min(i30, len(w) - 1)]:.3g} / {w.max():.3g} / {w[-1]:.3g}" if w.max() > 1e-6 else "-"
         ratio = m.force_max_late / m.force_rms_late if m.force_rms_late > 0 else float("nan")

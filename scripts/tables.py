@@ -354,13 +354,12 @@ def targets_table() -> str:
                  yes(td <= 0.1)])
     for r in horizon_results()[:2]:
         t, e, wn, m = r["t"], r["e"], r["w"], r["metrics"]
-        windows = [float(np.sqrt(np.mean(e[(t >= a) & (t < a + long_horizon.WINDOW)] ** 2)))
-                   for a in np.arange(0.0, long_horizon.DURATION, long_horizon.WINDOW)][1:]
+        windows = long_horizon.window_rms(t, e, long_horizon.DURATION)
         ratio = m.force_max_late / m.force_rms_late
         i30 = int(np.searchsorted(t, long_horizon.WINDOW))
         body.append([f"{long_horizon.DURATION:g} s, {r['label']}: every 30 s window <= 0.1 N, late max "
                      "<= 10x late RMS, \\|W^\\| bounded",
-                     f"windows after 30 s {min(windows):.3g}-{max(windows):.3g} N; max / RMS {ratio:.3g}; "
+                     f"windows from 2 s {min(windows):.3g}-{max(windows):.3g} N; max / RMS {ratio:.3g}; "
                      f"\\|W^\\| {wn[i30]:.3g} at 30 s, {wn[i30:].max():.3g} at most after", "`horizon`",
                      yes(max(windows) <= 0.1 and ratio <= 10 and wn[i30:].max() <= 3 * wn[i30])])
     paper_point = run("hfpc run learning").force_rms_late
