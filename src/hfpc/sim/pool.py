@@ -40,12 +40,21 @@ from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from multiprocessing.connection import Connection, wait
-from typing import TYPE_CHECKING, Any, Final
+from typing import Any, Final, Protocol
 
 from hfpc.errors import HfpcError
 
-if TYPE_CHECKING:
-    from hfpc.sim.sweep import EpisodeSpec
+
+class Task(Protocol):
+    """What the pool sends a worker (a sweep's EpisodeSpec): picklable, with its index in
+    the results."""
+
+    @property
+    def index(self) -> int: ...
+
+
+LostRow = Callable[[str], dict[str, Any]]
+"""The result row of an episode whose worker ended without answering, from the reason."""
 
 STOP_SIGNALS: Final = frozenset({signal.SIGINT, signal.SIGTERM})
 REAP_GRACE_S: Final = 30.0
@@ -121,9 +130,9 @@ class Worker:
         self.inbox = Connection(to_w, readable=False)
         self.outbox = Connection(from_r, writable=False)
         self.started = False
-        self.task: EpisodeSpec | None = None
+        self.task: Task | None = None
 
-    def give(self, task: EpisodeSpec | None) -> None:
+    def give(self, task: Task | None) -> None:
         """Send the next episode, or (None) tell the worker there is none: it exits."""
         self.task = task
         try:
@@ -141,11 +150,12 @@ class Worker:
                 conn.close()
 
 
-def run_pool(episodes: Sequence[EpisodeSpec], n: int,
-             on_result: Callable[[], None]) -> dict[int, dict[str, Any]]:
+def run_pool(episodes: Sequence[Task], n: int, on_result: Callable[[], None],
+             lost: LostRow) -> dict[int, dict[str, Any]]:
     """Run ``episodes`` on ``n`` worker processes; their metrics by episode index.
 
-    ``on_result`` is called after each episode. Raises KeyboardInterrupt / Terminated when
+    ``on_result`` is called after each episode; ``lost`` makes the row of an episode whose
+    worker ended during it. Raises KeyboardInterrupt / Terminated when
     a signal stopped the sweep, HfpcError when a worker cannot start; every worker is gone
     when this returns or raises.
     """
@@ -164,7 +174,7 @@ def run_pool(episodes: Sequence[EpisodeSpec], n: int,
                 try:
                     msg = w.outbox.recv()
                 except EOFError:
-                    _replace(workers, workers.index(w), results, pending)
+                    _replace(workers, workers.index(w), results, pending, lost)
                     continue
                 if msg[0] == "ready":
                     w.started = True
@@ -186,12 +196,10 @@ def run_pool(episodes: Sequence[EpisodeSpec], n: int,
 
 
 def _replace(workers: list[Worker], slot: int, results: dict[int, dict[str, Any]],
-             pending: deque[EpisodeSpec]) -> None:
+             pending: deque[Task], lost: LostRow) -> None:
     """The worker at ``slot`` ended without answering: the sweep stops if a signal ended it,
     fails if it never started; otherwise its episode is recorded as failed and a new worker
     takes the next one."""
-    from hfpc.sim.sweep import failed_row
-
     w = workers[slot]
     code = w.proc.wait()
     w.close()
@@ -202,7 +210,7 @@ def _replace(workers: list[Worker], slot: int, results: dict[int, dict[str, Any]
         raise HfpcError(f"a sweep worker process ended while starting (exit code {code}); "
                         f"check that '{sys.executable} -c \"import hfpc.sim.worker\"' works")
     if w.task is not None:
-        results[w.task.index] = failed_row(f"the worker process ended during the episode (exit code {code})")
+        results[w.task.index] = lost(f"the worker process ended during the episode (exit code {code})")
     w.task = None
     if pending:
         start(workers, slot).give(pending.popleft())

@@ -274,7 +274,7 @@ def run_parallel(
     from hfpc.sim.pool import run_pool
 
     with _progress(len(episodes), quiet) as bar:
-        results = run_pool(episodes, pool_size(workers, len(episodes)), lambda: bar.update(1))
+        results = run_pool(episodes, pool_size(workers, len(episodes)), lambda: bar.update(1), failed_row)
     return [results[ep.index] for ep in episodes]
 
 
