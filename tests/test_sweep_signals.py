@@ -108,9 +108,16 @@ def _workers(w: Watched) -> list[psutil.Process]:
     """The sweep's worker processes (mujoco's import starts a short-lived helper of its own)."""
     try:
         children = psutil.Process(w.proc.pid).children()
-        return [c for c in children if "hfpc.sim.worker" in " ".join(c.cmdline())]
     except psutil.Error:
         return []
+    found = []
+    for c in children:
+        try:  # a worker that has finished is a zombie until the sweep reaps it
+            if "hfpc.sim.worker" in " ".join(c.cmdline()):
+                found.append(c)
+        except psutil.Error:
+            pass
+    return found
 
 
 def test_a_group_signal_at_the_queues_hand_offs(sweep: Sweep, tmp_path: Path) -> None:
@@ -154,3 +161,22 @@ def test_workers_of_a_killed_sweep_close_their_logs_and_end(sweep: Sweep, tmp_pa
     assert _files(tmp_path, ".part") == []
     for log in _files(tmp_path, ".mcap"):
         assert read_metadata(log)["result"]["reason"] == WHY[signal.SIGTERM]
+
+
+def test_a_worker_killed_mid_episode_fails_that_episode_only(sweep: Sweep, tmp_path: Path) -> None:
+    """SIGKILL (the OOM killer's signal, no stop request) to the worker of a long episode: the
+    sweep records that episode as failed with the worker's exit code and finishes the others."""
+    w = sweep("duration=3600,0.001,0.002")
+    wait_for(lambda: len(_files(tmp_path, ".mcap")) == 2 and len(_files(tmp_path, ".part")) == 1,
+             timeout=120, what="the short episodes done and the long one running")
+    (busy,) = _workers(w)
+    busy.send_signal(signal.SIGKILL)
+    w.proc.wait(timeout=120)
+    r = w.finish()
+    assert r.code == 1 and "Traceback" not in r.err, (r.code, r.err)  # 1: an episode did not complete
+    assert "; 1 did not complete;" in r.out, r.out
+    rows = (tmp_path / "sw" / "results.csv").read_text().splitlines()
+    long_row = next(line for line in rows[1:] if line.startswith("3600"))
+    assert "the worker process ended during the episode (exit code -9)" in long_row, rows
+    assert sum("completed" in line for line in rows[1:]) == 2, rows
+    wait_for(lambda: not group_alive(w.proc.pid), timeout=60, what="every process of the sweep to end")
