@@ -254,12 +254,15 @@ def adapt(law: Law, state: LawState, cmd: Command, dt: float) -> None:
     g = law.gains
     zeta = cmd.zeta
     W = state.W
+    moved = False
     if g.w_leak > 0.0 and g.use_network and state.w_sq > 0.0:  # W^ decays where nothing drives it
         W *= math.exp(-g.w_leak * dt)
-        state.w_sq = float(np.vdot(W, W))
+        moved = True
     if zeta is not None and g.use_network:
         k = -g.gamma_w * dt
         W += np.multiply.outer(zeta, (k * cmd.r1, k * cmd.r2))
+        moved = True
+    if moved:
         state.w_sq = float(np.vdot(W, W))
     if g.f_alpha > 0.0:
         state.force = cmd.force_used

@@ -184,6 +184,8 @@ class MetricsAccumulator:
                 mf = af
             if ax > mx:
                 mx = ax
+            d1, d2 = tau1 - p1, tau2 - p2
+            dsq, tsq = d1 * d1 + d2 * d2, tau1 * tau1 + tau2 * tau2
             if t >= late_start:
                 if not n_late:
                     self.w_late0 = c.w_norm
@@ -196,13 +198,11 @@ class MetricsAccumulator:
                     mx_late = ax
                 sfs_late += abs(c.F_s)
                 losses += was_contact and not contact
-                d1, d2 = tau1 - p1, tau2 - p2
-                sdtau += d1 * d1 + d2 * d2
-                stau += tau1 * tau1 + tau2 * tau2
+                sdtau += dsq
+                stau += tsq
                 n_dtau += 1
-            d1, d2 = tau1 - p1, tau2 - p2
-            wd += d1 * d1 + d2 * d2
-            wt += tau1 * tau1 + tau2 * tau2
+            wd += dsq
+            wt += tsq
             n_block += 1
             if t - w0 >= CHATTER_BLOCK:
                 if wd >= chatter_limit * wt and wt > 0.0:
