@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import multiprocessing as mp
 import os
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -21,7 +22,6 @@ from typing import Any
 import numpy as np
 
 from hfpc.presets import IMPROVED, PRESETS
-from hfpc.sim.sweep import _mp_context
 
 VARIANTS: list[tuple[str, dict[str, Any]]] = [
     ("paper (literal)", {}),
@@ -55,7 +55,8 @@ def measure(over: dict[str, Any], duration: float) -> dict[str, Any]:
 
 def table(duration: float, workers: int | None = None) -> str:
     """The Markdown table of every variant over ``duration`` s episodes."""
-    with ProcessPoolExecutor(workers or os.cpu_count() or 1, mp_context=_mp_context()) as pool:
+    with ProcessPoolExecutor(workers or os.cpu_count() or 1, mp_context=mp.get_context("spawn")) as pool:
+        # spawn: MuJoCo's control callback is process-global, so no worker is forked
         results = list(pool.map(measure, [o for _, o in VARIANTS], [duration] * len(VARIANTS)))
     head = ("| variant (paper preset + ...) | late force RMS [N] | late x2 RMS [m] | contact [%] "
             "| peak abs(tau) [N m] | chatter [N m] | final beta_hat [N m] | max zeta | status |")

@@ -3,9 +3,9 @@
 Every grid key and value is validated (and every grid point built as a
 :class:`~hfpc.scenario.Scenario`) before any episode runs. The grid's points
 are crossed with presets (:mod:`hfpc.presets`) and controllers. Episodes run
-serially, in a process pool (``spawn``/``forkserver``: MuJoCo's control
-callback is process-global, so one episode per process at a time) or on a
-dask.distributed cluster. Rows come back in grid order whatever the order of
+serially, in worker processes started fresh (:mod:`hfpc.sim.pool`: MuJoCo's
+control callback is process-global, so one episode per process at a time) or on
+a dask.distributed cluster. Rows come back in grid order whatever the order of
 completion, so serial, parallel and dask sweeps give identical tables.
 
 Precedence: grid value > controller > ``--set`` > preset.
@@ -244,15 +244,6 @@ def run_serial(episodes: Sequence[EpisodeSpec], quiet: bool = False) -> list[dic
     finally:
         _STOPPED.clear()  # this process runs later sweeps
     return out
-
-
-def _mp_context() -> Any:
-    """A multiprocessing context that does not fork this process (``forkserver`` or
-    ``spawn``): MuJoCo's control callback is process-global."""
-    import multiprocessing as mp
-
-    methods = mp.get_all_start_methods()
-    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
 def pool_size(workers: int | None, n_episodes: int) -> int:
