@@ -1,0 +1,95 @@
+"""The step record: one row per physics step, declared once.
+
+Every plant writes one row of :data:`ROW` per physics step: the state at the step's
+start and what the step did with it. This declaration is the one source of the
+``/hfpc/state`` schema and its encoder (:mod:`hfpc.log.schema`), of the names of
+``EpisodeResult.series`` and of the log's columns when it is read back
+(:func:`hfpc.log.reader.read_states`), of the compiled step's column indices
+(:mod:`hfpc.sim.kernel`) and of the docs' field table. A field's ``number`` is its
+protobuf field number: numbers never change, a new field gets the next one.
+
+Every field is float64 in the row (``contact`` and ``singular`` are 0.0 or 1.0; on the
+wire they are bools); a field of size n is one value per joint (n = 2 here) or per
+task coordinate (x, x_des).
+"""
+
+from __future__ import annotations
+
+from typing import Final, NamedTuple
+
+import numpy as np
+
+
+class Field(NamedTuple):
+    """One signal of the step record: name (the log's and the series'), protobuf field
+    number, size (1 a scalar, 2 a pair), unit, meaning; wire "d" double, "?" bool."""
+
+    name: str
+    number: int
+    size: int
+    unit: str
+    meaning: str
+    wire: str = "d"
+
+
+FIELDS: Final[tuple[Field, ...]] = (
+    Field("t", 1, 1, "s", "simulation time at the start of the step"),
+    Field("q", 2, 2, "rad", "joint angles"),
+    Field("qd", 3, 2, "rad/s", "joint rates"),
+    Field("x", 4, 2, "m", "tip position (x1, x2)"),
+    Field("x_des", 5, 2, "m", "the tip's reference (x1 reference = x1e, unused by the law; x2s)"),
+    Field("force", 6, 1, "N", "contact normal force at this state (the true value; the controller "
+          "got it one step later on MuJoCo)"),
+    Field("force_des", 7, 1, "N", "the force reference F_s"),
+    Field("force_error", 8, 1, "N", "force - force_des (derived, for the Plot panel)"),
+    Field("tau", 9, 2, "N m", "applied joint torques (after any saturation)"),
+    Field("r", 10, 2, "rad/s", "filtered error (19)"),
+    Field("beta_hat", 11, 1, "N m", "adaptive bound Q^T phi^"),
+    Field("w_norm", 12, 1, "-", "Frobenius norm of W^"),
+    Field("zeta_max", 13, 1, "-", "largest RBF activation"),
+    Field("contact", 14, 1, "-", "tip on the wall", "?"),
+    Field("unknown_torque", 15, 2, "N m", "u = (h - h^) + F_e dq + T_d, from the plant's truth"),
+    Field("nn_out", 16, 2, "N m", "W^T zeta, the network's torque"),
+    Field("robust", 17, 2, "N m", "the bound term -beta r / (|r| + eps), its slope at most robust_gain"),
+    Field("measured", 18, 1, "N", "the reading the controller was given (noise, bias, faults, MuJoCo's "
+          "one-step delay)"),
+    Field("force_used", 19, 1, "N", "what the law used of the reading: its force observer's value, or "
+          "the reading itself"),
+    Field("kappa", 20, 1, "N/m", "the stiffness in the law's P: nominal_stiffness, or its online estimate"),
+    Field("h_hat", 21, 2, "N m", "the model term h^ = M^ ddq_r + C^ dq_r + G^ (23)"),
+    Field("tau_e", 22, 2, "N m", "H^T [F, 0]^T of the force the law used"),
+    Field("lyapunov", 23, 1, "J", "the candidate (33) with W* = phi* = 0"),
+    Field("sigma_min", 24, 1, "m/rad", "smallest singular value of H"),
+    Field("damping", 25, 1, "m/rad", "damping mu of the damped inverse of H (0: H^-1 exact)"),
+    Field("singular", 26, 1, "-", "H+ was the damped least-squares inverse", "?"),
+)
+"""The fields of the step record, in row order (also field-number order)."""
+
+ROW: Final = np.dtype([(f.name, "<f8") if f.size == 1 else (f.name, "<f8", (f.size,)) for f in FIELDS])
+"""The record's numpy dtype: float64 fields, a pair as a (2,) subarray, packed."""
+
+WIDTH: Final = ROW.itemsize // 8
+"""float64 values in a row."""
+
+COLUMN: Final[dict[str, int]] = {f.name: ROW.fields[f.name][1] // 8 for f in FIELDS}
+"""The first float64 column of each field in a row (a (k, WIDTH) float64 buffer)."""
+
+BYTES_PER_STEP: Final = ROW.itemsize
+"""Memory of one kept row [bytes]."""
+
+NAMES: Final = tuple(f.name for f in FIELDS)
+
+
+def empty(k: int) -> np.ndarray:
+    """A (k, WIDTH) float64 buffer of NaN, the rows the compiled step writes."""
+    return np.full((k, WIDTH), np.nan)
+
+
+def rows(buffer: np.ndarray) -> np.ndarray:
+    """The (k,) ROW view of a (k, WIDTH) float64 buffer (no copy)."""
+    return np.ascontiguousarray(buffer).view(ROW).reshape(-1)
+
+
+def series(kept: np.ndarray) -> dict[str, np.ndarray]:
+    """Name -> array (k,) or (k, 2) of ROW rows, each a copy (contact and singular as 0/1)."""
+    return {name: np.array(kept[name]) for name in NAMES}
