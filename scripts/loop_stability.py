@@ -24,15 +24,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hfpc.control.law import command, initial_state, make_law
+from hfpc.control.controller import Controller
+from hfpc.control.law import make_law
 from hfpc.model.plant import build_plant
 from hfpc.presets import SIZED, preset
 from hfpc.scenario import Scenario
-from hfpc.sim.build import nominal, true_arm
+from hfpc.sim.build import make_sim, nominal, true_arm
 from hfpc.sim.episode import run_episode
-from hfpc.sim.faults import Faults
-from hfpc.sim.ideal_plant import IdealSim
-from hfpc.sim.unknowns import Disturbance, ForceSensor
+from hfpc.sim.stepper import WORK_SIZE, py_rk4
 
 T_FIXED = 60.0
 """The references' time [s]: x2s = 0.5 (1 - e^-60) m is constant to double precision."""
@@ -42,21 +41,22 @@ def step_map(s: Scenario, g: float, delay: bool) -> tuple[Callable[[np.ndarray],
     """(one sampled step of x = (q, dq, n, F read), its start point near the fixed point)."""
     s = s.with_overrides({"plant": "ideal", "controller": "model", "disturbance": 0.0, "force_amp": 0.0})
     plant = build_plant(s)
-    law = make_law(s, nominal(s, plant))
-    state = initial_state(law)
-    sim = IdealSim(true_arm(plant), None, (0.0, 0.0), s, Disturbance(0.0, 0.0),  # type: ignore[arg-type]
-                   ForceSensor(0.0, 0.0, 0), Faults(s))
+    law = Controller(s, nominal(s, plant))
+    blob = make_sim(s).blob  # the ideal plant's arrays: its arm, wall and friction
+    work = np.zeros(WORK_SIZE)
     dt = s.dt
 
     def f(x: np.ndarray) -> np.ndarray:
         q1, q2, v1, v2, n1, n2, read = x.tolist()
-        e = sim.arm.terms(q1, q2, v1, v2)
-        force = sim.contact_force(e.x1, e.h11 * v1 + e.h12 * v2)
-        c = command(law, state, T_FIXED, q1, q2, v1, v2, read if delay else force)
-        nxt = sim.integrate(T_FIXED, (q1, q2, v1, v2), c.tau1 + n1, c.tau2 + n2)
-        return np.array([*nxt, n1 - g * dt * c.r1, n2 - g * dt * c.r2, force])
+        nxt = np.array([q1, q2, v1, v2])
+        force = py_rk4(blob.data, blob.layout, T_FIXED, nxt.copy(), np.zeros(2), work)  # F at x
+        c = law.command(T_FIXED, np.array([q1, q2]), np.array([v1, v2]), read if delay else force)
+        tau = c["tau"] + (n1, n2)
+        py_rk4(blob.data, blob.layout, T_FIXED, nxt, tau, work)
+        r1, r2 = c["r"]
+        return np.array([*nxt, n1 - g * dt * r1, n2 - g * dt * r2, force])
 
-    q = sim.arm.inverse_kinematics(s.wall_x + s.force_mean / s.wall_stiffness, s.x2_final)
+    q = true_arm(plant).inverse_kinematics(s.wall_x + s.force_mean / s.wall_stiffness, s.x2_final)
     return f, np.array([q[0], q[1], 0.0, 0.0, 0.0, 0.0, s.force_mean])
 
 

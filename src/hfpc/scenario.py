@@ -17,12 +17,12 @@ from dataclasses import Field, asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Final
 
+from hfpc.control.table import NAMES as CONTROLLERS
 from hfpc.errors import ConfigError
 from hfpc.model.files import SCENE
 
 PLANTS: Final = ("mujoco", "ideal")
 RBF_CENTRES: Final = ("random", "reference", "reference-random")
-CONTROLLERS: Final = ("paper", "model", "model+nn", "model+bound", "raibert-craig")
 INTEGRATORS: Final = ("Euler", "RK4", "implicit", "implicitfast")
 LIGHTEST_TIP_MASS: Final = 11.36
 """The arm's lightest effective mass along the wall normal [kg], for the contact's stability bound."""

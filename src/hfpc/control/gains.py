@@ -30,19 +30,10 @@ import numpy as np
 from hfpc.control.command import Array
 from hfpc.control.rbf import INPUTS, RbfLayer, reference_inputs
 from hfpc.control.reference import PaperReference
+from hfpc.control.table import CONTROLLERS
 from hfpc.errors import ConfigError
 from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
-
-SWITCHES = {
-    "paper": (True, True),
-    "model": (False, False),
-    "model+nn": (True, False),
-    "model+bound": (False, True),
-}
-"""The ablations: (use_network, use_bound). The model term h^ and tau_e = H^T [F, 0] are in all."""
-NETWORK_CONTROLLERS = tuple(name for name, (use_network, _bound) in SWITCHES.items() if use_network)
-"""The controllers whose torque includes the RBF network's W^T zeta."""
 
 ACTIVE_PATH = 1e-12
 """Gamma_W cannot be derived from a network whose activations along the reference path are
@@ -52,8 +43,9 @@ below this (sum zeta_i^2): the literal paper's, for one."""
 class Gains(NamedTuple):
     """The law's constants.
 
-    lam: lambda of the position row [1/s]; use_network, use_bound: the ablation
-    switches; eps: boundary layer [rad/s]; g_phi: Gamma_phi; leak: phi leakage [1/s];
+    lam: lambda of the position row [1/s]; use_network, use_bound: the controller's
+    switches (:mod:`hfpc.control.table`); eps: boundary layer [rad/s]; g_phi: Gamma_phi;
+    leak: phi leakage [1/s];
     gamma_w: Gamma_W; kappa: nominal stiffness [N/m] and pp its P+ = 1/kappa [m/N];
     singular_sigma [m/rad]; kd: K_d [N m s/rad]; damping_f: force_damping [N s/m]
     (0: the force row's lambda is lam); lam_f_cap: the force row's largest lambda
@@ -132,12 +124,12 @@ def needs_path(s: Scenario) -> bool:
 
 
 def gains_of(s: Scenario, arm: TwoLinkArm, rbf: RbfLayer, path: Array | None) -> Gains:
-    """The constants of scenario ``s``'s law (its controller one of SWITCHES) on the nominal
+    """The constants of scenario ``s``'s law (a controller of kind LAW) on the nominal
     ``arm`` with the RBF layer ``rbf``; ``path``: :func:`reference_path`'s y, needed when
     kd_dt or gamma_w_dt derive a gain."""
     if path is None and (s.kd_dt > 0.0 or s.gamma_w_dt > 0.0):
         raise ValueError("kd_dt and gamma_w_dt need the reference path")
-    use_network, use_bound = SWITCHES[s.controller]
+    use_network, use_bound = CONTROLLERS[s.controller].network, CONTROLLERS[s.controller].bound
     kappa = s.nominal_stiffness
     # P+ = P^T (P P^T)^-1 evaluated as a 1 x 1 solve would: kappa / (kappa kappa)
     pp = float(np.linalg.solve(np.array([[kappa * kappa]]), np.array([[kappa]]))[0, 0])

@@ -24,15 +24,14 @@ zero; ``dforce`` is the model estimate ``kappa_nom dx1`` [N/s].
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
-from hfpc.control.command import Command
+import numpy as np
+
+from hfpc.control.command import Array
 from hfpc.control.reference import PaperReference
 from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
-
-_NO_RATES = (0.0, 0.0, 0.0, 0.0)
 
 
 class RcGains(NamedTuple):
@@ -53,51 +52,15 @@ class RcGains(NamedTuple):
                    s.rc_kd_pos, s.nominal_stiffness)  # fmt: skip
 
 
-def rc_command(g: RcGains, arm: TwoLinkArm, reference: PaperReference, integral: float, t: float,
-               q1: float, q2: float, dq1: float, dq2: float, F: float) -> Command:
-    """The baseline's torque at t [s], q [rad], dq [rad/s], measured F [N], force integral [N s]."""
-    x1s, x2s, dx2s, _ddx2s, Fs, dFs, _ddFs = reference.values(t)
-    (_m11, _m12, _m22, _h, g1, g2, x1, x2,
-     h11, h12, h21, h22, _dh11, _dh12, _dh21, _dh22) = arm.eval(q1, q2, dq1, dq2)  # fmt: skip
-    dx1 = h11 * dq1 + h12 * dq2
-    dx2 = h21 * dq1 + h22 * dq2
-    f_err = F - Fs  # the paper's sign convention: F~ = F - F_s
-    xe1, xe2 = x1 - x1s, x2 - x2s
-    f_force = Fs - g.kp_force * f_err + g.ki_force * integral - g.kv_force * dx1
-    f_pos = -g.kp_pos * xe2 - g.kd_pos * (dx2 - dx2s)
-    tf1, tf2 = h11 * f_force, h12 * f_force  # H^T S f
-    tp1, tp2 = h21 * f_pos, h22 * f_pos  # H^T (I - S) f
-    det = h11 * h22 - h12 * h21
-    v1, v2 = dx1 - dFs / g.stiffness, dx2 - dx2s  # dx - dx_d
-    r1, r2 = (h22 * v1 - h12 * v2) / det, (h11 * v2 - h21 * v1) / det  # H^-1 (dx - dx_d)
-    a_, b_, c_ = h11 * h11 + h12 * h12, h11 * h21 + h12 * h22, h21 * h21 + h22 * h22
-    big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
-    return Command(
-        tf1 + tp1 + g1, tf2 + tp2 + g2, r1, r2, dq1 - r1, dq2 - r2, 0.0, 0.0, g1, g2,
-        0.0, 0.0, tp1, tp2, tf1, tf2, 0.0, 0.0, 0.0, 0.0, f_err, xe1, xe2, x1, x2,
-        g.stiffness * dx1, abs(det) / math.sqrt(big), False, 0.0, x1s, x2s, Fs, _NO_RATES, None,
-        F, F, g.stiffness, 0.0,
-    )  # fmt: skip
+def rc_blocks(s: Scenario, arm: TwoLinkArm) -> dict[str, Array]:
+    """The baseline's blocks of the episode buffer (:mod:`hfpc.sim.blob`): its gains
+    (:class:`RcGains` order), the reference, the nominal arm; its state is the force
+    integral (compiled in :func:`hfpc.control.kernel.rc_command`)."""
+    from hfpc.control.kernel import SCRATCH_EXTRA, initial_state
 
-
-class RaibertCraigController:
-    """The baseline as a :class:`~hfpc.control.command.Controller`; its state is the force integral."""
-
-    def __init__(self, gains: RcGains, arm: TwoLinkArm, reference: PaperReference) -> None:
-        self.gains = gains
-        self.arm = arm
-        self.reference = reference
-        self.integral = 0.0
-        """I = int (F_s - F) dt [N s], clamped."""
-        self._lim = gains.integral_limit / gains.ki_force if gains.ki_force > 0.0 else 0.0
-
-    def command(self, t: float, q1: float, q2: float, dq1: float, dq2: float, force: float) -> Command:
-        return rc_command(self.gains, self.arm, self.reference, self.integral, t, q1, q2, dq1, dq2, force)
-
-    def advance(self, cmd: Command, dt: float) -> None:
-        """I += dt (F_s - F), then the anti-windup clamp |ki_force I| <= integral_limit."""
-        lim = self._lim
-        self.integral = min(max(self.integral - dt * cmd.force_error, -lim), lim)
-
-    def reset(self) -> None:
-        self.integral = 0.0
+    return {
+        "g": np.array(RcGains.of(s), dtype=float), "ref": np.array(PaperReference.of(s), dtype=float),
+        "arm": arm.consts, "rbf": np.zeros((0, 9)), "info": np.ones(2 + 7),
+        "S": initial_state(s.nominal_stiffness), "W": np.zeros((0, 2)), "Z": np.zeros(SCRATCH_EXTRA),
+        "Zs": np.zeros(SCRATCH_EXTRA),
+    }  # fmt: skip

@@ -57,12 +57,6 @@ class ArmTerms(NamedTuple):
     dh22: float
 
 
-FloatTerms = tuple[float, float, float, float, float, float, float, float,
-                   float, float, float, float, float, float, float, float]
-"""What :meth:`TwoLinkArm.eval` returns: the fields of :class:`ArmTerms`, in that order, as
-a plain tuple (the per-step path unpacks it at once; building a NamedTuple would copy it)."""
-
-
 @dataclass(frozen=True)
 class TwoLinkArm:
     """The closed form above. m1, m2 [kg]; lc1, lc2, l1, lt [m]; a1, a2, r1, r2
@@ -88,8 +82,9 @@ class TwoLinkArm:
         return cls(m1=m1, m2=m2, lc1=l1, lc2=l2, l1=l1, lt=l2, g=g)
 
     def __post_init__(self) -> None:
-        # the constant products of eval; Python evaluates left to right, so a constant
-        # prefix computed here is the same float as inside the full expression
+        # the constant products of the closed form, in the order the compiled terms read
+        # them (:func:`hfpc.model.arm_kernel.two_link_terms`); Python evaluates left to right,
+        # so a constant prefix computed here is the same float as inside the full expression
         m1, m2, lc1, lc2, l1, lt, g = self.m1, self.m2, self.lc1, self.lc2, self.l1, self.lt, self.g
         a = m2 * l1 * lc2
         b = m2 * lc2 * lc2 + self.a2
@@ -105,34 +100,24 @@ class TwoLinkArm:
         object.__setattr__(self, "_k", consts)
 
     @property
+    def consts(self) -> np.ndarray:
+        """The constant products the compiled terms read (14,)."""
+        return np.array(self._k)
+
+    @property
     def lengths(self) -> tuple[float, float]:
         """(l1, lt): joint 1 -> joint 2 and joint 2 -> tip [m]."""
         return (self.l1, self.lt)
 
     def terms(self, q1: float, q2: float, dq1: float, dq2: float) -> ArmTerms:
-        """All terms at q [rad], dq [rad/s], by name."""
-        return ArmTerms(*self.eval(q1, q2, dq1, dq2))
+        """All terms at q [rad], dq [rad/s], by name (the compiled closed form)."""
+        from hfpc.model.arm_kernel import terms_arrays, two_link_terms
 
-    def eval(self, q1: float, q2: float, dq1: float, dq2: float) -> FloatTerms:
-        """All terms at q [rad], dq [rad/s], in :class:`ArmTerms` order."""
-        a, b, m11_0, m22, na, kg2, kg1, l1, nl1, lt, nlt, r1, x01, x02 = self._k
-        c1, s1 = math.cos(q1), math.sin(q1)
-        c2, s2 = math.cos(q2), math.sin(q2)
-        c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
-        ac2 = a * c2
-        m12 = b + ac2
-        m11 = m11_0 + m12 + ac2 + r1
-        h = na * s2
-        w = dq1 + dq2
-        g2 = kg2 * c12
-        g1 = kg1 * c1 + g2
-        h12, h22 = nlt * s12, lt * c12
-        nl1s1 = nl1 * s1
-        h11, h21 = nl1s1 + h12, l1 * c1 + h22
-        dh12, dh22 = -h22 * w, h12 * w
-        dh11, dh21 = nl1 * c1 * dq1 + dh12, nl1s1 * dq1 + dh22
-        return (m11, m12, m22, h, g1, g2, x01 + h21, x02 - h11,
-                h11, h12, h21, h22, dh11, dh12, dh21, dh22)  # fmt: skip
+        M, C, G, x, H, dH = terms_arrays()
+        two_link_terms(self.consts, np.array([q1, q2]), np.array([dq1, dq2]), M, C, G, x, H, dH)
+        h = self._k[4] * math.sin(q2)  # C = h [[dq2, dq1 + dq2], [-dq1, 0]]
+        return ArmTerms(M[0, 0], M[0, 1], M[1, 1], h, G[0], G[1], x[0], x[1], H[0, 0], H[0, 1],
+                        H[1, 0], H[1, 1], dH[0, 0], dH[0, 1], dH[1, 0], dH[1, 1])
 
     def tip(self, q1: float, q2: float) -> tuple[float, float]:
         """Tip position (x1, x2) [m] at q [rad]."""

@@ -4,34 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hfpc.control.command import Controller
-from hfpc.control.law import Law, PaperController, make_law
-from hfpc.control.raibert_craig import RaibertCraigController, RcGains
-from hfpc.control.reference import PaperReference
+import numpy as np
+
+from hfpc.control.command import Array
+from hfpc.control.controller import controller_blocks, work_blocks
+from hfpc.control.law import Law, make_law
+from hfpc.control.table import CONTROLLERS
 from hfpc.model.arm import TwoLinkArm
+from hfpc.model.contact import solref_solimp
 from hfpc.model.files import arm_file
 from hfpc.model.nominal import nominal_arm
-from hfpc.model.plant import Plant, build_plant
+from hfpc.model.plant import Plant, build_plant, compiled_arm, joint_damping
 from hfpc.scenario import Scenario
-from hfpc.sim.faults import Faults
+from hfpc.sim.blob import Blob
 from hfpc.sim.ideal_plant import IdealSim
 from hfpc.sim.mujoco_plant import MujocoSim
-from hfpc.sim.step import Sim
-from hfpc.sim.unknowns import Disturbance, ForceSensor
+from hfpc.sim.step import SensorErrors, Sim
+from hfpc.sim.stepper import PLANT_SIZE, PLANT_STATE_SIZE, PS_NEXT_SPIKE, PS_Q1, PS_T_LAST
 
 
 def nominal(s: Scenario, plant: Plant) -> TwoLinkArm:
     """The controller's arm: Pinocchio reads the scene's arm file, mass_scale applied,
     with the plant's gravity."""
     return nominal_arm(arm_file(Path(s.model)), s.mass_scale, plant.gravity)
-
-
-def make_controller(s: Scenario, plant: Plant) -> Controller:
-    """The scenario's controller on its nominal arm."""
-    arm = nominal(s, plant)
-    if s.controller == "raibert-craig":
-        return RaibertCraigController(RcGains.of(s), arm, PaperReference.of(s))
-    return PaperController(make_law(s, arm))
 
 
 def paper_law(s: Scenario) -> Law:
@@ -53,14 +48,35 @@ def initial_q(s: Scenario, plant: Plant) -> tuple[float, float]:
     return true_arm(plant).inverse_kinematics(s.wall_x, s.x2_start)
 
 
-def make_sim(s: Scenario, controller: Controller | None = None) -> Sim:
-    """The plant of ``s.plant`` with the scenario's controller (or the one given) attached."""
+def plant_blocks(s: Scenario, plant: Plant, q0: tuple[float, float]) -> dict[str, Array]:
+    """The plant's blocks (:mod:`hfpc.sim.stepper`'s P and PS slots, the true arm): T_d,
+    friction, the faults' schedule, the wall; the initial state at rest at q0 [rad]."""
+    mujoco_plant = s.plant == "mujoco"
+    m = plant.model
+    solref = solref_solimp(s.stiffness_step, s.wall_damping, plant.inv_weight)[0]
+    fr = joint_damping(plant) if mujoco_plant else (s.friction1, s.friction2)
+    P = np.array((
+        CONTROLLERS[s.controller].kind, s.dt if not mujoco_plant else float(m.opt.timestep),
+        s.disturbance, s.disturbance_freq, fr[0], fr[1], float(s.faults_on), s.dropout_start, s.dropout_end,
+        s.spike_amplitude, s.spike_period, s.tau_limit, s.retract_distance, s.retract_start, s.retract_end,
+        s.stiffness_step, s.stiffness_step_time, float(m.geom_pos[plant.wall_geom, 0]) if mujoco_plant
+        else s.wall_x, s.wall_stiffness, s.wall_damping, solref[0], solref[1],
+        float(mujoco_plant and s.integrator == "RK4"),
+    ), dtype=float)  # fmt: skip
+    assert P.size == PLANT_SIZE  # noqa: S101 - the slots of hfpc.sim.stepper
+    PS = np.zeros(PLANT_STATE_SIZE)
+    PS[PS_NEXT_SPIKE], PS[PS_T_LAST] = s.spike_period, np.nan
+    PS[PS_Q1:PS_Q1 + 2] = q0
+    arm = compiled_arm(plant) if mujoco_plant else true_arm(plant)
+    return {"P": P, "PS": PS, "true_arm": arm.consts}
+
+
+def make_sim(s: Scenario) -> Sim:
+    """The plant of ``s.plant`` with the scenario's controller attached."""
     plant = build_plant(s)
-    ctrl = controller if controller is not None else make_controller(s, plant)
     q0 = initial_q(s, plant)
-    dist = Disturbance(s.disturbance, s.disturbance_freq)
-    sensor = ForceSensor(s.sensor_noise, s.sensor_bias, s.seed)
-    faults = Faults(s)
+    blob = Blob({**controller_blocks(s, nominal(s, plant)), **work_blocks(), **plant_blocks(s, plant, q0)})
+    errors = SensorErrors(s).draw
     if s.plant == "mujoco":
-        return MujocoSim(plant, ctrl, q0, dist, sensor, faults)
-    return IdealSim(true_arm(plant), ctrl, q0, s, dist, sensor, faults, plant.xml)
+        return MujocoSim(plant, blob, q0, errors)
+    return IdealSim(blob, errors, plant.xml)

@@ -13,13 +13,16 @@ from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
-from hfpc.control.command import Array, Command
-from hfpc.control.gains import NETWORK_CONTROLLERS
-from hfpc.errors import ConfigError, DivergedError, StorageError
+from hfpc.control.command import Array
+from hfpc.control.table import NETWORK_CONTROLLERS
+from hfpc.errors import ConfigError, DivergedError, HfpcError, StorageError
 from hfpc.scenario import Scenario
+from hfpc.sim import compiled, record
 from hfpc.sim.build import make_sim
+from hfpc.sim.faults import fault_events
 from hfpc.sim.metrics import ACTIVE_ZETA, Metrics, MetricsAccumulator
-from hfpc.sim.step import Sim, Step
+from hfpc.sim.step import Sim, halted
+from hfpc.sim.stepper import NON_FINITE, PS_STATUS
 from hfpc.sim.verdict import Verdict, judge
 
 if TYPE_CHECKING:
@@ -27,10 +30,12 @@ if TYPE_CHECKING:
 
     from hfpc.log.writer import EpisodeLog
 
-LOG_BATCH: Final = 200
-"""Steps gathered before metrics and the log take them at once (one tight loop each).
-With an on_step hook (live view, video, pacing) every step is handed over at once, so
-what the hook shows or logs comes after the state it belongs to."""
+BATCH: Final = 1000
+"""Physics steps the compiled step runs between two visits of Python (metrics, the log,
+events, signal checks): 1 s of simulation at the paper's dt, 0.3 MB of rows."""
+HOOK_BATCH: Final = 20
+"""The batch with an on_batch hook (live view, video, pacing, the viewer): 20 ms of
+simulation at the paper's dt, so what the hook shows trails the simulation by that much."""
 
 INERT_COVERAGE: Final = 0.01
 """A network whose largest activation exceeds ACTIVE_ZETA on fewer than this share of the
@@ -44,13 +49,12 @@ DIVERGED_TORQUE: Final = 1.0e5
 """|tau_i| beyond this [N m] ends the episode as diverged (about 100 x the paper run's peak,
 922 N m; MuJoCo itself zeroes a control beyond 1e10 with mjWARN_BADCTRL)."""
 
-RECORD_BYTES_PER_STEP: Final = 3000
-"""Memory one step takes with record=True [bytes]: the kept Step and Command objects and the
-arrays :func:`series` makes of them (2.9 kB measured with tracemalloc on the paper episode)."""
 MAX_RECORD_BYTES: Final = 2 * 1024**3
-"""record=True is refused for an episode whose series would take more than this [bytes]."""
+"""record=True is refused for an episode whose rows would take more than this [bytes]
+(:data:`hfpc.sim.record.BYTES_PER_STEP` per step)."""
 
-OnStep = Callable[[Step], None]
+OnBatch = Callable[[np.ndarray], None]
+"""A hook called with each batch of step rows (:data:`hfpc.sim.record.ROW`), in time order."""
 
 
 class Terminated(KeyboardInterrupt):
@@ -61,7 +65,7 @@ class Terminated(KeyboardInterrupt):
 
 def check_record_memory(scenario: Scenario) -> None:
     """ConfigError if record=True would keep more than MAX_RECORD_BYTES in memory."""
-    need = scenario.n_steps * RECORD_BYTES_PER_STEP
+    need = scenario.n_steps * record.BYTES_PER_STEP
     if need > MAX_RECORD_BYTES:
         raise ConfigError(
             f"record=True would keep about {need / 1e9:.3g} GB of series for {scenario.n_steps} steps "
@@ -94,31 +98,36 @@ class EpisodeResult:
         return self.metrics.status == "completed"
 
 
-def divergence(st: Step) -> str | None:
-    """Why this step counts as diverged, or None."""
-    t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, _contact, tau1, tau2, cmd, _u1, _u2 = st
-    a1, a2 = abs(tau1), abs(tau2)
-    tau_abs = a2 if a2 > a1 else a1
-    x_err = x2 - cmd.x_s2
-    if tau_abs <= DIVERGED_TORQUE and abs(force) <= DIVERGED_FORCE and not abs(x_err) > DIVERGED_POSITION:
-        return None  # NaN fails every comparison, so this is the common case only
-    if not (math.isfinite(st.tau1) and math.isfinite(st.tau2)):
-        return f"non-finite tau at t = {st.t:.4f} s"
-    if tau_abs > DIVERGED_TORQUE:
-        return f"torque {tau_abs:.4g} N m beyond {DIVERGED_TORQUE:g} N m at t = {st.t:.4f} s"
-    if not math.isfinite(st.force) or abs(st.force) > DIVERGED_FORCE:
-        return f"contact force {st.force:.4g} N beyond {DIVERGED_FORCE:g} N at t = {st.t:.4f} s"
-    return f"x2 error {x_err:.4g} m beyond {DIVERGED_POSITION:g} m at t = {st.t:.4f} s"
+def divergence(rows: np.ndarray) -> tuple[int, str] | None:
+    """(index, why) of the first row that counts as diverged, or None: |tau_i| beyond
+    DIVERGED_TORQUE or not finite, |F| beyond DIVERGED_FORCE or not finite, |x2 - x2s| beyond
+    DIVERGED_POSITION."""
+    tau_abs = np.abs(rows["tau"]).max(axis=1) if len(rows) else np.zeros(0)
+    force, x_err = rows["force"], rows["x"][:, 1] - rows["x_des"][:, 1]
+    with np.errstate(invalid="ignore"):
+        fine = ((tau_abs <= DIVERGED_TORQUE) & (np.abs(force) <= DIVERGED_FORCE)
+                & ~(np.abs(x_err) > DIVERGED_POSITION))
+    if fine.all():
+        return None
+    k = int(np.argmin(fine))
+    t, tau, f, xe = float(rows["t"][k]), float(tau_abs[k]), float(force[k]), float(x_err[k])
+    if not np.isfinite(rows["tau"][k]).all():
+        return k, f"non-finite tau at t = {t:.4f} s"
+    if tau > DIVERGED_TORQUE:
+        return k, f"torque {tau:.4g} N m beyond {DIVERGED_TORQUE:g} N m at t = {t:.4f} s"
+    if not math.isfinite(f) or abs(f) > DIVERGED_FORCE:
+        return k, f"contact force {f:.4g} N beyond {DIVERGED_FORCE:g} N at t = {t:.4f} s"
+    return k, f"x2 error {xe:.4g} m beyond {DIVERGED_POSITION:g} m at t = {t:.4f} s"
 
 
-def singular_event(cmd: Command) -> tuple[str, str]:
+def singular_event(row: np.void) -> tuple[str, str]:
     """(level, message) of the /events entry when H enters or leaves the damped region."""
-    if cmd.singular:
+    if row["singular"]:
         return "warning", (
-            f"near-singular H: sigma_min = {cmd.sigma_min:.3g} m/rad below singular_sigma; "
-            f"damped least-squares inverse, mu = {cmd.damping:.3g} m/rad"
+            f"near-singular H: sigma_min = {row['sigma_min']:.3g} m/rad below singular_sigma; "
+            f"damped least-squares inverse, mu = {row['damping']:.3g} m/rad"
         )
-    return "info", f"H regular again: sigma_min = {cmd.sigma_min:.3g} m/rad; exact inverse"
+    return "info", f"H regular again: sigma_min = {row['sigma_min']:.3g} m/rad; exact inverse"
 
 
 def inert_warning(scenario: Scenario, m: Metrics) -> str | None:
@@ -139,7 +148,7 @@ def run_episode(
     log_path: Path | None = None,
     overwrite: bool = False,
     record: bool = True,
-    on_step: OnStep | None = None,
+    on_batch: OnBatch | None = None,
     context: foxglove.Context | None = None,
 ) -> EpisodeResult:
     """Run ``scenario`` to its end or until it fails.
@@ -147,8 +156,8 @@ def run_episode(
     log_path: write an MCAP log there (refused if it exists unless overwrite).
     context: the foxglove Context the log writes into (default a new one); see
     :mod:`hfpc.view.live` for one that also feeds a WebSocket server and /camera/side.
-    record: keep the time series in memory (:func:`series`; the CLI does not, the log
-    holds them). on_step: called with every Step. The episode never raises for a
+    record: keep the rows in memory (``EpisodeResult.series``, the log's names).
+    on_batch: called with every batch of rows (HOOK_BATCH steps). The episode never raises for a
     failing simulation: the status says why (a failed log write, e.g. a full disk: status
     "error", the reason says so, the log stops there and stays at its ``.part``).
     SIGINT and SIGTERM end the episode cleanly with status "interrupted" (see
@@ -156,9 +165,10 @@ def run_episode(
     """
     if record:
         check_record_memory(scenario)
+    compiled.ensure()
     sim = make_sim(scenario)
     acc = MetricsAccumulator()
-    kept: list[Step] | None = [] if record else None
+    kept: list[np.ndarray] | None = [] if record else None
     log = None
     status, reason = "completed", f"reached t = {scenario.duration:g} s"
     stop = _StopFlag()
@@ -170,7 +180,7 @@ def run_episode(
             log = open_episode_log(scenario, sim.model_xml, log_path, overwrite, context=context)
         try:
             with sim.running():
-                why = _loop(sim, scenario.n_steps, acc, kept, log, on_step, stop, raised)
+                why = _loop(sim, scenario, acc, kept, log, on_batch, stop, raised)
                 if why is not None:
                     status, reason = "diverged", why
         except KeyboardInterrupt as exc:
@@ -209,7 +219,7 @@ def run_episode(
         scenario=scenario,
         metrics=metrics,
         warnings=raised + notes,
-        series=series(kept) if kept is not None else {},
+        series=record.series(np.concatenate(kept)) if kept else {},
         log_path=final,
         model_xml=sim.model_xml,
         stop_signal=stop.signum,
@@ -217,105 +227,91 @@ def run_episode(
     )
 
 
-def _loop(sim: Sim, n_steps: int, acc: MetricsAccumulator, kept: list[Step] | None,
-          log: EpisodeLog | None, on_step: OnStep | None, stop: _StopFlag, chatter: list[str]) -> str | None:
-    """The steps of :func:`run_episode`. Every step goes into a batch that metrics, the
-    kept series and the log take at once; then on_step, the checks and the events (a run of
-    torque chatter is logged, and added to ``chatter``, at the time).
-    Returns why the episode diverged, or None."""
-    step, warnings, faults = sim.step, sim.warnings, sim.faults
-    batch: list[Step] = []
-    add = batch.append
-    size = 1 if on_step is not None else LOG_BATCH
-    left = size
-
-    def hand_over() -> None:
-        """Metrics, series and log take the batch; a new batch starts first, so a failing
-        write cannot hand the same steps over twice."""
-        nonlocal batch, add, left
-        full, batch = batch, []
-        add, left = batch.append, size
-        acc.add(full)
+def _loop(sim: Sim, scenario: Scenario, acc: MetricsAccumulator, kept: list[np.ndarray] | None,
+          log: EpisodeLog | None, on_batch: OnBatch | None, stop: _StopFlag,
+          chatter: list[str]) -> str | None:
+    """The batches of :func:`run_episode`: the compiled step writes a batch of rows; metrics,
+    the kept rows, the hook and the log take it, with its events in time order (torque chatter,
+    H entering or leaving the damped region, faults, MuJoCo's warnings). Returns why the
+    episode diverged, or None."""
+    size = HOOK_BATCH if on_batch is not None else BATCH
+    buf, flags = record.empty(size), np.zeros(size)
+    state = _Transitions(scenario)
+    done, n_steps = 0, scenario.n_steps
+    while done < n_steps:
+        if stop.requested:
+            raise KeyboardInterrupt
+        n = sim.steps(buf, flags, min(size, n_steps - done))
+        rows = record.rows(buf[:n]).copy()
+        diverged = divergence(rows)
+        if diverged is not None:
+            rows = rows[:diverged[0] + 1]
+        acc.add(rows)
+        events = [(t, *e) for t, e in state.events(rows, flags[:len(rows)], acc.pop_chatter_notes(), log)]
+        chatter.extend(m for _t, level, m in events if m.startswith("torque chatter"))
+        warnings = sim.warnings()
+        end_t = float(rows["t"][-1]) if len(rows) else acc.t_end
+        events += [(end_t, "warning", w) for w in warnings]
         if kept is not None:
-            kept.extend(full)
-        if log is not None and full:
-            log.write(full)
-
-    def event(t: float, level: str, message: str) -> None:
-        """An /events entry after the steps gathered so far (the file stays in time order)."""
-        if log is not None:
-            hand_over()
-            log.event(t, level, message)
-
-    singular = False
-    why: str | None = None
-    try:
-        for _ in range(n_steps):
-            if stop.requested:
-                raise KeyboardInterrupt
-            st = step()
-            add(st)
-            left -= 1
-            if not left:
-                hand_over()
-            if on_step is not None:
-                on_step(st)
-            why = divergence(st)
-            if acc.chatter_notes:
-                for t_note, note in acc.pop_chatter_notes():
-                    chatter.append(note)
-                    event(t_note, "warning", note)
-            if st.cmd.singular != singular:
-                singular = st.cmd.singular
-                event(st.t, *singular_event(st.cmd))
-            if faults.notes and log is not None:
-                for t_move, offset in faults.pop_wall_moves():
-                    log.wall_moved(t_move, offset)
-                for t_note, note in faults.pop_notes():
-                    event(t_note, "warning", note)
-            for w in warnings():  # any warning ends the episode, so each is logged once
-                event(st.t, "warning", w)
-                why = why or w
-            if why is not None:
-                break
-    finally:
-        hand_over()  # the steps done, whatever ended the loop
-    return why
+            kept.append(rows)
+        if on_batch is not None and len(rows):
+            on_batch(rows)
+        _write(log, rows, events)
+        done += len(rows)
+        if diverged is not None:
+            return diverged[1]
+        if warnings:
+            return warnings[0]
+        why = halted(sim.blob)
+        if why is not None:
+            if int(sim.blob["PS"][PS_STATUS]) == NON_FINITE:
+                raise DivergedError(why)
+            raise HfpcError(why)
+        if n == 0:
+            raise HfpcError("the plant wrote no step")
+    return None
 
 
-def series(steps: list[Step]) -> dict[str, Array]:
-    """The time series of an episode's steps, one row per step.
+def _write(log: EpisodeLog | None, rows: np.ndarray, events: list[tuple[float, str, str]]) -> None:
+    """The rows and the events into the log, in time order (an event after the rows up to
+    its time)."""
+    if log is None:
+        return
+    start = 0
+    for t, level, message in sorted(events, key=lambda e: e[0]):
+        end = int(np.searchsorted(rows["t"], t, side="right"))
+        if end > start:
+            log.write(rows[start:end])
+            start = end
+        log.event(t, level, message)
+    if start < len(rows):
+        log.write(rows[start:])
 
-    t [s], q [rad], dq [rad/s], x, x_des [m], force, measured, force_des [N], tau,
-    h_hat, nn_out, robust, u (the unknown torque) [N m], r [rad/s], beta_hat [N m], w_norm, zeta_max,
-    lyapunov [J], contact (0/1).
-    """
-    c = [st.cmd for st in steps]
 
-    def pair(a: list[float], b: list[float]) -> Array:
-        return np.array([a, b], dtype=float).T.reshape(-1, 2)
+class _Transitions:
+    """What changes from one row to the next and becomes an event: H's damped region, the
+    faults (their notes and the wall's moves, handed to the log at once)."""
 
-    return {
-        "t": np.array([st.t for st in steps]),
-        "q": pair([st.q1 for st in steps], [st.q2 for st in steps]),
-        "dq": pair([st.dq1 for st in steps], [st.dq2 for st in steps]),
-        "x": pair([st.x1 for st in steps], [st.x2 for st in steps]),
-        "x_des": pair([k.x_s1 for k in c], [k.x_s2 for k in c]),
-        "force": np.array([st.force for st in steps]),
-        "measured": np.array([st.measured for st in steps]),
-        "force_des": np.array([k.F_s for k in c]),
-        "tau": pair([st.tau1 for st in steps], [st.tau2 for st in steps]),
-        "r": pair([k.r1 for k in c], [k.r2 for k in c]),
-        "h_hat": pair([k.h_hat1 for k in c], [k.h_hat2 for k in c]),
-        "nn_out": pair([k.nn_out1 for k in c], [k.nn_out2 for k in c]),
-        "robust": pair([k.robust1 for k in c], [k.robust2 for k in c]),
-        "u": pair([st.u1 for st in steps], [st.u2 for st in steps]),
-        "beta_hat": np.array([k.beta_hat for k in c]),
-        "w_norm": np.array([k.w_norm for k in c]),
-        "zeta_max": np.array([k.zeta_max for k in c]),
-        "lyapunov": np.array([k.lyapunov for k in c]),
-        "contact": np.array([float(st.contact) for st in steps]),
-    }
+    def __init__(self, s: Scenario) -> None:
+        self.singular = 0.0
+        self.flags = 0
+        self.amounts = {"retract": s.retract_distance, "spike": s.spike_amplitude,
+                        "stiffness": s.stiffness_step}
+
+    def events(self, rows: np.ndarray, flags: np.ndarray, chatter: list[tuple[float, str]],
+               log: EpisodeLog | None) -> list[tuple[float, tuple[str, str]]]:
+        out = [(t, ("warning", note)) for t, note in chatter]
+        if not len(rows):
+            return out
+        sing = rows["singular"]
+        for k in np.flatnonzero(np.diff(np.concatenate([[self.singular], sing]))).tolist():
+            out.append((float(rows["t"][k]), singular_event(rows[k])))
+        self.singular = float(sing[-1])
+        notes, moves, self.flags = fault_events(rows["t"], flags, self.flags, **self.amounts)
+        out += [(t, ("warning", note)) for t, note in notes]
+        for t, offset in moves if log is not None else ():
+            log.wall_moved(t, offset)
+        return out
 
 
 def raise_terminated(signum: int, frame: object) -> None:

@@ -1,4 +1,4 @@
-"""Injected faults, shared by both plants (MuJoCo and the ideal one).
+"""Injected faults, shared by both plants (MuJoCo and the ideal one): their events.
 
 Every fault is off by default (its amplitude or window is zero). All times
 are simulation times [s]; windows are half-open, ``start <= t < end``; a fault
@@ -23,92 +23,47 @@ the step. The parameters are the scenario's fault fields (validated there).
   (0 N/m = none): from that time on the true wall stiffness is the new value.
   MuJoCo: ``model.pair_solref`` is recomputed; ideal plant: kappa changes.
   The controller's nominal stiffness stays.
+
+The faults are data: the scenario's fields are the schedule, which the compiled step
+reads (:mod:`hfpc.sim.stepper`) and marks on each step's fault bits; the events (a window
+opening or closing, a spike, the stiffness step, each wall move) are read back from those
+bits here.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Final
 
-from hfpc.scenario import Scenario
+import numpy as np
+
+from hfpc.sim.stepper import FLAG_DROPOUT, FLAG_RETRACT, FLAG_SPIKE, FLAG_STIFF
 
 DROPOUT_READING: Final = 0.0
-"""What the force sensor reads during a dropout [N]."""
+"""What the force sensor reads during a dropout [N] (the compiled step writes 0.0)."""
 
 
-class Faults:
-    """The faults' state during one episode; each sim calls the hooks once per step.
-
-    ``notes`` collects (t [s], message) at every transition (a window opening or
-    closing, a spike, the stiffness step) for the runner to log on /events;
-    ``wall_moves`` the (t [s], offset [m]) of each wall retraction and return, which
-    the runner hands to the log so that /scene draws the wall where it is. Every
-    wall move also adds a note.
-    """
-
-    def __init__(self, s: Scenario) -> None:
-        self.params = s
-        self.on = s.faults_on
-        self.notes: list[tuple[float, str]] = []
-        self.wall_moves: list[tuple[float, float]] = []
-        self._next_spike = self.params.spike_period
-        self._in_dropout = False
-        self._in_retract = False
-        self._stepped = False
-
-    def measure(self, t: float, reading: float) -> float:
-        """The force reading [N] the controller gets at t [s], given the sensor's reading."""
-        p = self.params
-        dropout = p.dropout_start <= t < p.dropout_end
-        if dropout != self._in_dropout:
-            self._in_dropout = dropout
-            self.notes.append(
-                (t, f"fault: force sensor dropout {'begins (reads 0 N)' if dropout else 'ends'}")
-            )
-        out = DROPOUT_READING if dropout else reading
-        if p.spike_amplitude != 0.0 and p.spike_period > 0.0 and t >= self._next_spike - 1e-12:
-            # the next multiple of the period after t, in one step (a loop adding the period
-            # could run for ever when the period is below the spacing of floats near t)
-            k = math.floor((t + 1e-12) / p.spike_period) + 1
-            self._next_spike = max(k * p.spike_period, math.nextafter(t, math.inf))
-            self.notes.append((t, f"fault: force spike {p.spike_amplitude:+g} N"))
-            out += p.spike_amplitude
-        return out
-
-    def clip(self, tau1: float, tau2: float) -> tuple[float, float]:
-        """The applied torque [N m]: each joint's clipped to +-tau_limit (unchanged if 0)."""
-        lim = self.params.tau_limit
-        if lim <= 0.0:
-            return tau1, tau2
-        return min(max(tau1, -lim), lim), min(max(tau2, -lim), lim)
-
-    def wall_offset(self, t: float) -> float:
-        """How far [m] the wall has moved away from the arm (+x1) at t [s]."""
-        p = self.params
-        on = p.retract_distance > 0.0 and p.retract_start <= t < p.retract_end
-        if on != self._in_retract:
-            self._in_retract = on
-            what = f"retracts by {p.retract_distance:g} m" if on else "returns"
-            self.notes.append((t, f"fault: wall {what}"))
-            self.wall_moves.append((t, p.retract_distance if on else 0.0))
-        return p.retract_distance if on else 0.0
-
-    def stiffness(self, t: float) -> float | None:
-        """The true wall stiffness [N/m] once the step has happened (t >= its time), else None."""
-        p = self.params
-        if p.stiffness_step <= 0.0 or t < p.stiffness_step_time:
-            return None
-        if not self._stepped:
-            self._stepped = True
-            self.notes.append((t, f"fault: wall stiffness steps to {p.stiffness_step:g} N/m"))
-        return p.stiffness_step
-
-    def pop_notes(self) -> list[tuple[float, str]]:
-        """The transitions since the last call, oldest first."""
-        out, self.notes = self.notes, []
-        return out
-
-    def pop_wall_moves(self) -> list[tuple[float, float]]:
-        """The wall moves (t [s], offset [m] from its place) since the last call, oldest first."""
-        out, self.wall_moves = self.wall_moves, []
-        return out
+def fault_events(t: np.ndarray, flags: np.ndarray, before: int, *, retract: float = 0.0,
+                 spike: float = 0.0, stiffness: float = 0.0) -> tuple[list[tuple[float, str]],
+                                                                   list[tuple[float, float]], int]:
+    """(notes, wall moves, the last step's bits) of a batch of steps at times t [s] with
+    their fault bits, ``before`` the bits of the step before the batch: a note (t, text) at
+    every transition and every spike, a wall move (t, offset [m]) at each retraction and
+    return. retract [m], spike [N], stiffness [N/m]: the amounts, for the texts."""
+    bits = flags.astype(np.int64)
+    prev = np.concatenate([[before], bits[:-1]])
+    notes: list[tuple[float, str]] = []
+    moves: list[tuple[float, float]] = []
+    for k in np.flatnonzero((bits != prev) | (bits & FLAG_SPIKE != 0)).tolist():
+        b, p, at = int(bits[k]), int(prev[k]), float(t[k])
+        if (b ^ p) & FLAG_DROPOUT:
+            what = "begins (reads 0 N)" if b & FLAG_DROPOUT else "ends"
+            notes.append((at, f"fault: force sensor dropout {what}"))
+        if b & FLAG_SPIKE:
+            notes.append((at, f"fault: force spike {spike:+g} N"))
+        if (b ^ p) & FLAG_RETRACT:
+            on = bool(b & FLAG_RETRACT)
+            notes.append((at, f"fault: wall {f'retracts by {retract:g} m' if on else 'returns'}"))
+            moves.append((at, retract if on else 0.0))
+        if b & FLAG_STIFF and not p & FLAG_STIFF:
+            notes.append((at, f"fault: wall stiffness steps to {stiffness:g} N/m"))
+    return notes, moves, int(bits[-1]) if len(bits) else before

@@ -1,40 +1,76 @@
-"""The controller inside MuJoCo's control callback.
+"""The controller inside MuJoCo's control callback, compiled.
 
-``mujoco.set_mjcb_control`` is process-global and runs inside every
-``mj_forward`` and ``mj_step1`` as well as ``mj_step`` (four times a step
-with RK4). The callback here only computes the torque from the current
-(q, dq) and the adaptive state as it stands; :meth:`MujocoSim.step` advances
-that state once per physics step, with the command of the step's first
-callback. Extra ``mj_forward`` calls (a viewer, a user) therefore change nothing.
+``mujoco.set_mjcb_control`` is process-global and runs inside every ``mj_forward`` and
+``mj_step1`` as well as ``mj_step`` (four times a step with RK4). The callback is a numba
+``cfunc`` (:func:`callback`): MuJoCo calls it from C and ``mj_step(m, d, nstep=k)`` runs a
+batch of k steps without Python. The callback's first call of a step (a call at a new
+simulation time; with RK4, whose stages call it at three times, the call Python arms
+before each single step) closes the previous step's row (its true force, then the
+adaptive state moves once with that row's rates), reads the sensor, computes the
+command and writes the step's row; other calls (RK4's stages, a user's ``mj_forward``)
+only recompute the torque from the state as it stands, with the same reading and the
+same adaptive state, into a scratch row, and leave the last torque in the step's row.
 
-Measurement delay: the touch sensor is an acceleration-stage sensor, so
-during step k it still holds what step k-1 computed. The controller is given
-the force read right after step k-1, i.e. the contact force at the state of
-step k-1: one physics step (1 ms) old. Positions and velocities are current.
-The same cached value is used by every callback call of a step, so extra
-``mj_forward`` calls cannot make the reading fresher.
+Measurement delay: the touch sensor is an acceleration-stage sensor, so during step k
+it still holds what step k-1 computed: the controller gets the contact force of the
+state of step k-1, one physics step (1 ms) old. Positions and velocities are current.
 
-T_d enters through ``qfrc_applied`` (as -T_d, the paper's (1) has it on the
-left), friction as joint damping: neither is known to the controller.
+T_d enters through ``qfrc_applied`` (as -T_d, the paper's (1) has it on the left),
+friction as joint damping: neither is known to the controller. The wall's faults are
+written into the compiled model (the wall geom's ``geom_pos`` and the tip-wall pair's
+``pair_solref``, which MuJoCo reads at every step) for the next step, by the callback.
+
+The callback reaches the episode's arrays through one table of addresses (:data:`TABLE`,
+one per process, rewritten by each episode); it compares MuJoCo's data pointer with the
+episode's and does nothing for any other MjData.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import Any, Final
 
 import mujoco
+import numpy as np
+from numba import carray, cfunc, types
+from numba.extending import intrinsic
 
-from hfpc.control.command import Command, Controller
-from hfpc.errors import DivergedError
-from hfpc.model.contact import solref_solimp
-from hfpc.model.plant import Plant, compiled_arm, joint_damping, no_control_callback
-from hfpc.sim.faults import Faults
-from hfpc.sim.step import Step
-from hfpc.sim.unknowns import Disturbance, ForceSensor, unknown_torque
-
-_new = tuple.__new__  # a NamedTuple without its generated (Python-level) __new__
+from hfpc.control.command import Array
+from hfpc.control.kernel import C_MEAS, C_Q, C_QD, C_T, C_TAU, C_X, adapt, command
+from hfpc.jit import jit
+from hfpc.model.plant import Plant, no_control_callback
+from hfpc.sim.blob import Blob, unpack
+from hfpc.sim.record import WIDTH
+from hfpc.sim.stepper import (
+    FULL,
+    MUJOCO_WARNING,
+    NON_FINITE,
+    OK,
+    P_ARMING,
+    P_KIND,
+    P_SOLREF0,
+    P_SOLREF1,
+    P_WALL_X,
+    PS_ARMED,
+    PS_K,
+    PS_K_MAX,
+    PS_MEAS,
+    PS_PENDING,
+    PS_STATUS,
+    PS_T,
+    PS_T_LAST,
+    PS_WARN0,
+    SINGULAR_H,
+    clip,
+    close_row,
+    disturbance,
+    sense,
+    unknown_torque,
+    wall_state,
+)  # fmt: skip
 
 _WATCHED = (
     mujoco.mjtWarning.mjWARN_BADQACC,
@@ -45,99 +81,251 @@ _WATCHED = (
     mujoco.mjtWarning.mjWARN_CNSTRFULL,
 )
 
+(T_DATA, T_NDATA, T_LAYOUT, T_NBLOCKS, T_ROWS, T_KMAX, T_FLAGS, T_ERRORS, T_QPOS, T_QVEL, T_CTRL, T_QFRC,
+ T_SENSOR, T_SITE, T_TIME, T_WARN, T_NWARN, T_GEOM, T_SOLREF, T_MJDATA) = range(20)  # fmt: skip
+TABLE: Final = np.zeros(20, dtype=np.int64)
+"""The addresses (and sizes) the callback reads: the episode's buffer and layout, the
+batch's rows, flags and sensor errors, MjData's arrays, the model's wall entries."""
 
-class MujocoFaultHook:
-    """Applies the plant faults (wall retraction, stiffness step) to the compiled model,
-    before each ``mj_step``: the wall geom's ``geom_pos`` (x1) and the tip-wall pair's
-    ``pair_solref``, which MuJoCo reads at every step without recompiling."""
 
-    def __init__(self, plant: Plant, faults: Faults) -> None:
-        self.faults = faults
-        self.model = plant.model
-        self.wall, self.pair = plant.wall_geom, plant.pair
-        self.wall_x0 = float(plant.model.geom_pos[self.wall, 0])
-        self.damping = faults.params.wall_damping
-        self.inv_weight = plant.inv_weight
-        self._offset = 0.0
-        self._stiffness: float | None = None
+@intrinsic
+def _f64(typingctx: Any, addr: Any) -> Any:
+    """A float64 pointer from an address (int64)."""
+    sig = types.CPointer(types.float64)(types.int64)
 
-    def apply(self, t: float) -> None:
-        """Set the wall's position and stiffness for the step starting at t [s]."""
-        off = self.faults.wall_offset(t)
-        if off != self._offset:
-            self._offset = off
-            self.model.geom_pos[self.wall, 0] = self.wall_x0 + off
-        k = self.faults.stiffness(t)
-        if k is not None and k != self._stiffness:
-            self._stiffness = k
-            self.model.pair_solref[self.pair, :2] = solref_solimp(k, self.damping, self.inv_weight)[0]
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def _i64(typingctx: Any, addr: Any) -> Any:
+    """An int64 pointer from an address."""
+    sig = types.CPointer(types.int64)(types.int64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def _i32(typingctx: Any, addr: Any) -> Any:
+    """An int32 pointer from an address."""
+    sig = types.CPointer(types.int32)(types.int64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+@intrinsic
+def _address(typingctx: Any, ptr: Any) -> Any:
+    """The address (int64) of a pointer."""
+    sig = types.int64(types.voidptr)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.ptrtoint(args[0], context.get_value_type(types.int64))
+
+    return sig, codegen
+
+
+@jit
+def _warnings(tab: Array) -> int:
+    """The sum of MuJoCo's warning counters of the episode's MjData."""
+    w = carray(_i32(tab[T_WARN]), (2 * tab[T_NWARN],))
+    total = 0
+    for i in range(tab[T_NWARN]):
+        total += w[2 * i]
+    return total
+
+
+@jit
+def _wall(tab: Array, P: Array, t: float) -> None:
+    """The wall's position and stiffness for the step at t [s], into the compiled model."""
+    offset, stiff, _bits = wall_state(P, t)
+    carray(_f64(tab[T_GEOM]), (1,))[0] = P[P_WALL_X] + offset
+    if stiff > 0.0:
+        solref = carray(_f64(tab[T_SOLREF]), (2,))
+        solref[0], solref[1] = P[P_SOLREF0], P[P_SOLREF1]
+
+
+@jit
+def finish(tab: Array) -> None:
+    """Close the last row written (its force is the sensor's value after the step) and move
+    the adaptive state with it, if a row is pending."""
+    data, lay = carray(_f64(tab[T_DATA]), (tab[T_NDATA],)), carray(_i64(tab[T_LAYOUT]), (tab[T_NBLOCKS], 4))
+    (g, _ref, _arm, _true, _rbf, _info, S, W, Z, _Zs, _wk, _mats, P, PS, _sc, _q, _dq) = unpack(data, lay)
+    if PS[PS_PENDING] == 0.0:
+        return
+    rows = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))
+    row = rows[int(PS[PS_K]) - 1]
+    force = carray(_f64(tab[T_SENSOR]), (1,))[0]
+    close_row(row, force, force > 0.0)
+    adapt(int(P[P_KIND]), g, S, W, Z, row, P[1])
+    PS[PS_PENDING] = 0.0
+
+
+@jit
+def control(tab: Array, d_address: int) -> None:
+    """One callback call (see the module docstring) on the episode of ``tab``."""
+    if d_address != tab[T_MJDATA]:
+        return
+    data, lay = carray(_f64(tab[T_DATA]), (tab[T_NDATA],)), carray(_i64(tab[T_LAYOUT]), (tab[T_NBLOCKS], 4))
+    (g, ref, arm, true_arm, rbf, info, S, W, Z, Zs, wk, mats, P, PS, scratch, q, dq) = unpack(data, lay)
+    qpos, qvel = carray(_f64(tab[T_QPOS]), (2,)), carray(_f64(tab[T_QVEL]), (2,))
+    ctrl, qfrc = carray(_f64(tab[T_CTRL]), (2,)), carray(_f64(tab[T_QFRC]), (2,))
+    t = carray(_f64(tab[T_TIME]), (1,))[0]
+    kind = int(P[P_KIND])
+    first = PS[PS_ARMED] != 0.0 if P[P_ARMING] != 0.0 else t != PS[PS_T_LAST]
+    for j in range(2):
+        q[j], dq[j] = qpos[j], qvel[j]
+    if not first:
+        if PS[PS_STATUS] == OK and PS[PS_K] > 0:
+            command(kind, g, ref, arm, rbf, info, S, W, Zs, wk, mats, t, q, dq, PS[PS_MEAS], scratch)
+            clip(P, scratch, 2)
+            last = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[int(PS[PS_K]) - 1]
+            for j in range(2):
+                ctrl[j] = last[C_TAU + j] = scratch[C_TAU + j]
+            td1, td2 = disturbance(P, t)
+            qfrc[0], qfrc[1] = -td1, -td2
+        return
+    PS[PS_ARMED], PS[PS_T_LAST] = 0.0, t
+    finish(tab)
+    if PS[PS_STATUS] != OK:
+        return
+    K = int(PS[PS_K])
+    status = OK
+    if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(dq[0]) and math.isfinite(dq[1])):
+        status = NON_FINITE
+    elif _warnings(tab) != PS[PS_WARN0]:
+        status = MUJOCO_WARNING
+    elif K >= tab[T_KMAX]:
+        status = FULL
+    if status == OK:
+        row = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[K]
+        reading = carray(_f64(tab[T_SENSOR]), (1,))[0]
+        measured, sbits = sense(P, PS, t, reading, carray(_f64(tab[T_ERRORS]), (tab[T_KMAX],))[K])
+        if not command(kind, g, ref, arm, rbf, info, S, W, Z, wk, mats, t, q, dq, measured, row):
+            status = SINGULAR_H
+    if status != OK:
+        PS[PS_STATUS], PS[PS_T] = status, t
+        ctrl[0] = ctrl[1] = 0.0
+        return
+    clip(P, row, 2)
+    ctrl[0], ctrl[1] = row[C_TAU], row[C_TAU + 1]
+    td1, td2 = disturbance(P, t)
+    qfrc[0], qfrc[1] = -td1, -td2
+    site = carray(_f64(tab[T_SITE]), (3,))
+    row[C_T], row[C_Q], row[C_Q + 1], row[C_QD], row[C_QD + 1] = t, q[0], q[1], dq[0], dq[1]
+    row[C_X], row[C_X + 1], row[C_MEAS] = site[0], site[2], measured
+    unknown_torque(true_arm, mats, P, wk, q, dq, td1, td2, row)
+    _offset, _stiff, wbits = wall_state(P, t)
+    carray(_f64(tab[T_FLAGS]), (tab[T_KMAX],))[K] = wbits | sbits
+    _wall(tab, P, t + P[1])
+    PS[PS_MEAS], PS[PS_K], PS[PS_PENDING] = measured, K + 1, 1.0
+
+
+@jit
+def wall_now(tab: Array, t: float) -> None:
+    """The wall's faults for the step at t [s] (the episode's first; the callback sets the rest)."""
+    data, lay = carray(_f64(tab[T_DATA]), (tab[T_NDATA],)), carray(_i64(tab[T_LAYOUT]), (tab[T_NBLOCKS], 4))
+    _wall(tab, unpack(data, lay)[12], t)
+
+
+_CALLBACK: list[Any] = []
+
+
+def callback() -> Any:
+    """The process's compiled control callback (a ctypes function pointer), built on first use:
+    it reads :data:`TABLE`, whose address it holds."""
+    if not _CALLBACK:
+        table = int(TABLE.ctypes.data)
+
+        @cfunc(types.void(types.voidptr, types.voidptr))
+        def _cb(m: Any, d: Any) -> None:  # pragma: no cover - runs compiled, from C
+            control(carray(_i64(table), (20,)), _address(d))
+
+        _CALLBACK.append(_cb)
+    return _CALLBACK[0].ctypes
+
+
+def time_address(d: mujoco.MjData) -> int:
+    """The address of ``d.time`` inside MuJoCo's mjData struct (the bindings expose the struct's
+    address, not the field's): found by writing two markers into it in turn and searching the
+    struct's bytes from its start, a page at a time, so nothing past the field is read.
+    RuntimeError if it is not found."""
+    saved = d.time
+    base = int(d._address)
+    try:
+        for size in range(4096, STRUCT_SEARCH_BYTES + 1, 4096):
+            d.time = 1.2345678901234567e-300
+            at = ctypes.string_at(base, size).find(np.float64(d.time).tobytes())
+            if at >= 0:
+                d.time = 7.654321e-299
+                if ctypes.c_double.from_address(base + at).value == d.time:
+                    return base + at
+    finally:
+        d.time = saved
+    raise RuntimeError("cannot locate mjData.time in this MuJoCo build")
+
+
+STRUCT_SEARCH_BYTES: Final = 1 << 20
+"""Bytes of mjData searched for its time field at most (the struct holds large solver
+statistics arrays before it: about 160 kB in MuJoCo 4.0)."""
 
 
 class MujocoSim:
-    """MuJoCo plant + controller; call :meth:`step` inside :meth:`running`."""
+    """MuJoCo plant + compiled controller; call :meth:`steps` inside :meth:`running`.
 
-    def __init__(self, plant: Plant, controller: Controller, q0: tuple[float, float],
-                 disturbance: Disturbance, sensor: ForceSensor, faults: Faults) -> None:
+    blob: the episode's arrays (controller, plant constants and state); q0 [rad] the
+    initial pose at rest; errors: the sensor's error stream."""
+
+    def __init__(self, plant: Plant, blob: Blob, q0: tuple[float, float],
+                 errors: Callable[[int], Array]) -> None:
         self.plant = plant
         self.model = plant.model
         self.model_xml = plant.xml
+        self.blob = blob
         self.data = d = mujoco.MjData(self.model)
         d.qpos[:] = q0
         d.qvel[:] = 0.0
         with no_control_callback():
             mujoco.mj_forward(self.model, d)
-        self.controller = controller
-        self.disturbance = disturbance
-        self.sensor = sensor
-        self.faults = faults
+        self.errors = errors
         self.dt = float(self.model.opt.timestep)
-        self._fault_hook = MujocoFaultHook(plant, faults) if faults.on else None
-        self._adr = plant.touch_adr
-        self._force_prev = float(d.sensordata[self._adr])  # the contact force at t0
-        self._measured = self._force_prev
-        self._pending: Command | None = None
-        self._at = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        # the truth for the unknown torque u: the compiled model (payload included), its
-        # joint damping and the applied T_d
-        self._true_eval = compiled_arm(plant).eval
-        self._damping = joint_damping(plant)
+        self.arming = bool(blob["P"][P_ARMING])
         self._installed = False
         self.warning_texts: list[str] = []
         self._warn_count = d.warning.number  # a live view of MuJoCo's warning counters
         self._no_warning = bytes(self._warn_count.nbytes)
-        # MjData's attributes build a new array view on every access; these stay valid
-        self._views = (d.qpos, d.qvel, d.ctrl, d.qfrc_applied)
-        self._command = controller.command
-        self._sensordata, self._tip_xpos = d.sensordata, d.site_xpos[plant.tip_site]
+        blob["PS"][PS_WARN0] = float(self._warn_count.sum())
+        self._views = (d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.sensordata[plant.touch_adr:],
+                       d.site_xpos[plant.tip_site], self._warn_count, self.model.geom_pos[plant.wall_geom],
+                       self.model.pair_solref[plant.pair])  # kept alive: TABLE holds their addresses
+        self._time = time_address(d)
 
-    def _callback(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        qpos, qvel, ctrl, qfrc = self._views if d is self.data else (d.qpos, d.qvel, d.ctrl, d.qfrc_applied)
-        t = d.time
-        q1, q2 = qpos.tolist()
-        dq1, dq2 = qvel.tolist()
-        cmd = self._command(t, q1, q2, dq1, dq2, self._measured)
-        tau1, tau2 = cmd.tau1, cmd.tau2
-        if self._fault_hook is not None:
-            tau1, tau2 = self.faults.clip(tau1, tau2)
-        ctrl[0] = tau1
-        ctrl[1] = tau2
-        td1, td2 = self.disturbance(t)
-        qfrc[0] = -td1
-        qfrc[1] = -td2
-        if self._pending is None:  # the step's first call: the state at the step's start
-            self._pending = cmd
-            self._at = (t, q1, q2, dq1, dq2, td1, td2)
+    def _bind(self, rows: Array, flags: Array, errors: Array) -> None:
+        """Point :data:`TABLE` at this episode and this batch's buffers."""
+        qpos, qvel, ctrl, qfrc, sensor, site, warn, geom, solref = self._views
+        TABLE[:] = (self.blob.data.ctypes.data, self.blob.data.size, self.blob.layout.ctypes.data,
+                    self.blob.layout.shape[0], rows.ctypes.data, rows.shape[0], flags.ctypes.data,
+                    errors.ctypes.data, qpos.ctypes.data, qvel.ctypes.data, ctrl.ctypes.data,
+                    qfrc.ctypes.data,
+                    sensor.ctypes.data, site.ctypes.data, self._time, warn.ctypes.data, warn.size,
+                    geom.ctypes.data, solref.ctypes.data, int(self.data._address))  # fmt: skip
 
     @contextmanager
     def running(self) -> Iterator[MujocoSim]:
-        """Install the control callback; restore the previous one afterwards, on error too.
-
-        MuJoCo's own warning printer (stderr) is replaced for the block by one that
-        keeps the text: :meth:`warnings` reports it and the episode logs it on /events.
-        """
+        """Install the compiled control callback; restore the previous one afterwards, on error
+        too. MuJoCo's own warning printer (stderr) is replaced for the block by one that keeps
+        the text: :meth:`warnings` reports it and the episode logs it on /events."""
         previous = mujoco.get_mjcb_control()
         previous_warning = mujoco.get_mju_user_warning()
-        mujoco.set_mjcb_control(self._callback)
+        cb = callback()
+        mujoco.set_mjcb_control(cb)
         mujoco.set_mju_user_warning(self._on_warning)
         if self._warn_count.tobytes() != self._no_warning:  # raised before the printer was ours
             self.warning_texts.append("raised while the plant was set up")
@@ -152,33 +340,26 @@ class MujocoSim:
     def _on_warning(self, text: str) -> None:
         self.warning_texts.append(" ".join(str(text).split()))
 
-    def step(self) -> Step:
+    def steps(self, rows: Array, flags: Array, k: int) -> int:
         if not self._installed:
-            raise RuntimeError("MujocoSim.step() must run inside `with sim.running():`")
-        d = self.data
-        measured = self._force_prev + self.sensor.error()
-        if self._fault_hook is not None:
-            measured = self.faults.measure(d.time, measured)
-            self._fault_hook.apply(d.time)
-        self._measured = measured
-        self._pending = None
-        mujoco.mj_step(self.model, d)
-        cmd = self._pending
-        if cmd is None:  # pragma: no cover - mj_step always runs the callback
-            raise RuntimeError("the control callback did not run during mj_step")
-        t, q1, q2, dq1, dq2, td1, td2 = self._at  # what the step's first callback read and applied
-        if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(dq1) and math.isfinite(dq2)):
-            raise DivergedError(f"non-finite state at t = {t:.4f} s")
-        self.controller.advance(cmd, self.dt)
-        # after mj_step, kinematics and sensors are those of the pre-step state
-        force = float(self._sensordata[self._adr])
-        self._force_prev = force
-        x1, _, x2 = self._tip_xpos.tolist()
-        tau1, tau2 = self._views[2].tolist()  # the last callback's (RK4 calls it four times)
-        fr1, fr2 = self._damping
-        u1, u2 = unknown_torque(self._true_eval(q1, q2, dq1, dq2), dq1, dq2, cmd, fr1, fr2, td1, td2)
-        return _new(Step, (t, q1, q2, dq1, dq2, x1, x2, force, measured, d.ncon > 0 and force > 0.0,
-                           tau1, tau2, cmd, u1, u2))  # fmt: skip
+            raise RuntimeError("MujocoSim.steps() must run inside `with sim.running():`")
+        PS = self.blob["PS"]
+        errors = self.errors(k)
+        PS[PS_K], PS[PS_K_MAX] = 0.0, float(k)
+        self._bind(rows, flags, errors)
+        if self.data.time == 0.0 and PS[PS_T_LAST] != PS[PS_T_LAST]:
+            wall_now(TABLE, 0.0)
+        m, d = self.model, self.data
+        if self.arming:
+            for _ in range(k):
+                PS[PS_ARMED] = 1.0
+                mujoco.mj_step(m, d)
+                if PS[PS_STATUS] != OK:
+                    break
+        else:
+            mujoco.mj_step(m, d, k)
+        finish(TABLE)
+        return int(PS[PS_K])
 
     def warnings(self) -> list[str]:
         # MuJoCo calls the warning printer the first time each warning is raised in this

@@ -1,57 +1,61 @@
-"""What one physics step of any plant produced, and what the episode loop needs of a plant."""
+"""What the episode loop needs of a plant: batches of step rows, and what stopped them."""
 
 from __future__ import annotations
 
 from contextlib import AbstractContextManager
-from typing import NamedTuple, Protocol
+from typing import Protocol
 
-from hfpc.control.command import Command
-from hfpc.sim.faults import Faults
+import numpy as np
 
-
-class Step(NamedTuple):
-    """The state at the start of a physics step and what happened during it.
-
-    t [s]; q1, q2 [rad]; dq1, dq2 [rad/s]; x1, x2: tip [m]; force: contact
-    normal force at that state [N] (the truth, not the controller's delayed
-    or noisy reading); measured: what the controller was given [N]; contact:
-    tip on the wall; tau1, tau2: torque applied [N m] (after any saturation);
-    cmd: the controller's command of this step (reference, diagnostics, rates);
-    u1, u2: the unknown torque u = (h - h^) + F_e dq + T_d [N m] of the step's state,
-    from the plant's true parameters (:func:`hfpc.sim.unknowns.unknown_torque`).
-    """
-
-    t: float
-    q1: float
-    q2: float
-    dq1: float
-    dq2: float
-    x1: float
-    x2: float
-    force: float
-    measured: float
-    contact: bool
-    tau1: float
-    tau2: float
-    cmd: Command
-    u1: float = 0.0
-    u2: float = 0.0
+from hfpc.control.command import Array
+from hfpc.scenario import Scenario
+from hfpc.sim.blob import Blob
+from hfpc.sim.stepper import MUJOCO_WARNING, NON_FINITE, PS_STATUS, PS_T, SINGULAR_H
 
 
 class Sim(Protocol):
-    """A plant with a controller attached, stepped by the episode loop."""
+    """A plant with a controller attached, stepped in batches by the episode loop."""
 
     model_xml: str
-    faults: Faults
+    blob: Blob
 
     def running(self) -> AbstractContextManager[object]:
-        """The block inside which :meth:`step` may be called (MuJoCo's callback installed)."""
+        """The block inside which :meth:`steps` may be called (MuJoCo's callback installed)."""
         ...
 
-    def step(self) -> Step:
-        """Advance one physics step; the controller's adaptive state once."""
+    def steps(self, rows: Array, flags: Array, k: int) -> int:
+        """Advance up to k physics steps, each writing one row of ``rows`` (a (>= k, WIDTH)
+        float64 buffer) and its fault bits into ``flags``; returns the rows written (fewer
+        when the step halted: :func:`halted`)."""
         ...
 
     def warnings(self) -> list[str]:
         """Simulator warnings raised so far (empty if none)."""
         ...
+
+
+class SensorErrors:
+    """Each physics step's sensor error [N]: a constant bias plus Gaussian noise (std [N]),
+    drawn from a seeded stream separate from the RBF centres' one, in batches."""
+
+    def __init__(self, s: Scenario) -> None:
+        self.noise, self.bias = s.sensor_noise, s.sensor_bias
+        self._rng = np.random.default_rng([s.seed, 0x5E45])
+
+    def draw(self, k: int) -> Array:
+        """The errors of the next k steps [N]."""
+        if self.noise > 0.0:
+            return self.bias + self._rng.normal(0.0, self.noise, size=k)
+        return np.full(k, self.bias + 0.0)
+
+
+def halted(blob: Blob) -> str | None:
+    """Why the compiled step stopped writing rows (a diverged or failed episode), or None."""
+    status, t = int(blob["PS"][PS_STATUS]), float(blob["PS"][PS_T])
+    if status == NON_FINITE:
+        return f"non-finite state at t = {t:.4f} s"
+    if status == SINGULAR_H:
+        return f"H is exactly singular at t = {t:.4f} s (no inverse)"
+    if status == MUJOCO_WARNING:
+        return f"MuJoCo raised a warning before t = {t:.4f} s"
+    return None

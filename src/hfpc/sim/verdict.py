@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass
 from typing import Final
 
-from hfpc.control.gains import NETWORK_CONTROLLERS
+from hfpc.control.table import NETWORK_CONTROLLERS
 from hfpc.scenario import Scenario
 from hfpc.sim.metrics import LATE_START, Metrics
 

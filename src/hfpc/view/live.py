@@ -7,7 +7,7 @@ usual: the episode's one foxglove Context has two sinks, the MCAP writer and
 the server. The server advertises the Time capability and the simulation time
 is broadcast every BROADCAST_PERIOD_S of simulation time. The simulation is
 paced so that simulation time runs at R times the wall clock (monotonic
-clock, sleeping in the on_step hook; default R = 1 with --live or --viewer,
+clock, sleeping in the on_batch hook; default R = 1 with --live or --viewer,
 no pacing otherwise). Everything that can be refused (port in use, no
 display for --viewer, no GL for --video, an existing --mp4) is refused by
 :meth:`EpisodeOutputs.open`, before the episode runs; :meth:`EpisodeOutputs.close`
@@ -27,8 +27,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
+import numpy as np
+
 from hfpc.errors import ConfigError, check_positive
-from hfpc.sim.step import Step
 
 HOST: Final = "127.0.0.1"
 """The server listens on loopback only."""
@@ -39,14 +40,15 @@ BROADCAST_PERIOD_S: Final = 0.01
 MIN_SLEEP_S: Final = 0.002
 """The pacer sleeps only when the simulation is this far ahead of the wall clock [s]."""
 
-Hook = Callable[[Step], None]
+Hook = Callable[[np.ndarray], None]
+"""Called with each batch of step rows (:data:`hfpc.sim.record.ROW`)."""
 
 
 class Pacer:
-    """An on_step hook that holds simulation time to ``rate`` x wall-clock time.
+    """An on_batch hook that holds simulation time to ``rate`` x wall-clock time.
 
-    rate: simulation seconds per wall second (1 = real time). The first step's
-    time and ``time.monotonic()`` are the origin; a step at simulation time t waits
+    rate: simulation seconds per wall second (1 = real time). The first batch's first
+    time and ``time.monotonic()`` are the origin; a batch ending at simulation time t waits
     until ``origin + (t - t0) / rate``. It only sleeps when at least MIN_SLEEP_S ahead,
     so it never slows a simulation that is already slower than the target.
     """
@@ -58,20 +60,20 @@ class Pacer:
         self.slept_s = 0.0
         """Total time slept so far [s]."""
 
-    def __call__(self, rec: Step) -> None:
+    def __call__(self, rows: np.ndarray) -> None:
         now = self._clock()
         if self._origin is None:
-            self._origin = (now, rec.t)
-            return
+            self._origin = (now, float(rows["t"][0]))
         wall0, t0 = self._origin
-        ahead = wall0 + (rec.t - t0) / self.rate - now
+        ahead = wall0 + (float(rows["t"][-1]) - t0) / self.rate - now
         if ahead >= MIN_SLEEP_S:
             time.sleep(ahead)
             self.slept_s += ahead
 
 
 class TimeBroadcaster:
-    """An on_step hook: ``server.broadcast_time(t_ns)`` every ``period_s`` of simulation time [s]."""
+    """An on_batch hook: ``server.broadcast_time(t_ns)`` of a batch's last step, at most every
+    ``period_s`` of simulation time [s]."""
 
     def __init__(self, server: Any, period_s: float = BROADCAST_PERIOD_S) -> None:
         self._server = server
@@ -79,8 +81,8 @@ class TimeBroadcaster:
         self._next_ns = 0
         self.count = 0
 
-    def __call__(self, rec: Step) -> None:
-        t_ns = round(rec.t * 1e9)
+    def __call__(self, rows: np.ndarray) -> None:
+        t_ns = round(float(rows["t"][-1]) * 1e9)
         if t_ns >= self._next_ns:
             self._next_ns = (t_ns // self._period_ns + 1) * self._period_ns
             self._server.broadcast_time(t_ns)
@@ -213,18 +215,18 @@ class EpisodeOutputs:
         """The live server's port, or None without --live."""
         return int(self.server.port) if self.server is not None else None
 
-    def on_step(self, rec: Step) -> None:
+    def on_batch(self, rows: np.ndarray) -> None:
         """Every hook, in order: video, viewer, time broadcast, pacing."""
         for hook in self.hooks:
-            hook(rec)
+            hook(rows)
 
     def episode_kwargs(self) -> dict[str, Any]:
-        """``context`` and ``on_step`` for ``run_episode`` (empty when nothing was asked for)."""
+        """``context`` and ``on_batch`` for ``run_episode`` (empty when nothing was asked for)."""
         kw: dict[str, Any] = {}
         if self.context is not None:
             kw["context"] = self.context
         if self.hooks:
-            kw["on_step"] = self.on_step
+            kw["on_batch"] = self.on_batch
         return kw
 
     def close(self) -> None:

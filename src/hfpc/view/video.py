@@ -46,7 +46,6 @@ import numpy as np
 from hfpc.errors import ConfigError, HfpcError, StorageError, check_positive
 from hfpc.log.scene import FORCE_ARROW_SCALE  # [m/N], as /scene: 20 N draws 0.2 m
 from hfpc.log.writer import one_line
-from hfpc.sim.step import Step
 
 VIDEO_TOPIC: Final = "/camera/side"
 CAMERA: Final = "side"
@@ -307,7 +306,7 @@ class Mp4Writer:
 
 
 class VideoRecorder:
-    """An ``on_step`` hook: the camera frame every 1/fps s of simulation time.
+    """An ``on_batch`` hook: the camera frame every 1/fps s of simulation time.
 
     context: the episode's foxglove Context (the channel is created on it at once,
     so the MCAP writer and a WebSocket server added to it both carry it).
@@ -339,12 +338,15 @@ class VideoRecorder:
             self.renderer.close()
             raise
 
-    def __call__(self, rec: Step) -> None:
-        t_ns = round(rec.t * 1e9)
-        if t_ns < self._next_ns:
-            return
-        self._next_ns = (t_ns // self._period_ns + 1) * self._period_ns
-        self.log_frame(t_ns, (rec.q1, rec.q2), rec.force)
+    def __call__(self, rows: np.ndarray) -> None:
+        t_ns = np.rint(rows["t"] * 1e9).astype(np.int64)
+        k = int(np.searchsorted(t_ns, self._next_ns))
+        while k < len(rows):
+            at = int(t_ns[k])
+            self._next_ns = (at // self._period_ns + 1) * self._period_ns
+            q = rows["q"][k]
+            self.log_frame(at, (float(q[0]), float(q[1])), float(rows["force"][k]))
+            k = int(np.searchsorted(t_ns, self._next_ns))
 
     def log_frame(self, t_ns: int, q: tuple[float, float], force: float) -> None:
         """Render, encode and log one frame at simulation time t_ns [ns] (and append it to the MP4)."""

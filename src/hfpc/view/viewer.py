@@ -1,7 +1,7 @@
 """MuJoCo's passive viewer, synced from the episode's step hook (``hfpc run --viewer``).
 
 The viewer shows a private copy of the plant's model whose joint angles are set
-from each Step (kinematics and collision only: ``mj_fwdPosition`` never
+from each batch's last step (kinematics and collision only: ``mj_fwdPosition`` never
 runs the process-global control callback), so it works for the ideal plant
 too and never touches the simulation's own ``MjData``. Closing the window
 stops the syncing; the episode runs on. It needs a display: where neither
@@ -18,9 +18,9 @@ import time
 from typing import Any, Final
 
 import mujoco
+import numpy as np
 
 from hfpc.errors import ConfigError
-from hfpc.sim.step import Step
 
 SYNC_PERIOD_S: Final = 1.0 / 60.0
 """The viewer is synced at a step only when this much wall time [s] has passed since the
@@ -45,9 +45,10 @@ def check_display() -> None:
 
 
 class PassiveViewer:
-    """An ``on_step`` hook that shows the episode in ``mujoco.viewer.launch_passive``.
+    """An ``on_batch`` hook that shows the episode in ``mujoco.viewer.launch_passive``.
 
-    Called at every step; syncs the window at most every SYNC_PERIOD_S of wall time.
+    Called with every batch; syncs the window to its last step at most every SYNC_PERIOD_S
+    of wall time.
 
     model: a model of its own (the viewer's copy of the plant).
     """
@@ -65,7 +66,7 @@ class PassiveViewer:
         self._last = -float("inf")
         self.syncs = 0
 
-    def __call__(self, rec: Step) -> None:
+    def __call__(self, rows: np.ndarray) -> None:
         h = self._handle
         now = time.monotonic()
         if h is None or now - self._last < SYNC_PERIOD_S or not h.is_running():
@@ -73,9 +74,9 @@ class PassiveViewer:
         self._last = now
         self.syncs += 1
         with h.lock():
-            self.data.qpos[:] = (rec.q1, rec.q2)
-            self.data.qvel[:] = (rec.dq1, rec.dq2)
-            self.data.time = rec.t
+            self.data.qpos[:] = rows["q"][-1]
+            self.data.qvel[:] = rows["qd"][-1]
+            self.data.time = float(rows["t"][-1])
             mujoco.mj_fwdPosition(self.model, self.data)
         h.sync()
 
