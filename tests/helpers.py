@@ -12,11 +12,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from hfpc.control.command import Command
 from hfpc.log.scene import ArmGeometry
 from hfpc.model.arm import TwoLinkArm
 from hfpc.model.plant import Plant, no_control_callback
-from hfpc.sim.step import Step
 
 X1E = 0.61
 """Where the tip point touches the wall [m]."""
@@ -72,37 +70,6 @@ def fk(q: np.ndarray) -> np.ndarray:
     l1, l2 = GEOM.lengths
     a, b = q[0], q[0] + q[1]
     return np.array([l1 * np.cos(a) + l2 * np.cos(b), l1 * np.sin(a) + l2 * np.sin(b)])
-
-
-def make_command(**fields: Any) -> Command:
-    """A Command with the given fields and every other number 0 (zeta None, not singular)."""
-    values: dict[str, Any] = {name: 0.0 for name in Command._fields}
-    values.update(singular=False, dphi=(0.0, 0.0, 0.0, 0.0), zeta=None)
-    values.update(fields)
-    return Command(**values)
-
-
-def synthetic_steps(n: int, seed: int = 0) -> list[Step]:
-    """n steps of a made-up episode: smooth q, tip x from q, random other fields."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(n):
-        t = k * 1e-3
-        q = np.array([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)])
-        contact = not (100 <= k < 150 or 300 <= k < 320)
-        x = fk(q)
-        qd, x_des, tau, r = (rng.standard_normal(2) for _ in range(4))
-        cmd = make_command(
-            x_s1=float(x_des[0]), x_s2=float(x_des[1]), F_s=20.0 * (1.0 - 0.5 * np.sin(t)),
-            r1=float(r[0]), r2=float(r[1]), beta_hat=float(rng.random()), w_norm=float(rng.random()),
-            zeta_max=float(rng.random() * 1e-300),
-        )  # fmt: skip
-        force = float(20.0 + rng.standard_normal()) if contact else 0.0
-        measured = force + 0.1 * float(rng.standard_normal())
-        cmd = cmd._replace(force_measured=measured, force_used=measured - 0.05, kappa=1e4 * (1.0 + k / n))
-        out.append(Step(t, float(q[0]), float(q[1]), float(qd[0]), float(qd[1]), float(x[0]), float(x[1]),
-                        force, measured, contact, float(tau[0]) * 50, float(tau[1]) * 50, cmd))  # fmt: skip
-    return out
 
 
 def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Any:

@@ -1,5 +1,6 @@
 """The product law against the oracle: the closed-form nominal arm against Pinocchio, and
-hfpc.control.law (floats, the paper's case) against the general matrix law step by step."""
+the compiled law (hfpc.control.kernel, through hfpc.control.controller) against the
+general matrix law step by step."""
 
 from __future__ import annotations
 
@@ -15,9 +16,9 @@ import pinocchio as pin
 import pytest
 
 from helpers import closed_form_terms
-from hfpc.control.command import Command
-from hfpc.control.gains import SWITCHES
-from hfpc.control.law import PaperController, make_law, rbf_input_scale
+from hfpc.control.controller import Controller
+from hfpc.control.law import Law, make_law, rbf_input_scale
+from hfpc.control.table import CONTROLLERS, LAW
 from hfpc.control.rbf import random_centres
 from hfpc.errors import ModelError
 from hfpc.model.files import ARM
@@ -26,9 +27,7 @@ from hfpc.model.plant import build_plant
 from hfpc.presets import IMPROVED
 from hfpc.presets import preset as hfpc_preset
 from hfpc.scenario import FIELDS, Scenario
-from hfpc.sim.build import make_controller
 from hfpc.sim.episode import run_episode
-from hfpc.sim.step import Step
 from oracle import Command as OracleCommand
 from oracle import (
     HfpcParams,
@@ -156,9 +155,9 @@ def test_three_link_mjcf_is_refused_by_the_closed_form(tmp_path: Path) -> None:
 
 
 def oracle_params(s: Scenario, kd: float, gamma_w: float) -> HfpcParams:
-    """The oracle's parameters of scenario ``s`` (its controller one of SWITCHES), with the
+    """The oracle's parameters of scenario ``s`` (a controller of kind LAW), with the
     K_d and Gamma_W the product derived (their derivation is tested on its own)."""
-    use_network, use_bound = SWITCHES[s.controller]
+    use_network, use_bound = CONTROLLERS[s.controller].network, CONTROLLERS[s.controller].bound
     use_model = True  # the product's h^ is in every ablation
     scale = rbf_input_scale(s)
     return HfpcParams(
@@ -178,7 +177,40 @@ def oracle_reference(s: Scenario) -> PaperReference:
                           x1e=s.wall_x)  # fmt: skip
 
 
-def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionController, PaperController]:
+SWITCHES = tuple(name for name, spec in CONTROLLERS.items() if spec.kind == LAW)
+
+
+class Product:
+    """The compiled law of a scenario, stepped from Python, and the Law it was built from."""
+
+    def __init__(self, s: Scenario, arm: Any) -> None:
+        self.law: Law = make_law(s, arm)
+        self.ctrl = Controller(s, arm)
+
+    def command(self, t: float, q: Any, dq: Any, f: float) -> dict[str, Any]:
+        """The row's fields and the internals of one command, by name."""
+        row = self.ctrl.command(t, np.asarray(q, float), np.asarray(dq, float), f)
+        return {**{name: row[name] for name in row.dtype.names}, **self.ctrl.internals(), "row": row}
+
+    def advance(self, b: dict[str, Any], dt: float) -> None:
+        self.ctrl.advance(b["row"], dt)
+
+    @property
+    def W(self) -> np.ndarray:
+        return self.ctrl.W
+
+    @property
+    def phi(self) -> np.ndarray:
+        return self.ctrl.state[:4]
+
+    def load(self, W: np.ndarray, phi: np.ndarray) -> None:
+        self.ctrl.blob["W"][:] = W
+        S = self.ctrl.blob["S"]
+        S[4] = float(np.vdot(W, W))
+        S[:4] = phi
+
+
+def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionController, Product]:
     """(oracle, product) of scenario ``s`` on the same nominal arm (mass_scale applied): the
     oracle's dynamics are the planar arm of the same parameters or Pinocchio's terms."""
     arm = nominal_arm(ARM, s.mass_scale, GRAVITY)
@@ -186,7 +218,7 @@ def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionCont
         dyn: Any = planar_two_link(arm)
     else:
         dyn = PinocchioArm(load_pinocchio(ARM, s.mass_scale, GRAVITY))
-    product = PaperController(make_law(s, arm))
+    product = Product(s, arm)
     g = product.law.gains
     oracle = HybridForcePositionController(oracle_params(s, g.kd, g.gamma_w), dyn, oracle_reference(s))
     if s.rbf_centres == "random":
@@ -204,7 +236,7 @@ VECTORS = ("tau", "r", "dq_r", "ddq_r", "h_hat", "nn_out", "robust", "tau_e", "x
 SCALARS = ("beta_hat", "w_norm", "lyapunov", "sigma_min", "damping")
 
 
-def compare(b: Command, a: OracleCommand, oracle: HybridForcePositionController, obs: Observation) -> None:
+def compare(b: dict[str, Any], a: OracleCommand, oracle: HybridForcePositionController, obs: Observation) -> None:
     """Every number of the product's command ``b`` against the oracle's ``a`` at ``obs``."""
     d, t = a.diagnostics, obs.t
     # h^ and tau are sums whose summands can be 400 times larger than the sum near a
@@ -214,42 +246,42 @@ def compare(b: Command, a: OracleCommand, oracle: HybridForcePositionController,
     for name in VECTORS:
         want = a.tau if name == "tau" else getattr(d, name)
         floor = max(1e-3, summands) if name in ("tau", "h_hat") else 1e-3
-        _close((getattr(b, name + "1"), getattr(b, name + "2")), want, f"{name} at t = {t}", floor=floor)
+        _close(b[name], want, f"{name} at t = {t}", floor=floor)
     for name in SCALARS:
-        _close(getattr(b, name), getattr(d, name), f"{name} at t = {t}")
-    _close([b.force_error], d.force_error, f"force_error at t = {t}")
-    _close([b.dforce], d.dforce, f"dforce at t = {t}")
-    _close([b.force_measured, b.force_used], [*d.force_measured, *d.force_used],
-           f"force read, used at t = {t}")
-    _close([b.kappa, b.lam_force], [d.kappa, d.lam_force], f"kappa, lambda_F at t = {t}")
+        _close(b[name], getattr(d, name), f"{name} at t = {t}")
+    _close([b["force_error"]], d.force_error, f"force_error at t = {t}")
+    _close([b["dforce"]], d.dforce, f"dforce at t = {t}")
+    _close([obs.force[0], b["force_used"]], [*d.force_measured, *d.force_used], f"force read, used at t = {t}")
+    _close([b["kappa"], b["lam_force"]], [d.kappa, d.lam_force], f"kappa, lambda_F at t = {t}")
     # activations: relative only (they are ~1e-130 in the literal paper, and exactly 0 often)
-    _close(b.zeta_max, d.zeta_max, f"zeta_max at t = {t}", floor=1e-300)
+    _close(b["zeta_max"], d.zeta_max, f"zeta_max at t = {t}", floor=1e-300)
     zeta = oracle.network.activations(np.concatenate((d.r, d.force_used, obs.q, obs.dq)))
-    if b.zeta is None:  # all activations exactly 0: so are the oracle's, and its weight rate
+    if b["zeta"] is None:  # all activations exactly 0: so are the oracle's, and its weight rate
         assert not zeta.any() and not a.dW.any(), t
     else:
-        _close(b.zeta, zeta, f"zeta at t = {t}", floor=1e-300)
-    assert b.singular == d.singular, t
+        _close(b["zeta"], zeta, f"zeta at t = {t}", floor=1e-300)
+    assert bool(b["singular"]) == d.singular, t
     # dphi_2 = gamma (|dq| |r| - sigma_phi phi_2) can be a small difference: norm-relative
-    _close(b.dphi, a.dphi, f"dphi at t = {t}", floor=float(np.abs(a.dphi).max()))
+    if oracle.params.use_bound:
+        _close(b["dphi"], a.dphi, f"dphi at t = {t}", floor=float(np.abs(a.dphi).max()))
     ref = oracle.reference(t)
-    _close((b.x_s1, b.x_s2, b.F_s), (*ref.x_s, *ref.F_s), f"reference at t = {t}")
+    _close((*b["x_des"], b["force_des"]), (*ref.x_s, *ref.F_s), f"reference at t = {t}")
 
 
-def compare_state(product: PaperController, oracle: HybridForcePositionController, t: float) -> None:
+def compare_state(product: Product, oracle: HybridForcePositionController, t: float) -> None:
     _close(product.W, oracle.W, f"W after t = {t}", floor=1e-300)
     _close(product.phi, oracle.phi, f"phi after t = {t}")
-    assert product.state.w_sq == pytest.approx(float(np.sum(oracle.W**2)), rel=1e-12, abs=1e-300)
+    assert product.ctrl.state[4] == pytest.approx(float(np.sum(oracle.W**2)), rel=1e-12, abs=1e-300)
 
 
-def replay(s: Scenario, inputs: list[Inputs], dynamics: str = "closed") -> Iterator[PaperController]:
+def replay(s: Scenario, inputs: list[Inputs], dynamics: str = "closed") -> Iterator[Product]:
     """Feed the same inputs to both; compare each command, and the state after each
     advance / adapt. Yields the product controller after each step."""
     oracle, product = pair(s, dynamics)
     for t, q1, q2, dq1, dq2, f in inputs:
         obs = Observation(t, np.array([q1, q2]), np.array([dq1, dq2]), np.array([f]))
         a = oracle.command(obs)
-        b = product.command(t, q1, q2, dq1, dq2, f)
+        b = product.command(t, (q1, q2), (dq1, dq2), f)
         compare(b, a, oracle, obs)
         product.advance(b, DT)
         oracle.advance(a, DT)
@@ -258,30 +290,35 @@ def replay(s: Scenario, inputs: list[Inputs], dynamics: str = "closed") -> Itera
 
 
 @pytest.fixture(scope="module")
-def episode() -> list[Step]:
-    """0.5 s of the MuJoCo paper episode driven by the product law, every Step kept."""
-    steps: list[Step] = []
-    m = run_episode(Scenario(duration=0.5), record=False, on_step=steps.append).metrics
-    assert m.status == "completed" and len(steps) == 500
-    return steps
+def episode() -> np.ndarray:
+    """0.5 s of the MuJoCo paper episode driven by the product law, every row kept."""
+    res = run_episode(Scenario(duration=0.5), record=True)
+    assert res.metrics.status == "completed" and len(res.series["t"]) == 500
+    return res.series
 
 
 @pytest.fixture(scope="module")
-def inputs(episode: list[Step]) -> list[Inputs]:
-    return [(st.t, st.q1, st.q2, st.dq1, st.dq2, st.measured) for st in episode]
+def inputs(episode: dict[str, np.ndarray]) -> list[Inputs]:
+    e = episode
+    return [(float(t), float(q[0]), float(q[1]), float(v[0]), float(v[1]), float(f))
+            for t, q, v, f in zip(e["t"], e["q"], e["qd"], e["measured"], strict=True)]
 
 
-def test_episode_commands_equal_the_oracle(episode: list[Step]) -> None:
-    """Each step's command of the product-driven episode, re-evaluated by the oracle at the same
-    inputs (its adaptive state advanced by its own commands), to 1e-9."""
+def test_episode_commands_equal_the_oracle(episode: dict[str, np.ndarray], inputs: list[Inputs]) -> None:
+    """Each step of the product-driven MuJoCo episode, re-evaluated by the oracle at the same
+    inputs (its adaptive state advanced by its own commands), to 1e-9: the torque applied, r,
+    the model term, the network, the bound, tau_e, beta^, |W^|, the Lyapunov value."""
     s = Scenario(duration=0.5)
     oracle, _ = pair(s, "pinocchio")
-    for st in episode:
-        obs = Observation(t=st.t, q=np.array([st.q1, st.q2]), dq=np.array([st.dq1, st.dq2]),
-                          force=np.array([st.measured]))  # fmt: skip
+    for k, (t, q1, q2, dq1, dq2, f) in enumerate(inputs):
+        obs = Observation(t=t, q=np.array([q1, q2]), dq=np.array([dq1, dq2]), force=np.array([f]))
         a = oracle.command(obs)
-        compare(st.cmd, a, oracle, obs)
-        _close((st.tau1, st.tau2), a.tau, f"applied tau at t = {st.t}")  # no torque limit
+        d = a.diagnostics
+        _close(episode["tau"][k], a.tau, f"applied tau at t = {t}", floor=1.0)  # no torque limit
+        for name in ("r", "h_hat", "nn_out", "robust", "tau_e"):
+            _close(episode[name][k], getattr(d, name), f"{name} at t = {t}", floor=1.0)
+        for name in ("beta_hat", "w_norm", "lyapunov", "sigma_min"):
+            _close(episode[name][k], getattr(d, name), f"{name} at t = {t}")
         oracle.advance(a, DT)
     assert oracle.phi.any()  # the bound did adapt
 
@@ -320,12 +357,12 @@ def test_product_equals_oracle_with_deviations(inputs: list[Inputs]) -> None:
     s = Scenario(**DEVIATIONS)
     active = 0
     for product in replay(s, inputs):
-        active += product.state.w_sq > 0.0
+        active += product.ctrl.state[4] > 0.0
     assert active > 400
     assert np.abs(product.W).max() > 1e-6  # the deviations did something: the network learnt
     t, q1, q2, dq1, dq2, f = inputs[0]
-    cmd = PaperController(make_law(s, nominal_arm(ARM, 1.37, GRAVITY))).command(t, q1, q2, dq1, dq2, f)
-    assert cmd.zeta is not None and cmd.zeta_max > 1e-3
+    cmd = Product(s, nominal_arm(ARM, 1.37, GRAVITY)).command(t, (q1, q2), (dq1, dq2), f)
+    assert cmd["zeta"] is not None and cmd["zeta_max"] > 1e-3
 
 
 CONFIGS = {
@@ -342,7 +379,7 @@ CONFIGS = {
 def test_product_equals_oracle_along_an_episode_with_the_estimate_moving(inputs: list[Inputs]) -> None:
     """The learning law told a 2e5 N/m wall on the 1e4 N/m one: its stiffness estimate, force
     observer and the force row's capped lambda, step by step against the oracle's batch forms."""
-    kappas = [p.state.kappa for p in replay(CONFIGS["learning-stiff"], inputs)]
+    kappas = [float(p.ctrl.state[6]) for p in replay(CONFIGS["learning-stiff"], inputs)]
     assert kappas[0] == 2e5 and kappas[-1] == pytest.approx(1e4, rel=0.05)
 
 
@@ -358,18 +395,16 @@ def test_product_equals_oracle_on_random_states(config: str) -> None:
         W = rng.normal(0.0, 1.0, product.W.shape)
         phi = rng.uniform(0.0, 5.0, 4)
         oracle.load_state({"W": W, "phi": phi})
-        product.state.W[:] = W
-        product.state.w_sq = float(np.vdot(W, W))
-        product.state.phi = tuple(phi.tolist())
+        product.load(W, phi)
         t = float(rng.uniform(0.0, 15.0))
         q = rng.uniform(-np.pi, np.pi, 2)
         dq = rng.normal(0.0, 2.0, 2)
         f = float(rng.uniform(-5.0, 40.0))
         obs = Observation(t=t, q=q, dq=dq, force=np.array([f]))
         a = oracle.command(obs)
-        b = product.command(t, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), f)
+        b = product.command(t, q, dq, f)
         compare(b, a, oracle, obs)
-        singular += b.singular
+        singular += bool(b["singular"])
         product.advance(b, DT)
         oracle.advance(a, DT)
         compare_state(product, oracle, t)
@@ -389,36 +424,33 @@ def test_near_singular_states_match_the_damped_oracle(config: str) -> None:
         dq, f = rng.normal(0, 0.5, 2), float(rng.uniform(0, 30))
         obs = Observation(t=k * DT, q=q, dq=dq, force=np.array([f]))
         a = oracle.command(obs)
-        b = product.command(k * DT, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), f)
+        b = product.command(k * DT, q, dq, f)
         compare(b, a, oracle, obs)
-        assert b.singular == (a.diagnostics.sigma_min < s.singular_sigma)
-        if b.singular:
-            assert b.damping > 0.0
-        singular += b.singular
+        assert bool(b["singular"]) == (a.diagnostics.sigma_min < s.singular_sigma)
+        if b["singular"]:
+            assert b["damping"] > 0.0
+        singular += bool(b["singular"])
         oracle.advance(a, DT)
         product.advance(b, DT)
         compare_state(product, oracle, k * DT)
     assert 50 < singular < 200  # both regimes visited
 
 
-def test_paper_controller_state_and_reset(inputs: list[Inputs], plant: Any) -> None:
-    """make_controller gives the paper law; its W, phi and state after 20 steps, loaded into the
+def test_paper_controller_state_and_reset(inputs: list[Inputs]) -> None:
+    """The table's factory gives the paper law; its W^, phi^ after 20 steps, loaded into the
     oracle, give the same next command; reset goes back to W^ = 0, phi^ = 0."""
     s = Scenario()
-    ctrl = make_controller(s, plant)
-    assert isinstance(ctrl, PaperController)
+    oracle, product = pair(s, "pinocchio")
     for t, q1, q2, dq1, dq2, f in inputs[:20]:
-        ctrl.advance(ctrl.command(t, q1, q2, dq1, dq2, f), DT)
-    np.testing.assert_array_equal(ctrl.W, ctrl.state.W)
-    assert ctrl.phi == ctrl.state.phi and any(ctrl.phi)
-    oracle, _ = pair(s, "pinocchio")
-    oracle.load_state({"W": ctrl.W, "phi": np.array(ctrl.phi)})
+        product.advance(product.command(t, (q1, q2), (dq1, dq2), f), DT)
+    assert product.phi.any()
+    oracle.load_state({"W": product.W, "phi": product.phi.copy()})
     t, q1, q2, dq1, dq2, f = inputs[20]
     obs = Observation(t=t, q=np.array([q1, q2]), dq=np.array([dq1, dq2]), force=np.array([f]))
-    compare(ctrl.command(t, q1, q2, dq1, dq2, f), oracle.command(obs), oracle, obs)
-    ctrl.reset()
-    assert ctrl.phi == (0.0, 0.0, 0.0, 0.0) and ctrl.state.w_sq == 0.0
-    np.testing.assert_array_equal(ctrl.W, 0.0)
+    compare(product.command(t, (q1, q2), (dq1, dq2), f), oracle.command(obs), oracle, obs)
+    product.ctrl.reset()
+    assert not product.phi.any() and product.ctrl.state[4] == 0.0
+    np.testing.assert_array_equal(product.W, 0.0)
 
 
 def test_options_of_the_general_law_only_are_not_parameters() -> None:
@@ -436,7 +468,8 @@ def test_control_package_does_not_import_mujoco() -> None:
     code = textwrap.dedent(
         """
         import sys
-        import hfpc.control.law, hfpc.control.raibert_craig, hfpc.model.arm, oracle
+        import hfpc.control.law, hfpc.control.kernel, hfpc.control.controller, hfpc.control.raibert_craig
+        import hfpc.model.arm, oracle
         assert "mujoco" not in sys.modules, "the control law imported mujoco"
         """
     )

@@ -10,7 +10,7 @@ nothing could be cached.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 from numba import njit
 
@@ -19,9 +19,9 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def jit(fn: F) -> F:
     """Compile ``fn`` (nopython, no GIL held, cached on disk)."""
-    return njit(cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
+    return cast(F, njit(cache=True, nogil=True)(fn))
 
 
 def jit_inline(fn: F) -> F:
     """:func:`jit`, inlined into its callers (a small accessor)."""
-    return njit(cache=True, nogil=True, inline="always")(fn)  # type: ignore[no-any-return]
+    return cast(F, njit(cache=True, nogil=True, inline="always")(fn))

@@ -7,3 +7,5 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 """A float64 array."""
+Ints = NDArray[np.int64]
+"""An int64 array (layouts, address tables)."""

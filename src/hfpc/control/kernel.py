@@ -255,7 +255,7 @@ def law_command(g: Array, ref: Array, arm: Array, rbf: Array, info: Array, S: Ar
                 wk: Array, mats: tuple[Array, ...], t: float, q: Array, dq: Array, F: float,
                 row: Array) -> bool:
     """Torque (29) at t [s], q [rad], dq [rad/s], measured F [N] into row's tau, with the
-    command's diagnostics; no state change. False when H is exactly singular."""
+    command's diagnostics and the reading; no state change. False when H is exactly singular."""
     M, C, G, x, H, dH, Hp, dHp, Hm, T, y = mats
     n = q.shape[0]
     two_link_terms(arm, q, dq, M, C, G, x, H, dH)
@@ -320,7 +320,7 @@ def law_command(g: Array, ref: Array, arm: Array, rbf: Array, info: Array, S: Ar
     row[C_XDES], row[C_XDES + 1], row[C_FDES] = T[10], T[11], T[12]
     row[C_BETA], row[C_WNORM], row[C_LYAP] = beta, math.sqrt(S[S_WSQ]), lyap
     row[C_ZMAX] = 0.0 if top < 0.0 else top
-    row[C_FUSED], row[C_KAPPA], row[C_SMIN], row[C_DAMP] = F_used, T[13], smin, mu
+    row[C_MEAS], row[C_FUSED], row[C_KAPPA], row[C_SMIN], row[C_DAMP] = F, F_used, T[13], smin, mu
     row[C_SING] = 1.0 if smin < g[G_SING] else 0.0
     Z[N + 5] = x[0]
     return True
@@ -398,7 +398,8 @@ def rc_command(g: Array, ref: Array, arm: Array, S: Array, Z: Array, wk: Array, 
         wk[0, j], wk[2, j] = dq[j] - wk[1, j], 0.0
     row[C_XDES], row[C_XDES + 1], row[C_FDES] = x1s, x2s, Fs
     row[C_BETA], row[C_ZMAX], row[C_WNORM], row[C_LYAP] = 0.0, 0.0, 0.0, 0.0
-    row[C_FUSED], row[C_KAPPA], row[C_SMIN], row[C_DAMP], row[C_SING] = F, g[6], smin, 0.0, 0.0
+    row[C_MEAS], row[C_FUSED], row[C_KAPPA] = F, F, g[6]
+    row[C_SMIN], row[C_DAMP], row[C_SING] = smin, 0.0, 0.0
     Z[Z.shape[0] - 1] = f_err
     return True
 

@@ -9,11 +9,11 @@ their order and dimensions; :func:`unpack` gives the compiled code its views, an
 
 from __future__ import annotations
 
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 
-from hfpc.control.command import Array
+from hfpc.control.command import Array, Ints
 from hfpc.jit import jit, jit_inline
 
 BLOCKS: Final = (
@@ -54,18 +54,18 @@ class Blob:
 
 
 @jit_inline
-def _v(data: Array, lay: Array, i: int) -> Array:
+def _v(data: Array, lay: Ints, i: int) -> Array:
     return data[lay[i, 0]:lay[i, 0] + lay[i, 1]]
 
 
 @jit_inline
-def _m(data: Array, lay: Array, i: int) -> Array:
+def _m(data: Array, lay: Ints, i: int) -> Array:
     o, r, c = lay[i, 0], lay[i, 1], lay[i, 2]
     return data[o:o + r * c].reshape((r, c))
 
 
 @jit
-def unpack(data: Array, lay: Array) -> tuple:  # type: ignore[type-arg]
+def unpack(data: Array, lay: Ints) -> tuple[Any, ...]:
     """The blocks as views, in BLOCKS order (vectors 1-D, matrices 2-D), the arm's work
     matrices M ... y gathered in one tuple."""
     return (_v(data, lay, 0), _v(data, lay, 1), _v(data, lay, 2), _v(data, lay, 3), _m(data, lay, 4),

@@ -19,18 +19,21 @@ _CHECKED: list[bool] = []
 
 
 def _entry_points() -> list[Any]:
-    from hfpc.control.controller import Controller  # noqa: F401 - py_command, py_adapt
+    """The caches of what an episode runs: the ideal plant's step, MuJoCo's callback (the
+    cached C function and the functions Python calls around it), the arm's terms."""
+    from numba.core.caching import FunctionCache
+
     from hfpc.model.arm_kernel import two_link_terms
     from hfpc.sim import mujoco_plant, stepper
 
-    return [stepper.ideal_steps, stepper.py_command, stepper.py_adapt, mujoco_plant.control,
-            mujoco_plant.finish, mujoco_plant.wall_now, two_link_terms]
+    dispatchers: list[Any] = [stepper.ideal_steps, mujoco_plant.finish, mujoco_plant.wall_now, two_link_terms]
+    return [d._cache for d in dispatchers] + [FunctionCache(mujoco_plant._control_c)]
 
 
-def cached(dispatcher: Any) -> bool:
-    """Whether numba's on-disk cache holds machine code of ``dispatcher`` for this source."""
+def cached(cache: Any) -> bool:
+    """Whether numba's on-disk ``cache`` holds machine code for this source."""
     try:
-        return bool(dispatcher._cache._cache_file._load_index())
+        return bool(cache._cache_file._load_index())
     except Exception:  # a cache numba cannot read is a cache that is not there
         return False
 
@@ -39,7 +42,8 @@ def cache_folder() -> Path:
     """Where numba caches the compiled step."""
     from hfpc.sim import stepper
 
-    return Path(stepper.ideal_steps._cache._cache_path)
+    dispatcher: Any = stepper.ideal_steps
+    return Path(dispatcher._cache._cache_path)
 
 
 def ensure(*, quiet: bool = False) -> None:
@@ -68,15 +72,12 @@ def ensure(*, quiet: bool = False) -> None:
 
 
 def _warm() -> None:
-    """Two steps of the paper episode on each plant and one Python-side command: every entry
-    point compiled (and cached)."""
+    """Two steps of the paper episode on each plant: every entry point compiled (and cached)."""
     import numpy as np
 
-    from hfpc.control.controller import Controller
-    from hfpc.model.plant import build_plant
     from hfpc.scenario import Scenario
     from hfpc.sim import record
-    from hfpc.sim.build import make_sim, nominal
+    from hfpc.sim.build import make_sim
 
     for plant in ("ideal", "mujoco"):
         s = Scenario(plant=plant, duration=0.002)
@@ -84,9 +85,3 @@ def _warm() -> None:
         buf, flags = record.empty(2), np.zeros(2)
         with sim.running():
             sim.steps(buf, flags, 2)
-    s = Scenario()
-    arm = nominal(s, build_plant(s))
-    c = Controller(s, arm)
-    row = c.command(0.0, np.array(arm.inverse_kinematics(0.61, 0.0)), np.zeros(2), 0.0)
-    c.advance(row, 0.001)
-    arm.terms(0.1, 0.2, 0.0, 0.0)

@@ -17,7 +17,8 @@ from hfpc.control.command import Array
 from hfpc.control.table import NETWORK_CONTROLLERS
 from hfpc.errors import ConfigError, DivergedError, HfpcError, StorageError
 from hfpc.scenario import Scenario
-from hfpc.sim import compiled, record
+from hfpc.sim import compiled
+from hfpc.sim import record as step_record
 from hfpc.sim.build import make_sim
 from hfpc.sim.faults import fault_events
 from hfpc.sim.metrics import ACTIVE_ZETA, Metrics, MetricsAccumulator
@@ -51,7 +52,7 @@ DIVERGED_TORQUE: Final = 1.0e5
 
 MAX_RECORD_BYTES: Final = 2 * 1024**3
 """record=True is refused for an episode whose rows would take more than this [bytes]
-(:data:`hfpc.sim.record.BYTES_PER_STEP` per step)."""
+(:data:`hfpc.sim.step_record.BYTES_PER_STEP` per step)."""
 
 OnBatch = Callable[[np.ndarray], None]
 """A hook called with each batch of step rows (:data:`hfpc.sim.record.ROW`), in time order."""
@@ -65,7 +66,7 @@ class Terminated(KeyboardInterrupt):
 
 def check_record_memory(scenario: Scenario) -> None:
     """ConfigError if record=True would keep more than MAX_RECORD_BYTES in memory."""
-    need = scenario.n_steps * record.BYTES_PER_STEP
+    need = scenario.n_steps * step_record.BYTES_PER_STEP
     if need > MAX_RECORD_BYTES:
         raise ConfigError(
             f"record=True would keep about {need / 1e9:.3g} GB of series for {scenario.n_steps} steps "
@@ -219,7 +220,7 @@ def run_episode(
         scenario=scenario,
         metrics=metrics,
         warnings=raised + notes,
-        series=record.series(np.concatenate(kept)) if kept else {},
+        series=step_record.series(np.concatenate(kept)) if kept else {},
         log_path=final,
         model_xml=sim.model_xml,
         stop_signal=stop.signum,
@@ -235,14 +236,14 @@ def _loop(sim: Sim, scenario: Scenario, acc: MetricsAccumulator, kept: list[np.n
     H entering or leaving the damped region, faults, MuJoCo's warnings). Returns why the
     episode diverged, or None."""
     size = HOOK_BATCH if on_batch is not None else BATCH
-    buf, flags = record.empty(size), np.zeros(size)
+    buf, flags = step_record.empty(size), np.zeros(size)
     state = _Transitions(scenario)
     done, n_steps = 0, scenario.n_steps
     while done < n_steps:
         if stop.requested:
             raise KeyboardInterrupt
         n = sim.steps(buf, flags, min(size, n_steps - done))
-        rows = record.rows(buf[:n]).copy()
+        rows = step_record.rows(buf[:n]).copy()
         diverged = divergence(rows)
         if diverged is not None:
             rows = rows[:diverged[0] + 1]
@@ -309,8 +310,9 @@ class _Transitions:
         self.singular = float(sing[-1])
         notes, moves, self.flags = fault_events(rows["t"], flags, self.flags, **self.amounts)
         out += [(t, ("warning", note)) for t, note in notes]
-        for t, offset in moves if log is not None else ():
-            log.wall_moved(t, offset)
+        for t, offset in moves:
+            if log is not None:
+                log.wall_moved(t, offset)
         return out
 
 

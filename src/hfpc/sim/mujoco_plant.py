@@ -38,8 +38,8 @@ import numpy as np
 from numba import carray, cfunc, types
 from numba.extending import intrinsic
 
-from hfpc.control.command import Array
-from hfpc.control.kernel import C_MEAS, C_Q, C_QD, C_T, C_TAU, C_X, adapt, command
+from hfpc.control.command import Array, Ints
+from hfpc.control.kernel import C_Q, C_QD, C_T, C_TAU, C_X, adapt, command
 from hfpc.jit import jit
 from hfpc.model.plant import Plant, no_control_callback
 from hfpc.sim.blob import Blob, unpack
@@ -88,8 +88,7 @@ TABLE: Final = np.zeros(20, dtype=np.int64)
 batch's rows, flags and sensor errors, MjData's arrays, the model's wall entries."""
 
 
-@intrinsic
-def _f64(typingctx: Any, addr: Any) -> Any:
+def _f64_(typingctx: Any, addr: Any) -> Any:
     """A float64 pointer from an address (int64)."""
     sig = types.CPointer(types.float64)(types.int64)
 
@@ -99,8 +98,10 @@ def _f64(typingctx: Any, addr: Any) -> Any:
     return sig, codegen
 
 
-@intrinsic
-def _i64(typingctx: Any, addr: Any) -> Any:
+_f64: Any = intrinsic(_f64_)
+
+
+def _i64_(typingctx: Any, addr: Any) -> Any:
     """An int64 pointer from an address."""
     sig = types.CPointer(types.int64)(types.int64)
 
@@ -110,8 +111,10 @@ def _i64(typingctx: Any, addr: Any) -> Any:
     return sig, codegen
 
 
-@intrinsic
-def _i32(typingctx: Any, addr: Any) -> Any:
+_i64: Any = intrinsic(_i64_)
+
+
+def _i32_(typingctx: Any, addr: Any) -> Any:
     """An int32 pointer from an address."""
     sig = types.CPointer(types.int32)(types.int64)
 
@@ -121,8 +124,10 @@ def _i32(typingctx: Any, addr: Any) -> Any:
     return sig, codegen
 
 
-@intrinsic
-def _address(typingctx: Any, ptr: Any) -> Any:
+_i32: Any = intrinsic(_i32_)
+
+
+def _address_(typingctx: Any, ptr: Any) -> Any:
     """The address (int64) of a pointer."""
     sig = types.int64(types.voidptr)
 
@@ -132,8 +137,11 @@ def _address(typingctx: Any, ptr: Any) -> Any:
     return sig, codegen
 
 
+_address: Any = intrinsic(_address_)
+
+
 @jit
-def _warnings(tab: Array) -> int:
+def _warnings(tab: Ints) -> int:
     """The sum of MuJoCo's warning counters of the episode's MjData."""
     w = carray(_i32(tab[T_WARN]), (2 * tab[T_NWARN],))
     total = 0
@@ -143,7 +151,7 @@ def _warnings(tab: Array) -> int:
 
 
 @jit
-def _wall(tab: Array, P: Array, t: float) -> None:
+def _wall(tab: Ints, P: Array, t: float) -> None:
     """The wall's position and stiffness for the step at t [s], into the compiled model."""
     offset, stiff, _bits = wall_state(P, t)
     carray(_f64(tab[T_GEOM]), (1,))[0] = P[P_WALL_X] + offset
@@ -153,7 +161,7 @@ def _wall(tab: Array, P: Array, t: float) -> None:
 
 
 @jit
-def finish(tab: Array) -> None:
+def finish(tab: Ints) -> None:
     """Close the last row written (its force is the sensor's value after the step) and move
     the adaptive state with it, if a row is pending."""
     data, lay = carray(_f64(tab[T_DATA]), (tab[T_NDATA],)), carray(_i64(tab[T_LAYOUT]), (tab[T_NBLOCKS], 4))
@@ -169,7 +177,7 @@ def finish(tab: Array) -> None:
 
 
 @jit
-def control(tab: Array, d_address: int) -> None:
+def control(tab: Ints, d_address: int) -> None:
     """One callback call (see the module docstring) on the episode of ``tab``."""
     if d_address != tab[T_MJDATA]:
         return
@@ -220,7 +228,7 @@ def control(tab: Array, d_address: int) -> None:
     qfrc[0], qfrc[1] = -td1, -td2
     site = carray(_f64(tab[T_SITE]), (3,))
     row[C_T], row[C_Q], row[C_Q + 1], row[C_QD], row[C_QD + 1] = t, q[0], q[1], dq[0], dq[1]
-    row[C_X], row[C_X + 1], row[C_MEAS] = site[0], site[2], measured
+    row[C_X], row[C_X + 1] = site[0], site[2]
     unknown_torque(true_arm, mats, P, wk, q, dq, td1, td2, row)
     _offset, _stiff, wbits = wall_state(P, t)
     carray(_f64(tab[T_FLAGS]), (tab[T_KMAX],))[K] = wbits | sbits
@@ -229,27 +237,45 @@ def control(tab: Array, d_address: int) -> None:
 
 
 @jit
-def wall_now(tab: Array, t: float) -> None:
+def wall_now(tab: Ints, t: float) -> None:
     """The wall's faults for the step at t [s] (the episode's first; the callback sets the rest)."""
     data, lay = carray(_f64(tab[T_DATA]), (tab[T_NDATA],)), carray(_i64(tab[T_LAYOUT]), (tab[T_NBLOCKS], 4))
     _wall(tab, unpack(data, lay)[12], t)
+
+
+def _control_c(table: int, d_address: int) -> None:  # pragma: no cover - runs compiled, from C
+    control(carray(_i64(table), (20,)), d_address)
+
+
+_COMPILED: list[Any] = []
+
+
+def compiled_control() -> Any:
+    """:func:`control` as a C function of (table address, mjData address), compiled and
+    cached on disk on first use (it bakes in no address, so one compilation serves every
+    process)."""
+    if not _COMPILED:
+        _COMPILED.append(cfunc(types.void(types.int64, types.int64), cache=True)(_control_c))
+    return _COMPILED[0]
 
 
 _CALLBACK: list[Any] = []
 
 
 def callback() -> Any:
-    """The process's compiled control callback (a ctypes function pointer), built on first use:
-    it reads :data:`TABLE`, whose address it holds."""
+    """The process's control callback (a ctypes function pointer), built on first use: a
+    trampoline that hands :data:`TABLE`'s address and MuJoCo's data pointer to the cached
+    compiled step (:func:`control`); only the trampoline compiles in each process."""
     if not _CALLBACK:
         table = int(TABLE.ctypes.data)
+        step = ctypes.CFUNCTYPE(None, ctypes.c_int64, ctypes.c_int64)(compiled_control().address)
 
         @cfunc(types.void(types.voidptr, types.voidptr))
         def _cb(m: Any, d: Any) -> None:  # pragma: no cover - runs compiled, from C
-            control(carray(_i64(table), (20,)), _address(d))
+            step(table, _address(d))
 
-        _CALLBACK.append(_cb)
-    return _CALLBACK[0].ctypes
+        _CALLBACK.append((_cb, step))
+    return _CALLBACK[0][0].ctypes
 
 
 def time_address(d: mujoco.MjData) -> int:

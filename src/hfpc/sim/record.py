@@ -71,7 +71,7 @@ ROW: Final = np.dtype([(f.name, "<f8") if f.size == 1 else (f.name, "<f8", (f.si
 WIDTH: Final = ROW.itemsize // 8
 """float64 values in a row."""
 
-COLUMN: Final[dict[str, int]] = {f.name: ROW.fields[f.name][1] // 8 for f in FIELDS}
+COLUMN: Final[dict[str, int]] = {f.name: ROW.fields[f.name][1] // 8 for f in FIELDS}  # type: ignore[index]
 """The first float64 column of each field in a row (a (k, WIDTH) float64 buffer)."""
 
 BYTES_PER_STEP: Final = ROW.itemsize

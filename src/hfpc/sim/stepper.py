@@ -16,14 +16,13 @@ from typing import Final
 
 import numpy as np
 
-from hfpc.control.command import Array
+from hfpc.control.command import Array, Ints
 from hfpc.control.kernel import (
     C_CONTACT,
     C_FDES,
     C_FERR,
     C_FORCE,
     C_HHAT,
-    C_MEAS,
     C_Q,
     C_QD,
     C_T,
@@ -110,7 +109,7 @@ def clip(P: Array, row: Array, n: int) -> None:
 
 
 @jit
-def unknown_torque(true_arm: Array, mats: tuple, P: Array, wk: Array, q: Array, dq: Array,  # type: ignore[type-arg]
+def unknown_torque(true_arm: Array, mats: tuple[Array, ...], P: Array, wk: Array, q: Array, dq: Array,
                    td1: float, td2: float, row: Array) -> None:
     """u = (h(y) - h^(y)) + F_e dq + T_d [N m] into row: what the law does not know, from (22)
     and (29), with the TRUE arm's terms at (q, dq), the command's dq_r and ddq_r (wk[0],
@@ -156,7 +155,7 @@ def contact_force(P: Array, x1: float, dx1: float, x1e: float, kappa: float) -> 
 
 
 @jit
-def _accel(arm: Array, mats: tuple, P: Array, t: float, s: Array, tau: Array, x1e: float,  # type: ignore[type-arg]
+def _accel(arm: Array, mats: tuple[Array, ...], P: Array, t: float, s: Array, tau: Array, x1e: float,
            kappa: float, out: Array, o: int) -> None:
     """The ideal plant's (dq, ddq) at (t [s], s = (q, dq)) with the torque held [N m], into
     out[o:o + 4]: M ddq = tau - C dq - G - F_e dq - T_d - H^T [F, 0]^T; out[22:26] holds q, dq."""
@@ -174,7 +173,7 @@ def _accel(arm: Array, mats: tuple, P: Array, t: float, s: Array, tau: Array, x1
 
 
 @jit
-def rk4(arm: Array, mats: tuple, P: Array, t: float, s: Array, tau: Array, x1e: float,  # type: ignore[type-arg]
+def rk4(arm: Array, mats: tuple[Array, ...], P: Array, t: float, s: Array, tau: Array, x1e: float,
         kappa: float, k: Array) -> None:
     """Classical RK4 over dt with the torque held, in place: s += dt / 6 (k1 + 2 k2 + 2 k3 + k4);
     k (WORK_SIZE,) holds the stages, the intermediate state, the torque and q, dq."""
@@ -197,7 +196,7 @@ def rk4(arm: Array, mats: tuple, P: Array, t: float, s: Array, tau: Array, x1e: 
 
 
 @jit
-def ideal_steps(data: Array, lay: Array, rows: Array, flags: Array, errors: Array, k: int,
+def ideal_steps(data: Array, lay: Ints, rows: Array, flags: Array, errors: Array, k: int,
                 work: Array) -> int:
     """Up to k physics steps of the ideal plant into rows[:k] (and their fault bits); returns
     the rows written (fewer when PS_STATUS halts). errors: each step's sensor error [N]."""
@@ -226,7 +225,7 @@ def ideal_steps(data: Array, lay: Array, rows: Array, flags: Array, errors: Arra
         tau[0], tau[1] = row[C_TAU], row[C_TAU + 1]
         q[0], q[1], dq[0], dq[1] = s[0], s[1], s[2], s[3]
         row[C_T], row[C_Q], row[C_Q + 1], row[C_QD], row[C_QD + 1] = t, q[0], q[1], dq[0], dq[1]
-        row[C_X], row[C_X + 1], row[C_MEAS] = x1, x2, measured
+        row[C_X], row[C_X + 1] = x1, x2
         close_row(row, force, force > 0.0)
         rk4(true_arm, mats, P, t, s, tau, x1e, kappa, work)
         PS[PS_T] = t + dt
@@ -239,7 +238,7 @@ def ideal_steps(data: Array, lay: Array, rows: Array, flags: Array, errors: Arra
 
 
 @jit
-def py_command(data: Array, lay: Array, kind: int, t: float, q: Array, dq: Array, F: float,
+def py_command(data: Array, lay: Ints, kind: int, t: float, q: Array, dq: Array, F: float,
                row: Array) -> bool:
     """:func:`hfpc.control.kernel.command` on the blocks of one buffer (from Python)."""
     (g, ref, arm, _true, rbf, info, S, W, Z, _Zs, wk, mats, _P, _PS, _scratch, _q, _dq) = unpack(data, lay)
@@ -247,17 +246,17 @@ def py_command(data: Array, lay: Array, kind: int, t: float, q: Array, dq: Array
 
 
 @jit
-def py_adapt(data: Array, lay: Array, kind: int, row: Array, dt: float) -> None:
+def py_adapt(data: Array, lay: Ints, kind: int, row: Array, dt: float) -> None:
     """:func:`hfpc.control.kernel.adapt` on the blocks of one buffer (from Python)."""
     (g, _ref, _arm, _true, _rbf, _info, S, W, Z, _Zs, _wk, _mats, _P, _PS, _s, _q, _dq) = unpack(data, lay)
     adapt(kind, g, S, W, Z, row, dt)
 
 
 @jit
-def py_rk4(data: Array, lay: Array, t: float, s: Array, tau: Array, work: Array) -> float:
+def py_rk4(data: Array, lay: Ints, t: float, s: Array, tau: Array, work: Array) -> float:
     """One RK4 step of the ideal plant from (t [s], s = (q, dq)) with the torque tau [N m]
     held, in place (the wall without faults); returns the contact force [N] at s before it."""
-    (_g, _ref, _arm, true_arm, _rbf, _info, _S, _W, _Z, _Zs, _wk, mats, P, _PS, _sc, q, dq) = unpack(data, lay)
+    (_g, _ref, _arm, true_arm, _r, _i, _S, _W, _Z, _Zs, _wk, mats, P, _PS, _sc, q, dq) = unpack(data, lay)
     M, C, G, x, H, dH = mats[0], mats[1], mats[2], mats[3], mats[4], mats[5]
     q[0], q[1], dq[0], dq[1] = s[0], s[1], s[2], s[3]
     two_link_terms(true_arm, q, dq, M, C, G, x, H, dH)
