@@ -16,6 +16,7 @@ from hfpc.control.command import Command
 from hfpc.log.scene import ArmGeometry
 from hfpc.model.arm import TwoLinkArm
 from hfpc.model.plant import Plant, no_control_callback
+from hfpc.sim.record import WIDTH, rows
 from hfpc.sim.step import Step
 
 X1E = 0.61
@@ -80,6 +81,15 @@ def make_command(**fields: Any) -> Command:
     values.update(singular=False, dphi=(0.0, 0.0, 0.0, 0.0), zeta=None)
     values.update(fields)
     return Command(**values)
+
+
+def make_rows(k: int, **fields: Any) -> np.ndarray:
+    """k rows of :data:`hfpc.sim.record.ROW`, every field 0 but the given ones (a value or a
+    pair for every row, or an array of k of them)."""
+    out = rows(np.zeros((k, WIDTH)))
+    for name, value in fields.items():
+        out[name] = value
+    return out
 
 
 def synthetic_steps(n: int, seed: int = 0) -> list[Step]:

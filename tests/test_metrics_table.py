@@ -6,11 +6,11 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
-from helpers import make_command
+from helpers import make_rows
 from hfpc.sim.metrics import LATE_START, LEARNED_START, Metrics, MetricsAccumulator
-from hfpc.sim.step import Step
 
 FULL = Metrics(
     status="diverged", reason="torque 1.2e+05 N m beyond 100000 N m at t = 12.3450 s", steps=12345,
@@ -72,22 +72,26 @@ def test_table_between_2_and_10_s_and_without_contact() -> None:
     ]
 
 
-def step(t: float, force: float = 20.0, u: tuple[float, float] = (0.0, 0.0),
-         nn: tuple[float, float] = (0.0, 0.0), zeta: float = 0.0) -> Step:
-    cmd = make_command(F_s=20.0, x_s2=0.1, nn_out1=nn[0], nn_out2=nn[1], zeta_max=zeta)
-    return Step(t, 0.0, 0.0, 0.0, 0.0, 0.61, 0.1, force, force, True, 0.0, 0.0, cmd, *u)
+def row(t: float, force: float = 20.0, u: tuple[float, float] = (0.0, 0.0),
+        nn: tuple[float, float] = (0.0, 0.0), zeta: float = 0.0) -> np.ndarray:
+    return make_rows(1, t=t, force=force, force_des=20.0, x=(0.61, 0.1), x_des=(0.61, 0.1), contact=True,
+                     unknown_torque=u, nn_out=nn, zeta_max=zeta)
+
+
+def batch(*rows: np.ndarray) -> np.ndarray:
+    return np.concatenate(rows)
 
 
 def test_windows_take_a_step_a_rounding_error_early() -> None:
     """Simulation time is a running sum of dt, so the step meant to be at 2 s (or 10 s) may
     come up to 1e-12 s early: it still belongs to the window."""
     acc = MetricsAccumulator()
-    acc.add([step(LATE_START - 2e-12, force=26.0), step(LATE_START - 1e-12, force=23.0)])
+    acc.add(batch(row(LATE_START - 2e-12, force=26.0), row(LATE_START - 1e-12, force=23.0)))
     m = acc.result("completed", "test")
     assert (m.force_rms_late, m.force_max_late) == (3.0, 3.0)
     acc = MetricsAccumulator()
-    acc.add([step(LEARNED_START - 2e-12, u=(9.0, 9.0)),
-             step(LEARNED_START - 1e-12, u=(3.0, 4.0), nn=(3.0, 4.0))])
+    acc.add(batch(row(LEARNED_START - 2e-12, u=(9.0, 9.0)),
+                  row(LEARNED_START - 1e-12, u=(3.0, 4.0), nn=(3.0, 4.0))))
     m = acc.result("completed", "test")
     assert m.u_rms == 5.0 and m.nn_share == 1.0
 
@@ -95,21 +99,21 @@ def test_windows_take_a_step_a_rounding_error_early() -> None:
 def test_a_small_unknown_torque_still_gives_a_share() -> None:
     """|u| well below 1 N m: the share is defined as long as u is not zero."""
     acc = MetricsAccumulator()
-    acc.add([step(10.0, u=(0.3, 0.4), nn=(0.15, 0.2)), step(10.001, u=(0.3, 0.4), nn=(0.15, 0.2))])
+    acc.add(batch(row(10.0, u=(0.3, 0.4), nn=(0.15, 0.2)), row(10.001, u=(0.3, 0.4), nn=(0.15, 0.2))))
     m = acc.result("completed", "test")
     assert m.u_rms == pytest.approx(0.5) and m.nn_share == pytest.approx(0.5)
     acc = MetricsAccumulator()
-    acc.add([step(10.0, nn=(1.0, 1.0))])
+    acc.add(row(10.0, nn=(1.0, 1.0)))
     m = acc.result("completed", "test")
     assert m.u_rms == 0.0 and math.isnan(m.nn_share)  # nothing to cancel
 
 
 def test_one_step_and_empty_batches() -> None:
     acc = MetricsAccumulator()
-    acc.add([])
+    acc.add(make_rows(0))
     assert acc.result("error", "none").steps == 0
-    acc.add([step(0.25, force=17.5, zeta=0.02)])
-    acc.add([])
+    acc.add(row(0.25, force=17.5, zeta=0.02))
+    acc.add(make_rows(0))
     m = acc.result("completed", "one")
     assert (m.steps, m.t_end, m.force_rms, m.force_max) == (1, 0.25, 2.5, 2.5)
     assert (m.coverage, m.zeta_peak) == (1.0, 0.02)

@@ -7,15 +7,15 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from helpers import make_command
+from helpers import make_rows
 from hfpc.cli import main
 from hfpc.log.reader import read_events, read_metadata
 from hfpc.scenario import Scenario
 from hfpc.sim.episode import run_episode
 from hfpc.sim.metrics import CHATTER_SHARE, Metrics, MetricsAccumulator
-from hfpc.sim.step import Step
 from hfpc.sim.verdict import SHARE_MIN_U, judge
 
 PAPER = Scenario()
@@ -131,9 +131,8 @@ def test_verdict_thresholds_must_be_ordered() -> None:
 
 
 def _step(t: float, tau: tuple[float, float], contact: bool = True, F_s: float = 20.0,
-          w: float = 0.0) -> Step:
-    cmd = make_command(F_s=F_s, w_norm=w)
-    return Step(t, 0.0, 0.0, 0.0, 0.0, 0.61, 0.0, F_s, F_s, contact, tau[0], tau[1], cmd)
+          w: float = 0.0) -> np.ndarray:
+    return make_rows(1, t=t, x=(0.61, 0.0), force=F_s, force_des=F_s, contact=contact, tau=tau, w_norm=w)
 
 
 def test_late_contact_losses_chatter_mean_force_and_weights() -> None:
@@ -143,9 +142,9 @@ def test_late_contact_losses_chatter_mean_force_and_weights() -> None:
     # late: off the wall at steps 2, 5; torque alternating 100 +- 10 on joint 1
     late = [_step(2.0 + k * dt, (100.0 + (10.0 if k % 2 else -10.0), 0.0), contact=k not in (2, 5),
                   F_s=10.0 + k, w=5.0 + k) for k in range(8)]  # fmt: skip
-    acc.add(early)
-    acc.add(late[:3])  # the batches' seam keeps the previous step
-    acc.add(late[3:])
+    acc.add(np.concatenate(early))
+    acc.add(np.concatenate(late[:3]))  # the batches' seam keeps the previous step
+    acc.add(np.concatenate(late[3:]))
     m = acc.result("completed", "test")
     assert m.contact_losses_late == 2
     assert m.force_ref_late == pytest.approx(sum(10.0 + k for k in range(8)) / 8)
@@ -160,12 +159,12 @@ def test_a_second_of_chatter_is_noted_once() -> None:
     dt = 0.001
     acc = MetricsAccumulator()
     # a smooth torque for a second: nothing
-    acc.add([_step(k * dt, (100.0 + 0.01 * k, 0.0)) for k in range(1001)])
+    acc.add(np.concatenate([_step(k * dt, (100.0 + 0.01 * k, 0.0)) for k in range(1001)]))
     assert acc.pop_chatter_notes() == []
     # a torque flipping sign each step: its step change is twice its RMS; 0.9 s is not enough
-    acc.add([_step(1.001 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(900)])
+    acc.add(np.concatenate([_step(1.001 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(900)]))
     assert acc.chatter_notes == []
-    acc.add([_step(1.901 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1000)])
+    acc.add(np.concatenate([_step(1.901 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1000)]))
     notes = acc.pop_chatter_notes()
     assert len(notes) == 1 and 2.0 <= notes[0][0] < 2.21
     assert notes[0][1].startswith("torque chatter: from t = 1.00")
@@ -173,8 +172,8 @@ def test_a_second_of_chatter_is_noted_once() -> None:
     want = f"at least {share} % of its RMS in every 0.2 s (200 % in the last, RMS |tau| 500 N m"
     assert want in notes[0][1]
     # after a smooth spell, a new run of chatter is not noted again
-    acc.add([_step(2.901 + k * dt, (100.0, 0.0)) for k in range(500)])
-    acc.add([_step(3.401 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1300)])
+    acc.add(np.concatenate([_step(2.901 + k * dt, (100.0, 0.0)) for k in range(500)]))
+    acc.add(np.concatenate([_step(3.401 + k * dt, (500.0 if k % 2 else -500.0, 0.0)) for k in range(1300)]))
     assert acc.pop_chatter_notes() == []
 
 
@@ -182,7 +181,8 @@ def test_isolated_jumps_are_not_chatter() -> None:
     """A jump of the torque every 0.5 s (a force spike) makes single blocks chatter."""
     dt = 0.001
     acc = MetricsAccumulator()
-    acc.add([_step(k * dt, (100.0 + (5000.0 if k % 500 == 0 else 0.0), 0.0)) for k in range(5000)])
+    acc.add(np.concatenate([_step(k * dt, (100.0 + (5000.0 if k % 500 == 0 else 0.0), 0.0))
+                            for k in range(5000)]))
     assert acc.chatter_notes == []
 
 
@@ -192,7 +192,7 @@ def test_chatter_needs_the_change_as_large_as_the_torque() -> None:
     # 0.9 x its RMS: a step change of 2 a on a torque of RMS sqrt(c^2 + a^2)
     a = 100.0
     c = math.sqrt((2 * a / 0.9) ** 2 - a * a)
-    acc.add([_step(k * dt, (c + (a if k % 2 else -a), 0.0)) for k in range(3000)])
+    acc.add(np.concatenate([_step(k * dt, (c + (a if k % 2 else -a), 0.0)) for k in range(3000)]))
     assert acc.chatter_notes == []
 
 

@@ -5,7 +5,9 @@ s = 1, P = [kappa, 0]) in plain floats; this package is the law (19)-(32) as
 written, for any n >= m >= s, any full-row-rank P, a matrix K_d, the damped
 H+ near a singularity, phi0, and any nominal model given as rigid-body
 matrices. The tests compare the product against it step by step. It imports
-only numpy, pinocchio and :mod:`hfpc.errors` from the product.
+only numpy, pinocchio and :mod:`hfpc.errors` from the product. Apart from it,
+:mod:`oracle.metrics` adds the episode metrics up row by row into the product's
+accumulator state.
 """
 
 from oracle.bound import K_BOUND, AdaptiveBound

@@ -1,4 +1,4 @@
-"""Per-episode metrics, accumulated step by step (memory flat in episode length)."""
+"""Per-episode metrics, accumulated from batches of step rows (memory flat in episode length)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
-from hfpc.sim.step import Step
+import numpy as np
 
 LATE_START = 2.0
 """Start of the 'late' window [s]: metrics after the initial transient."""
@@ -115,8 +115,29 @@ class Metrics:
         return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
+def _squares(a: np.ndarray) -> float:
+    """The sum of the squares of a's entries (NaN if one is NaN) [a's unit squared]."""
+    return float((a * a).sum())
+
+
+def _peak(values: np.ndarray, peak: float) -> float:
+    """The largest of peak and the values, a NaN value never the largest [their unit]."""
+    return float(np.fmax.reduce(values, axis=None, initial=peak))
+
+
+def _block_end(t: np.ndarray, i: int, w0: float) -> int:
+    """The first row from i on with t - w0 >= CHATTER_BLOCK, len(t) if none (t [s] in time order)."""
+    j = i + int(np.searchsorted(t[i:], w0 + CHATTER_BLOCK))
+    # w0 + CHATTER_BLOCK is rounded: the block ends where t - w0 itself reaches it
+    while j > i and t[j - 1] - w0 >= CHATTER_BLOCK:
+        j -= 1
+    while j < len(t) and not t[j] - w0 >= CHATTER_BLOCK:
+        j += 1
+    return j
+
+
 class MetricsAccumulator:
-    """Running sums for :class:`Metrics` (memory flat in episode length); add steps in batches."""
+    """Running sums for :class:`Metrics` (memory flat in episode length); add rows in batches."""
 
     def __init__(self, late_start: float = LATE_START) -> None:
         self.late_start = late_start
@@ -135,10 +156,10 @@ class MetricsAccumulator:
         self.sfs_late = 0.0
         self.losses_late = 0
         self.sdtau_late = self.stau_late = 0.0
-        self.n_dtau = 0
         self.w_late0 = math.nan
-        self.prev: tuple[bool, float, float] | None = None
-        """(contact, tau1, tau2) of the last step added."""
+        self.last: np.ndarray | None = None
+        """A copy of the last row added, (1,) ROW (the caller may reuse its buffer): the next
+        batch's first row changes from it."""
         self.window: tuple[float, float, float, int] = (math.nan, 0.0, 0.0, 0)
         """(start time [s], sum of |d tau|^2, sum of |tau|^2, steps) of the chatter block."""
         self.chattering_since = math.nan
@@ -149,109 +170,91 @@ class MetricsAccumulator:
         window); the episode loop takes it (:meth:`pop_chatter_notes`) for /events."""
         self._noted = False
 
-    def add(self, steps: Sequence[Step]) -> None:
-        """Steps in time order: force error F - F_s [N], x2 error [m], contact, max |tau_i|
-        [N m], and the last one's adaptive state (beta_hat [N m], |W^|, max zeta)."""
-        if not steps:
+    @np.errstate(invalid="ignore", over="ignore")  # inf - inf and overflow give NaN and inf, as floats do
+    def add(self, rows: np.ndarray) -> None:
+        """Rows (k,) of :data:`hfpc.sim.record.ROW` in time order, following the last batch:
+        force error F - F_s [N], x2 error [m], contact, |tau_i| and its change from the row
+        before [N m], the unknown torque u and the network's share of it over t >= 10 s
+        [N m], RBF coverage, and the last row's adaptive state (beta_hat [N m], |W^|, max zeta)."""
+        if not len(rows):
             return
-        late_start = self.late_start - 1e-12
-        n, n_late, n_contact = self.n, self.n_late, self.n_contact
-        sf, sx, sf_late, sx_late = self.sf, self.sx, self.sf_late, self.sx_late
-        mf, mx, mf_late, mx_late = self.mf, self.mx, self.mf_late, self.mx_late
-        tau_peak = self.tau_peak
-        n_learned, n_covered, su, sdu = self.n_learned, self.n_covered, self.su, self.sdu
-        learned_start = LEARNED_START - 1e-12
-        zeta_peak = self.zeta_peak
-        sfs_late, losses, sdtau, stau, n_dtau = (self.sfs_late, self.losses_late, self.sdtau_late,
-                                                 self.stau_late, self.n_dtau)  # fmt: skip
-        prev = self.prev
-        if prev is None:
-            first = steps[0]
-            prev = (first.contact, first.tau1, first.tau2)
-        was_contact, p1, p2 = prev
+        t = np.ascontiguousarray(rows["t"])
+        late = t >= self.late_start - 1e-12
+        # each row after the one before it: the last row added (the episode's first row: itself)
+        before = rows[:1] if self.last is None else self.last
+        tau, contact = (np.concatenate([before[name], rows[name]]) for name in ("tau", "contact"))
+        d_tau, tau = np.diff(tau, axis=0), tau[1:]
+        dsq, tsq = (d_tau * d_tau).sum(axis=1), (tau * tau).sum(axis=1)
+        self._add_errors(rows["force"] - rows["force_des"], rows["x"][:, 1] - rows["x_des"][:, 1], late)
+        if not self.n_late and late.any():
+            self.w_late0 = float(rows["w_norm"][np.argmax(late)])
+        self.n_late += int(np.count_nonzero(late))
+        self.sfs_late += float(np.abs(rows["force_des"][late]).sum())
+        self.losses_late += int(np.count_nonzero(((contact[:-1] != 0.0) & (contact[1:] == 0.0))[late]))
+        self.sdtau_late += float(dsq[late].sum())
+        self.stau_late += float(tsq[late].sum())
+        self._watch_chatter(t, dsq, tsq)
+        self.n += len(rows)
+        self.n_contact += int(np.count_nonzero(contact[1:]))
+        self.tau_peak = _peak(np.abs(tau), self.tau_peak)
+        self._add_network(rows, t >= LEARNED_START - 1e-12)
+        self.last, last = rows[-1:].copy(), rows[-1]
+        self.t_end = float(last["t"])
+        self.final = (float(last["beta_hat"]), float(last["w_norm"]), float(last["zeta_max"]))
+
+    def _add_errors(self, f_err: np.ndarray, x_err: np.ndarray, late: np.ndarray) -> None:
+        """Sums of squares and maxima of |F - F_s| [N] and |x2 - x2s| [m], all rows and late ones."""
+        af, ax = np.abs(f_err), np.abs(x_err)
+        self.sf += _squares(f_err)
+        self.sx += _squares(x_err)
+        self.mf, self.mx = _peak(af, self.mf), _peak(ax, self.mx)
+        self.sf_late += _squares(f_err[late])
+        self.sx_late += _squares(x_err[late])
+        self.mf_late, self.mx_late = _peak(af[late], self.mf_late), _peak(ax[late], self.mx_late)
+
+    def _add_network(self, rows: np.ndarray, learned: np.ndarray) -> None:
+        """RBF coverage and largest activation (all rows); |u|^2 and |nn_out - u|^2 [N^2 m^2]
+        over the ``learned`` rows."""
+        z = rows["zeta_max"]
+        self.n_covered += int(np.count_nonzero(z > ACTIVE_ZETA))
+        self.zeta_peak = _peak(z, self.zeta_peak)
+        u = rows["unknown_torque"][learned]
+        self.n_learned += len(u)
+        self.su += _squares(u)
+        self.sdu += _squares(rows["nn_out"][learned] - u)
+
+    def _watch_chatter(self, t: np.ndarray, dsq: np.ndarray, tsq: np.ndarray) -> None:
+        """The rows' |d tau|^2 and |tau|^2 [N^2 m^2] into the chatter blocks: a block closes at
+        its first row with t - (its start) >= CHATTER_BLOCK, that row included, and the next
+        opens at that row's t; the first row of the episode opens the first."""
         w0, wd, wt, n_block = self.window
-        if w0 != w0:  # NaN: the first step opens the first block
-            w0 = steps[0].t
-        chatter_limit = CHATTER_SHARE * CHATTER_SHARE
-        for t, _q1, _q2, _dq1, _dq2, _x1, x2, force, _measured, contact, tau1, tau2, c, u1, u2 in steps:
-            f_err = force - c.F_s
-            x2_err = x2 - c.x_s2
-            af, ax = abs(f_err), abs(x2_err)
-            sf += f_err * f_err
-            sx += x2_err * x2_err
-            # "if b > a: a = b" is max(a, b), NaN included, without a call
-            if af > mf:
-                mf = af
-            if ax > mx:
-                mx = ax
-            d1, d2 = tau1 - p1, tau2 - p2
-            dsq, tsq = d1 * d1 + d2 * d2, tau1 * tau1 + tau2 * tau2
-            if t >= late_start:
-                if not n_late:
-                    self.w_late0 = c.w_norm
-                n_late += 1
-                sf_late += f_err * f_err
-                sx_late += x2_err * x2_err
-                if af > mf_late:
-                    mf_late = af
-                if ax > mx_late:
-                    mx_late = ax
-                sfs_late += abs(c.F_s)
-                losses += was_contact and not contact
-                sdtau += dsq
-                stau += tsq
-                n_dtau += 1
-            wd += dsq
-            wt += tsq
-            n_block += 1
-            if t - w0 >= CHATTER_BLOCK:
-                if wd >= chatter_limit * wt and wt > 0.0:
-                    since = self.chattering_since
-                    if since != since:
-                        self.chattering_since = since = w0
-                    if t - since >= CHATTER_WINDOW - 1e-9 and not self._noted:
-                        self._noted = True
-                        self.chatter_notes.append((t, (
-                            f"torque chatter: from t = {since:.3f} to {t:.3f} s the torque's step-to-step "
-                            f"change was at least {100 * CHATTER_SHARE:g} % of its RMS in every "
-                            f"{CHATTER_BLOCK:g} s ({100 * math.sqrt(wd / wt):.3g} % in the last, "
-                            f"RMS |tau| {math.sqrt(wt / n_block):.4g} N m); the sampled loop oscillates "
-                            f"(noted once; the tracking verdict judges the rest)")))
-                else:
-                    self.chattering_since = math.nan
-                w0, wd, wt, n_block = t, 0.0, 0.0, 0
-            was_contact, p1, p2 = contact, tau1, tau2
-            n_contact += contact
-            a1, a2 = abs(tau1), abs(tau2)
-            if a1 > tau_peak:
-                tau_peak = a1
-            if a2 > tau_peak:
-                tau_peak = a2
-            z = c.zeta_max
-            if z > ACTIVE_ZETA:
-                n_covered += 1
-                if z > zeta_peak:
-                    zeta_peak = z
-            elif z > zeta_peak:
-                zeta_peak = z
-            if t >= learned_start:
-                n_learned += 1
-                d1, d2 = c.nn_out1 - u1, c.nn_out2 - u2
-                su += u1 * u1 + u2 * u2
-                sdu += d1 * d1 + d2 * d2
-        n += len(steps)
-        last = steps[-1]
-        self.n, self.n_late, self.n_contact = n, n_late, n_contact
-        self.sf, self.sx, self.sf_late, self.sx_late = sf, sx, sf_late, sx_late
-        self.mf, self.mx, self.mf_late, self.mx_late = mf, mx, mf_late, mx_late
-        self.tau_peak, self.t_end = tau_peak, last.t
-        self.n_learned, self.n_covered, self.su, self.sdu = n_learned, n_covered, su, sdu
-        self.zeta_peak = zeta_peak
-        self.sfs_late, self.losses_late, self.sdtau_late, self.stau_late, self.n_dtau = (
-            sfs_late, losses, sdtau, stau, n_dtau)
-        self.prev = (was_contact, p1, p2)
-        self.window = (w0, wd, wt, n_block)
-        self.final = (last.cmd.beta_hat, last.cmd.w_norm, last.cmd.zeta_max)
+        if math.isnan(w0):
+            w0 = float(t[0])
+        i = 0
+        while (j := _block_end(t, i, w0)) < len(t):
+            wd += float(dsq[i:j + 1].sum())
+            wt += float(tsq[i:j + 1].sum())
+            self._close_block(float(t[j]), w0, wd, wt, n_block + j + 1 - i)
+            w0, wd, wt, n_block, i = float(t[j]), 0.0, 0.0, 0, j + 1
+        self.window = (w0, wd + float(dsq[i:].sum()), wt + float(tsq[i:].sum()), n_block + len(t) - i)
+
+    def _close_block(self, t: float, w0: float, wd: float, wt: float, n_block: int) -> None:
+        """The block from w0 to t [s] (sums wd, wt [N^2 m^2] over n_block rows) chatters or
+        ends the run; the first run lasting CHATTER_WINDOW is noted."""
+        if wd >= CHATTER_SHARE * CHATTER_SHARE * wt and wt > 0.0:
+            since = self.chattering_since
+            if math.isnan(since):
+                self.chattering_since = since = w0
+            if t - since >= CHATTER_WINDOW - 1e-9 and not self._noted:
+                self._noted = True
+                self.chatter_notes.append((t, (
+                    f"torque chatter: from t = {since:.3f} to {t:.3f} s the torque's step-to-step "
+                    f"change was at least {100 * CHATTER_SHARE:g} % of its RMS in every "
+                    f"{CHATTER_BLOCK:g} s ({100 * math.sqrt(wd / wt):.3g} % in the last, "
+                    f"RMS |tau| {math.sqrt(wt / n_block):.4g} N m); the sampled loop oscillates "
+                    f"(noted once; the tracking verdict judges the rest)")))
+        else:
+            self.chattering_since = math.nan
 
     def pop_chatter_notes(self) -> list[tuple[float, str]]:
         """The chatter warnings since the last call, oldest first."""

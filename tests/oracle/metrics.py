@@ -1,0 +1,105 @@
+"""The oracle of :meth:`hfpc.sim.metrics.MetricsAccumulator.add`: the same metrics one row at
+a time in plain floats, as the step loop computed them. The state it fills and
+``result()`` are the product's; only the accumulation is written again."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hfpc.sim.metrics import (
+    ACTIVE_ZETA,
+    CHATTER_BLOCK,
+    CHATTER_SHARE,
+    CHATTER_WINDOW,
+    LATE_START,
+    LEARNED_START,
+    MetricsAccumulator,
+)
+
+COLUMNS = ("t", "x", "force", "force_des", "x_des", "contact", "tau", "w_norm", "beta_hat", "zeta_max",
+           "nn_out", "unknown_torque")
+"""The row fields the metrics read, in the order :meth:`MetricsOracle.add` unpacks them."""
+
+
+class MetricsOracle(MetricsAccumulator):
+    """:class:`MetricsAccumulator` whose ``add`` walks the rows one by one."""
+
+    def __init__(self, late_start: float = LATE_START) -> None:
+        super().__init__(late_start)
+        self.prev: tuple[bool, float, float] | None = None
+        """(contact, tau1, tau2) of the last row added."""
+
+    def add(self, rows: np.ndarray) -> None:
+        for t, (_x1, x2), force, F_s, (_xs1, x_s2), contact, tau, w_norm, beta_hat, z, nn, u in zip(
+                *(rows[name].tolist() for name in COLUMNS), strict=True):
+            self.add_row(t, x2 - x_s2, force, F_s, bool(contact), tau, w_norm, z, nn, u)
+            self.final = (beta_hat, w_norm, z)
+
+    def add_row(self, t: float, x2_err: float, force: float, F_s: float, contact: bool,
+                tau: list[float], w_norm: float, z: float, nn: list[float], u: list[float]) -> None:
+        """One row: x2 - x2s [m], F, F_s [N], tau, nn_out, u [N m]."""
+        tau1, tau2 = tau
+        was_contact, p1, p2 = self.prev if self.prev is not None else (contact, tau1, tau2)
+        f_err = force - F_s
+        af, ax = abs(f_err), abs(x2_err)
+        self.sf += f_err * f_err
+        self.sx += x2_err * x2_err
+        self.mf = af if af > self.mf else self.mf
+        self.mx = ax if ax > self.mx else self.mx
+        d1, d2 = tau1 - p1, tau2 - p2
+        dsq, tsq = d1 * d1 + d2 * d2, tau1 * tau1 + tau2 * tau2
+        if t >= self.late_start - 1e-12:
+            if not self.n_late:
+                self.w_late0 = w_norm
+            self.n_late += 1
+            self.sf_late += f_err * f_err
+            self.sx_late += x2_err * x2_err
+            self.mf_late = af if af > self.mf_late else self.mf_late
+            self.mx_late = ax if ax > self.mx_late else self.mx_late
+            self.sfs_late += abs(F_s)
+            self.losses_late += was_contact and not contact
+            self.sdtau_late += dsq
+            self.stau_late += tsq
+        self.chatter_row(t, dsq, tsq)
+        self.prev = (contact, tau1, tau2)
+        self.n += 1
+        self.n_contact += contact
+        for a in (abs(tau1), abs(tau2)):
+            self.tau_peak = a if a > self.tau_peak else self.tau_peak
+        self.n_covered += z > ACTIVE_ZETA
+        self.zeta_peak = z if z > self.zeta_peak else self.zeta_peak
+        if t >= LEARNED_START - 1e-12:
+            self.n_learned += 1
+            d1, d2 = nn[0] - u[0], nn[1] - u[1]
+            self.su += u[0] * u[0] + u[1] * u[1]
+            self.sdu += d1 * d1 + d2 * d2
+        self.t_end = t
+
+    def chatter_row(self, t: float, dsq: float, tsq: float) -> None:
+        """The row's |d tau|^2 and |tau|^2 [N^2 m^2] into the open block, which it closes when
+        t - (the block's start) >= CHATTER_BLOCK."""
+        w0, wd, wt, n_block = self.window
+        if w0 != w0:  # NaN: the first row opens the first block
+            w0 = t
+        wd += dsq
+        wt += tsq
+        n_block += 1
+        if t - w0 >= CHATTER_BLOCK:
+            if wd >= CHATTER_SHARE * CHATTER_SHARE * wt and wt > 0.0:
+                since = self.chattering_since
+                if since != since:
+                    self.chattering_since = since = w0
+                if t - since >= CHATTER_WINDOW - 1e-9 and not self._noted:
+                    self._noted = True
+                    self.chatter_notes.append((t, (
+                        f"torque chatter: from t = {since:.3f} to {t:.3f} s the torque's step-to-step "
+                        f"change was at least {100 * CHATTER_SHARE:g} % of its RMS in every "
+                        f"{CHATTER_BLOCK:g} s ({100 * math.sqrt(wd / wt):.3g} % in the last, "
+                        f"RMS |tau| {math.sqrt(wt / n_block):.4g} N m); the sampled loop oscillates "
+                        f"(noted once; the tracking verdict judges the rest)")))
+            else:
+                self.chattering_since = math.nan
+            w0, wd, wt, n_block = t, 0.0, 0.0, 0
+        self.window = (w0, wd, wt, n_block)
