@@ -15,6 +15,7 @@ import pytest
 from hfpc.log.scene import ArmGeometry
 from hfpc.model.arm import TwoLinkArm
 from hfpc.model.plant import Plant, no_control_callback
+from hfpc.sim.record import WIDTH, rows
 
 X1E = 0.61
 """Where the tip point touches the wall [m]."""
@@ -70,6 +71,15 @@ def fk(q: np.ndarray) -> np.ndarray:
     l1, l2 = GEOM.lengths
     a, b = q[0], q[0] + q[1]
     return np.array([l1 * np.cos(a) + l2 * np.cos(b), l1 * np.sin(a) + l2 * np.sin(b)])
+
+
+def make_rows(k: int, **fields: Any) -> np.ndarray:
+    """k rows of :data:`hfpc.sim.record.ROW`, every field 0 but the given ones (a value or a
+    pair for every row, or an array of k of them)."""
+    out = rows(np.zeros((k, WIDTH)))
+    for name, value in fields.items():
+        out[name] = value
+    return out
 
 
 def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Any:
