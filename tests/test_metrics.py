@@ -10,19 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import make_command, make_rows
+from helpers import make_rows
 from hfpc.sim.episode import DIVERGED_FORCE, DIVERGED_POSITION, DIVERGED_TORQUE, divergence
 from hfpc.sim.metrics import CHATTER_BLOCK, LATE_START, Metrics, MetricsAccumulator
-from hfpc.sim.step import Step
 from oracle.metrics import MetricsOracle
 
 RELIABILITY = Path(__file__).resolve().parents[1] / "docs" / "reliability.md"
-
-
-def step(t: float, force: float = 20.0, F_s: float = 20.0, x2: float = 0.1, x_s2: float = 0.1,
-         tau: tuple[float, float] = (0.0, 0.0), contact: bool = True, beta: float = 0.0) -> Step:
-    cmd = make_command(F_s=F_s, x_s2=x_s2, beta_hat=beta, w_norm=2 * beta, zeta_max=3 * beta)
-    return Step(t, 0.0, 0.0, 0.0, 0.0, 0.61, x2, force, force, contact, tau[0], tau[1], cmd)
 
 
 def row(t: float, force: float = 20.0, F_s: float = 20.0, x2: float = 0.1, x_s2: float = 0.1,
@@ -86,17 +79,18 @@ def test_no_steps_and_no_late_window_give_nan() -> None:
 
 
 @pytest.mark.parametrize("limit, make, word", [
-    (DIVERGED_TORQUE, lambda v: step(1.0, tau=(0.0, v)), "torque"),
-    (DIVERGED_TORQUE, lambda v: step(1.0, tau=(-v, 0.0)), "torque"),
-    (DIVERGED_FORCE, lambda v: step(1.0, force=v, F_s=v), "contact force"),
-    (DIVERGED_FORCE, lambda v: step(1.0, force=-v, F_s=-v), "contact force"),
-    (DIVERGED_POSITION, lambda v: step(1.0, x2=0.1 + v, x_s2=0.1), "x2 error"),
-    (DIVERGED_POSITION, lambda v: step(1.0, x2=0.1 - v, x_s2=0.1), "x2 error"),
+    (DIVERGED_TORQUE, lambda v: row(1.0, tau=(0.0, v)), "torque"),
+    (DIVERGED_TORQUE, lambda v: row(1.0, tau=(-v, 0.0)), "torque"),
+    (DIVERGED_FORCE, lambda v: row(1.0, force=v, F_s=v), "contact force"),
+    (DIVERGED_FORCE, lambda v: row(1.0, force=-v, F_s=-v), "contact force"),
+    (DIVERGED_POSITION, lambda v: row(1.0, x2=0.1 + v, x_s2=0.1), "x2 error"),
+    (DIVERGED_POSITION, lambda v: row(1.0, x2=0.1 - v, x_s2=0.1), "x2 error"),
 ])  # fmt: skip
 def test_each_divergence_limit(limit: float, make, word: str) -> None:  # type: ignore[no-untyped-def]
     assert divergence(make(limit * 0.999)) is None
-    why = divergence(make(limit * 1.001))
-    assert why is not None and why.startswith(word) and "t = 1.0000 s" in why
+    found = divergence(batch(row(0.999), make(limit * 1.001), make(limit * 2.0)))
+    assert found is not None and found[0] == 1  # the first row beyond the limit
+    assert found[1].startswith(word) and "t = 1.0000 s" in found[1]
 
 
 def test_limits_are_the_ones_the_docs_state() -> None:
@@ -107,10 +101,11 @@ def test_limits_are_the_ones_the_docs_state() -> None:
 
 
 def test_non_finite_torque_and_force_diverge() -> None:
-    assert divergence(step(1.0, tau=(math.nan, 0.0))) == "non-finite tau at t = 1.0000 s"
-    assert divergence(step(1.0, tau=(0.0, math.inf))) == "non-finite tau at t = 1.0000 s"
-    why = divergence(step(1.0, force=math.nan))
-    assert why is not None and why.startswith("contact force nan")
+    assert divergence(row(1.0, tau=(math.nan, 0.0))) == (0, "non-finite tau at t = 1.0000 s")
+    assert divergence(row(1.0, tau=(0.0, math.inf))) == (0, "non-finite tau at t = 1.0000 s")
+    found = divergence(row(1.0, force=math.nan))
+    assert found is not None and found[1].startswith("contact force nan")
+    assert divergence(row(1.0, x2=math.nan)) is None  # a NaN position error is not beyond the limit
 
 
 def test_late_window_boundary_and_a_single_late_step() -> None:
@@ -134,9 +129,10 @@ def test_empty_accumulator_and_small_torques() -> None:
 
 def test_limits_themselves_are_not_divergence() -> None:
     """|tau_i| > limit, |F| > limit and |x2 - x2s| > limit diverge; the limits themselves do not."""
-    assert divergence(step(1.0, tau=(DIVERGED_TORQUE, -DIVERGED_TORQUE))) is None
-    assert divergence(step(1.0, force=DIVERGED_FORCE, F_s=DIVERGED_FORCE)) is None
-    assert divergence(step(1.0, x2=DIVERGED_POSITION, x_s2=0.0)) is None
+    assert divergence(row(1.0, tau=(DIVERGED_TORQUE, -DIVERGED_TORQUE))) is None
+    assert divergence(row(1.0, force=DIVERGED_FORCE, F_s=DIVERGED_FORCE)) is None
+    assert divergence(row(1.0, x2=DIVERGED_POSITION, x_s2=0.0)) is None
+    assert divergence(make_rows(0)) is None
 
 
 def test_network_metrics_from_hand_made_steps() -> None:
