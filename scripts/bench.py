@@ -13,10 +13,11 @@ building the plant and the controller (``make_sim``), as a user sees them.
 The single-process cases (a)-(d) take turns for ``--repeat`` rounds and each
 keeps its best run, so a slow spell of a shared machine hits the floor and the
 episodes alike; the 1- and 2-process sweeps take turns in the same way.
-Targets (checked here, never by timed tests): logged paper episode >= 40x
-real time and <= 10x the bare loop; RSS(10x longer) <= 1.2 RSS(short);
-2-process sweep >= 1.8x the 1-process throughput; the Raibert-Craig episode
-within 1.5x of the paper controller's; the logged learning episode >= 40x real time.
+Targets (checked here, never by timed tests): the logged paper episode <= 3x the bare loop
+(stretch 2x), unlogged <= 2x, the logged learning episode <= 4x; RSS(10x longer) <= 1.2
+RSS(short); 2-process sweep >= 1.8x the 1-process throughput; ``hfpc run paper`` end to end
+(process start to the last figure) <= 2.5 s warm, a cold start (empty compile cache) <= 15 s;
+``hfpc plot`` of a 15 s log <= 1.5 s.
 
 ``--baseline OLD_SRC`` also times the logged and unlogged paper episodes of
 another checkout (its ``src`` folder, e.g. a git worktree of the previous
@@ -43,13 +44,13 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from hfpc.model.plant import build_plant, no_control_callback
 from hfpc.presets import preset
 from hfpc.scenario import Scenario
-from hfpc.sim.build import make_sim
+from hfpc.sim.build import initial_q, make_sim
 from hfpc.sim.episode import run_episode
-from hfpc.sim.mujoco_plant import MujocoSim
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -117,15 +118,11 @@ def replay_loop(steps: int) -> Callable[[], Row]:
     with the tip on the wall (contact detection and the constraint solver run). The
     episode is recorded once; the function returned times one replay."""
     s = Scenario(duration=steps / 1000.0)
-    sim, fresh = make_sim(s), make_sim(s)
-    assert isinstance(sim, MujocoSim) and isinstance(fresh, MujocoSim)
-    ctrl, qfrc = [], []
-    with sim.running():
-        for _ in range(s.n_steps):
-            sim.step()
-            ctrl.append(sim.data.ctrl.copy())
-            qfrc.append(sim.data.qfrc_applied.copy())
-    m, q0 = fresh.model, fresh.data.qpos.copy()
+    res = run_episode(s, record=True)
+    tau, t = res.series["tau"], res.series["t"]
+    td = -s.disturbance * np.stack([np.cos(s.disturbance_freq * t), np.sin(s.disturbance_freq * t)], axis=1)
+    plant = build_plant(s)
+    m, q0 = plant.model, initial_q(s, plant)
 
     def run() -> Row:
         step = mujoco.mj_step
@@ -136,7 +133,7 @@ def replay_loop(steps: int) -> Callable[[], Row]:
                 mujoco.mj_forward(m, d)
             t0 = time.perf_counter()
             for d in data:
-                for c, f in zip(ctrl, qfrc, strict=True):
+                for c, f in zip(tau, td, strict=True):
                     d.ctrl[:] = c
                     d.qfrc_applied[:] = f
                     step(m, d)
@@ -162,98 +159,6 @@ def interleaved(cases: list[Callable[[], Row]], rounds: int) -> list[Row]:
     for r in out:
         r.note = (r.note + " " if r.note else "") + f"(best of {rounds}, interleaved)"
     return out
-
-
-def _best(f: Any, n: int, rep: int = 20) -> float:
-    """us per call of f, best of ``rep`` batches of n calls."""
-    b = float("inf")
-    for _ in range(rep):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            f()
-        b = min(b, time.perf_counter() - t0)
-    return 1e6 * b / n
-
-
-def controller_costs() -> list[tuple[str, float]]:
-    """us per call of the law, its adaptation, the nominal arm and the baseline."""
-    from hfpc.control.law import PaperController, adapt, command
-    from hfpc.sim.build import make_controller
-
-    plant = build_plant(Scenario())
-    paper = make_controller(Scenario(), plant)
-    rbf = make_controller(Scenario(input_norm=True, sigma=20.0), plant)
-    rc = make_controller(Scenario(controller="raibert-craig"), plant)
-    assert isinstance(paper, PaperController) and isinstance(rbf, PaperController)
-    args = (0.5, -0.78, 1.57, 0.1, 0.1, 20.0)
-    law, state = paper.law, paper.state
-    cmd, cmd_rbf = paper.command(*args), rbf.command(*args)
-    arm_eval = law.arm.eval
-    q1, q2, v1, v2 = args[1:5]
-    return [
-        ("law command, paper settings (RBF underflow shortcut)",
-         _best(lambda: command(law, state, *args), 5000)),
-        ("law command, RBF evaluated (input_norm, sigma 20)", _best(lambda: rbf.command(*args), 5000)),
-        ("adaptation, paper settings", _best(lambda: adapt(law, state, cmd, 1e-9), 5000)),
-        ("adaptation, RBF evaluated (W moves)", _best(lambda: rbf.advance(cmd_rbf, 1e-9), 5000)),
-        ("nominal arm terms (TwoLinkArm.eval)", _best(lambda: arm_eval(q1, q2, v1, v2), 5000)),
-        ("Raibert-Craig command", _best(lambda: rc.command(*args), 5000)),
-    ]
-
-
-class _Recording:
-    """A controller that records the inputs of every command it is asked for."""
-
-    def __init__(self, inner: Any) -> None:
-        self.inner = inner
-        self.inputs: list[tuple[float, ...]] = []
-
-    def command(self, *args: float) -> Any:
-        self.inputs.append(args)
-        return self.inner.command(*args)
-
-    def advance(self, cmd: Any, dt: float) -> None:
-        self.inner.advance(cmd, dt)
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-
-def controller_in_episode(s: Scenario, repeat: int = 5) -> dict[str, float]:
-    """The law's average cost on a paper episode's own inputs [us per step].
-
-    One episode records what the callback passes to ``command`` each step; the inputs
-    are then replayed on a fresh controller: ``command`` alone, and ``command`` plus
-    ``advance`` (the adaptation), best of ``repeat``. Also the fraction of steps on
-    which the RBF activations had to be evaluated (not provably 0).
-    """
-    from hfpc.sim.build import make_controller
-
-    plant = build_plant(s)
-    rec = _Recording(make_controller(s, plant))
-    sim = make_sim(s, controller=rec)
-    with sim.running():
-        for _ in range(s.n_steps):
-            sim.step()
-    inputs = rec.inputs
-    best_c = best_ca = float("inf")
-    for _ in range(repeat):
-        c = make_controller(s, plant).command
-        t0 = time.perf_counter()
-        for a in inputs:
-            c(*a)
-        best_c = min(best_c, time.perf_counter() - t0)
-        fresh = make_controller(s, plant)
-        c, adv, dt = fresh.command, fresh.advance, s.dt
-        t0 = time.perf_counter()
-        for a in inputs:
-            adv(c(*a), dt)
-        best_ca = min(best_ca, time.perf_counter() - t0)
-    fresh = make_controller(s, plant)
-    evaluated = sum(fresh.command(*a).zeta is not None for a in inputs)
-    n = len(inputs)
-    return {"compute_us": 1e6 * best_c / n, "advance_us": 1e6 * (best_ca - best_c) / n,
-            "rbf_evaluated_fraction": evaluated / n}
 
 
 def setup_time(s: Scenario, repeat: int = 3) -> float:
@@ -426,16 +331,17 @@ def table(rows: list[Row], floor: float) -> str:
     return "\n".join(lines)
 
 
-def targets(named: dict[str, Row], floor: float, rss: dict[str, Any], sweep_info: dict[str, float]) -> str:
+def targets(named: dict[str, Row], floor: float, rss: dict[str, Any], sweep_info: dict[str, float],
+            starts: dict[str, float]) -> str:
     """The performance targets of the module docstring against this run, as a Markdown table."""
-    c, g = named["(c)"], named["(g)"]
-    f_over_b = named["(f)"].wall / named["(b)"].wall
+    b, c, g = named["(b)"], named["(c)"], named["(g)"]
     rows = [
-        ("logged 15 s paper episode at >= 40x real time", f"{c.rtf:.1f}x", c.rtf >= 40),
-        ("logged paper episode within 10x the bare loop", f"{c.us_per_step / floor:.1f}x",
-         c.us_per_step / floor <= 10),
-        ("logged learning episode at >= 40x real time", f"{g.rtf:.1f}x", g.rtf >= 40),
-        ("Raibert-Craig episode within 1.5x of the paper law's", f"{f_over_b:.2f}x", f_over_b <= 1.5),
+        ("logged paper episode <= 3x the bare loop (stretch 2x)", f"{c.us_per_step / floor:.2f}x",
+         c.us_per_step / floor <= 3),
+        ("unlogged paper episode <= 2x the bare loop", f"{b.us_per_step / floor:.2f}x",
+         b.us_per_step / floor <= 2),
+        ("logged learning episode <= 4x the bare loop",
+         f"{g.us_per_step / floor:.2f}x ({g.rtf:.0f}x real time)", g.us_per_step / floor <= 4),
     ]
     if rss:
         ratio = rss["full MCAP logging"]["ratio"]
@@ -444,9 +350,43 @@ def targets(named: dict[str, Row], floor: float, rss: dict[str, Any], sweep_info
         two, machine = sweep_info["throughput_2_over_1"], sweep_info["machine_2_over_1"]
         rows.append(("2 processes >= 1.8x the throughput of 1",
                      f"{two:.2f}x (the machine's own 2-process scaling: {machine:.2f}x)", two >= 1.8))
+    for label, key, limit in (("hfpc run paper end to end, warm, <= 2.5 s", RUN_WARM, 2.5),
+                              ("hfpc run paper, cold start (compiling), <= 15 s", RUN_COLD, 15.0),
+                              ("hfpc plot of a 15 s log <= 1.5 s", PLOT, 1.5)):
+        if key in starts:
+            rows.append((label, f"{starts[key]:.2f} s", starts[key] <= limit))
     lines = ["| target | measured in this run | met? |", "|---|---|---|"]
     lines += [f"| {t} | {m} | {'yes' if ok else 'no'} |" for t, m, ok in rows]
     return "\n".join(lines)
+
+
+RUN_WARM, RUN_COLD, PLOT = "hfpc run paper (warm)", "hfpc run paper (cold: empty compile cache)", \
+    "hfpc plot, 15 s log"
+
+
+def cli_times(repeat: int) -> dict[str, float]:
+    """Whole-process wall times [s]: ``hfpc run paper`` (log and figures) warm, median of
+    ``repeat``; once with an empty numba cache (NUMBA_CACHE_DIR a fresh folder: it compiles);
+    ``hfpc plot`` of that 15 s log, median of ``repeat``."""
+    import statistics
+
+    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+    def timed(args: list[str], cwd: str, extra: dict[str, str] | None = None) -> float:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "hfpc", *args], cwd=cwd, env={**env, **(extra or {})},
+                       check=True, capture_output=True)
+        return time.perf_counter() - t0
+
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        warm = [timed(["run", "paper", "--name", f"w{k}"], tmp) for k in range(repeat)]
+        out[RUN_WARM] = statistics.median(warm)
+        out[RUN_COLD] = timed(["run", "paper", "--name", "cold"], tmp, {"NUMBA_CACHE_DIR": f"{tmp}/numba"})
+        log = str(Path(tmp) / "runs" / "paper" / "w0.mcap")
+        plots = [timed(["plot", log, "--out", f"{tmp}/p{k}"], tmp) for k in range(repeat)]
+        out[PLOT] = statistics.median(plots)
+    return out
 
 
 def report(repeat: int) -> str:
@@ -469,6 +409,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3,
                     help="rounds: each single-process case is timed this often, taking turns; best kept")
     ap.add_argument("--no-video", action="store_true", help="skip the offscreen video frame cost")
+    ap.add_argument("--no-cli", action="store_true", help="skip the hfpc run / hfpc plot processes")
     ap.add_argument("--baseline", type=Path, default=None, metavar="OLD_SRC",
                     help="also time the paper episode of another checkout's src/ in the same rounds")
     args = ap.parse_args(argv)
@@ -524,29 +465,25 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nsetup (make_sim: plant compile + Pinocchio nominal), included in (b)-(f): "
           f"{1e3 * setup:.1f} ms per episode")
 
-    costs = controller_costs()
-    print("\n| controller alone | us per call |\n|---|---:|")
-    for label, us in costs:
-        print(f"| {label} | {us:.2f} |")
-
     by_case = {r.case[:3]: r.us_per_step for r in rows}
-    inside = controller_in_episode(paper, repeat=rep)
     parts: dict[str, float] = {}
     if "(c)" in by_case and "(b)" in by_case and "(a'" in by_case:
         b, c, mj = by_case["(b)"], by_case["(c)"], by_case["(a'"]
         parts = {
             "MuJoCo with the tip on the wall, (a')": mj,
-            "the controller's compute (its own inputs replayed)": inside["compute_us"],
-            "adaptation (advance)": inside["advance_us"],
-            "callback hand-off, episode loop, metrics, setup: (b) - the above": (
-                b - mj - inside["compute_us"] - inside["advance_us"]),
+            "the compiled controller, batches, metrics, setup: (b) - (a')": b - mj,
             "logging: (c) - (b)": c - b,
         }
         print(f"\n| where a logged step's {c:.1f} us go | us |\n|---|---:|")
         for label, us in parts.items():
             print(f"| {label} | {us:.2f} |")
-        print(f"\nthe RBF activations were evaluated on {100 * inside['rbf_evaluated_fraction']:.1f} % "
-              "of the steps (elsewhere they provably underflow to 0)")
+
+    starts = {} if args.no_cli else cli_times(rep)
+    if starts:
+        print("\n| from the command line (whole process, median of "
+              f"{rep}) | s |\n|---|---:|")
+        for label, sec in starts.items():
+            print(f"| {label} | {sec:.2f} |")
 
     rss: dict[str, Any] = {}
     if not args.no_rss:
@@ -572,7 +509,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"| {key[:-3]} | {video[key]:.2f} |")
             print(f"| at 30 fps: per simulated second | {per_sim_s:.0f} |")
 
-    print("\n" + targets(named, floor, rss, sweep_info))
+    print("\n" + targets(named, floor, rss, sweep_info, starts))
 
     if args.json is not None:
         out = {
@@ -585,8 +522,7 @@ def main(argv: list[str] | None = None) -> int:
                 for r in rows
             ],
             "peak_rss": rss,
-            "controller_us": dict(costs),
-            "controller_in_episode": inside,
+            "command_line_s": starts,
             "breakdown_us": parts,
             "sweep": sweep_info,
             "ratios": ratios,
