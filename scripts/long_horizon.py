@@ -46,17 +46,18 @@ def run_case(case: tuple[str, str, dict[str, Any]], duration: float) -> dict[str
     from hfpc.sim.episode import run_episode
 
     label, name, over = case
-    t: list[float] = []
-    e: list[float] = []
-    w: list[float] = []
+    t: list[np.ndarray] = []
+    e: list[np.ndarray] = []
+    w: list[np.ndarray] = []
 
-    def keep(st: Any) -> None:
-        t.append(st.t)
-        e.append(st.force - st.cmd.F_s)
-        w.append(st.cmd.w_norm)
+    def keep(rows: np.ndarray) -> None:
+        t.append(rows["t"].copy())
+        e.append(rows["force_error"].copy())
+        w.append(rows["w_norm"].copy())
 
-    r = run_episode(preset(name).with_overrides({**over, "duration": duration}), record=False, on_step=keep)
-    return {"label": label, "t": np.array(t), "e": np.array(e), "w": np.array(w), "metrics": r.metrics,
+    r = run_episode(preset(name).with_overrides({**over, "duration": duration}), record=False, on_batch=keep)
+    return {"label": label, "t": np.concatenate(t), "e": np.concatenate(e), "w": np.concatenate(w),
+            "metrics": r.metrics,
             "verdict": r.verdict}
 
 

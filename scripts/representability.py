@@ -18,27 +18,31 @@ import math
 
 import numpy as np
 
-from hfpc.control.law import adapt
+from hfpc.control.kernel import G_GW, G_WLEAK
+from hfpc.control.law import make_law
+from hfpc.control.rbf import activations
+from hfpc.model.plant import build_plant
 from hfpc.presets import preset
 from hfpc.scenario import Scenario
-from hfpc.sim.build import make_sim
-from hfpc.sim.step import Step
+from hfpc.sim import record
+from hfpc.sim.build import make_sim, nominal
 
 
-def run(s: Scenario, freeze_at: float | None = None) -> list[Step]:
+def run(s: Scenario, freeze_at: float | None = None) -> dict[str, np.ndarray]:
+    """The episode's series; from ``freeze_at`` [s] on, W^ stays where it is (Gamma_W and
+    its leakage 0; the bound keeps adapting)."""
     sim = make_sim(s)
-    ctrl = sim.controller  # type: ignore[attr-defined]
-    law, state = ctrl.law, ctrl.state
-    frozen = law._replace(gains=law.gains._replace(use_network=False))  # adapt phi^ only
-    out: list[Step] = []
+    kept = []
+    buf, flags = record.empty(s.n_steps), np.zeros(s.n_steps)
+    first = s.n_steps if freeze_at is None else int(round(freeze_at / s.dt))
     with sim.running():
-        for _ in range(s.n_steps):
-            st = sim.step()
-            out.append(st)
-            if freeze_at is not None and st.t >= freeze_at:
-                ctrl.advance = lambda cmd, dt: adapt(frozen, state, cmd, dt)
-                freeze_at = None
-    return out
+        n = sim.steps(buf, flags, first)
+        kept.append(record.rows(buf[:n]).copy())
+        if first < s.n_steps:
+            sim.blob["g"][[G_GW, G_WLEAK]] = 0.0
+            n = sim.steps(buf, flags, s.n_steps - first)
+            kept.append(record.rows(buf[:n]).copy())
+    return record.series(np.concatenate(kept))
 
 
 def share(pred: np.ndarray, u: np.ndarray) -> float:
@@ -51,19 +55,20 @@ def main() -> int:
     a = ap.parse_args()
     s = preset("learning").with_overrides({"plant": a.plant, "duration": 10 + 4 * math.pi + 0.01})
     for label, steps in (("online", run(s)), ("W^ frozen at 10 s", run(s, 10.0))):
-        t = np.array([st.t for st in steps])
+        t = steps["t"]
         k = (t >= 10.0) & (t < 15.0)
-        e = np.array([st.force - st.cmd.F_s for st in steps])[k]
-        u = np.array([(st.u1, st.u2) for st in steps])[k]
-        nn = np.array([(st.cmd.nn_out1, st.cmd.nn_out2) for st in steps])[k]
+        e = steps["force_error"][k]
+        u = steps["unknown_torque"][k]
+        nn = steps["nn_out"][k]
         print(f"(a) {label}: force error RMS over 10-15 s {np.sqrt(np.mean(e**2)):.3g} N; the network "
               f"cancels {100 * share(nn, u):.1f} % of u (joint 1 {100 * share(nn[:, 0], u[:, 0]):.1f} %, "
               f"joint 2 {100 * share(nn[:, 1], u[:, 1]):.1f} %)")
         if label == "online":
             online = steps
-    t = np.array([st.t for st in online])
-    Z = np.array([st.cmd.zeta for st in online])
-    U = np.array([(st.u1, st.u2) for st in online])
+    t = online["t"]
+    Y = np.hstack([online["r"], online["force_used"][:, None], online["q"], online["qd"]])
+    Z = activations(Y, make_law(s, nominal(s, build_plant(s))).rbf)
+    U = online["unknown_torque"]
     fit = (t >= 10.0) & (t < 10.0 + 2 * math.pi)
     test = (t >= 10.0 + 2 * math.pi) & (t < 10.0 + 4 * math.pi)
     for lam in (1e-8, 1e-4, 1e-2, 1.0):
@@ -77,8 +82,7 @@ def main() -> int:
     print(f"    activations over the fit period: singular values {sv[0]:.3g} ... {sv[-1]:.3g}, "
           f"{int(np.sum(sv > 1e-6 * sv[0]))} of {len(sv)} above 1e-6 of the largest")
     f_mean = s.force_mean
-    Y = np.array([(st.cmd.r1, st.cmd.r2, st.cmd.force_used / f_mean, st.q1, st.q2, st.dq1, st.dq2)
-                  for st in online])
+    Y[:, 2] /= f_mean
     t_ext = 3.5 * math.pi  # an extremum of F_s = 20 (1 - 0.5 sin t)
     i = int(np.argmin(abs(t - (t_ext - 0.7))))
     j = int(np.argmin(abs(t - (t_ext + 0.7))))

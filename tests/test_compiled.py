@@ -60,7 +60,7 @@ def test_the_callback_is_installed_only_while_the_episode_runs(how: str) -> None
     """However a MuJoCo episode ends (a failing hook, SIGINT, a divergence, its end), the
     control callback installed before it is back afterwards."""
     assert mujoco.get_mjcb_control() is None
-    s = Scenario(duration=0.1, kd=1e7 if how == "diverged" else 200.0)
+    s = Scenario(duration=1.0 if how == "diverged" else 0.1, kd=5000.0 if how == "diverged" else 200.0)
     seen: list[Any] = []
 
     def hook(rows: np.ndarray) -> None:

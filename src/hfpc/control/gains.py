@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hfpc.control.command import Array
-from hfpc.control.rbf import INPUTS, RbfLayer, reference_inputs
+from hfpc.control.rbf import RbfLayer, activations, reference_inputs
 from hfpc.control.reference import PaperReference
 from hfpc.control.table import CONTROLLERS
 from hfpc.errors import ConfigError
@@ -85,9 +85,7 @@ def reference_path(s: Scenario, arm: TwoLinkArm) -> tuple[Array, Array]:
 
 def path_activation(path: Array, rbf: RbfLayer) -> float:
     """S: the mean of sum_i zeta_i^2 along ``path`` (the unscaled y of :func:`reference_path`)."""
-    y = path / np.asarray(rbf.scale if rbf.scale is not None else (1.0,) * INPUTS)
-    ext = np.hstack([y, np.ones((len(y), 1)), np.einsum("ij,ij->i", y, y)[:, None]])
-    zeta = np.exp(ext @ rbf.exponent_rows.T)
+    zeta = activations(path, rbf)
     return float(np.mean(np.einsum("ij,ij->i", zeta, zeta)))
 
 

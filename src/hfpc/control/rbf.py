@@ -75,3 +75,11 @@ def rbf_layer(centres: Array, sigma: float, scale: tuple[float, ...] | None) -> 
     rows = np.hstack([2.0 * centres, -c_sq[:, None], -np.ones((centres.shape[0], 1))]) / sigma
     rows.setflags(write=False)
     return RbfLayer(rows, float(np.sqrt(np.max(c_sq))), UNDERFLOW_EXPONENT * sigma, scale, centres)
+
+
+def activations(y: Array, rbf: RbfLayer) -> Array:
+    """zeta (k, N) of the inputs y (k, 7), unscaled: the layer over a path or a log at once
+    (the episode's step evaluates it in :func:`hfpc.control.kernel.rbf_activations`)."""
+    y = y / np.asarray(rbf.scale if rbf.scale is not None else (1.0,) * INPUTS)
+    ext = np.hstack([y, np.ones((len(y), 1)), np.einsum("ij,ij->i", y, y)[:, None]])
+    return np.exp(ext @ rbf.exponent_rows.T)

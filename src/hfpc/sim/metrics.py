@@ -115,9 +115,19 @@ class Metrics:
         return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
 
 
-def _squares(a: np.ndarray) -> float:
-    """The sum of the squares of a's entries (NaN if one is NaN) [a's unit squared]."""
-    return float((a * a).sum())
+def _sum(total: float, values: np.ndarray) -> float:
+    """total + values[0] + values[1] + ..., added in that order: the same float however the
+    rows were split into batches (numpy's own sum is pairwise, so it depends on the split)."""
+    if not len(values):
+        return total
+    return float(np.cumsum(np.concatenate([[total], values]))[-1])
+
+
+def _squares(total: float, a: np.ndarray) -> float:
+    """total plus the squares of a's rows (a pair's two squares summed first), in row order
+    (NaN if one is NaN) [a's unit squared]."""
+    sq = a * a
+    return _sum(total, sq.sum(axis=1) if sq.ndim == 2 else sq)
 
 
 def _peak(values: np.ndarray, peak: float) -> float:
@@ -189,10 +199,10 @@ class MetricsAccumulator:
         if not self.n_late and late.any():
             self.w_late0 = float(rows["w_norm"][np.argmax(late)])
         self.n_late += int(np.count_nonzero(late))
-        self.sfs_late += float(np.abs(rows["force_des"][late]).sum())
+        self.sfs_late = _sum(self.sfs_late, np.abs(rows["force_des"][late]))
         self.losses_late += int(np.count_nonzero(((contact[:-1] != 0.0) & (contact[1:] == 0.0))[late]))
-        self.sdtau_late += float(dsq[late].sum())
-        self.stau_late += float(tsq[late].sum())
+        self.sdtau_late = _sum(self.sdtau_late, dsq[late])
+        self.stau_late = _sum(self.stau_late, tsq[late])
         self._watch_chatter(t, dsq, tsq)
         self.n += len(rows)
         self.n_contact += int(np.count_nonzero(contact[1:]))
@@ -205,11 +215,11 @@ class MetricsAccumulator:
     def _add_errors(self, f_err: np.ndarray, x_err: np.ndarray, late: np.ndarray) -> None:
         """Sums of squares and maxima of |F - F_s| [N] and |x2 - x2s| [m], all rows and late ones."""
         af, ax = np.abs(f_err), np.abs(x_err)
-        self.sf += _squares(f_err)
-        self.sx += _squares(x_err)
+        self.sf = _squares(self.sf, f_err)
+        self.sx = _squares(self.sx, x_err)
         self.mf, self.mx = _peak(af, self.mf), _peak(ax, self.mx)
-        self.sf_late += _squares(f_err[late])
-        self.sx_late += _squares(x_err[late])
+        self.sf_late = _squares(self.sf_late, f_err[late])
+        self.sx_late = _squares(self.sx_late, x_err[late])
         self.mf_late, self.mx_late = _peak(af[late], self.mf_late), _peak(ax[late], self.mx_late)
 
     def _add_network(self, rows: np.ndarray, learned: np.ndarray) -> None:
@@ -220,8 +230,8 @@ class MetricsAccumulator:
         self.zeta_peak = _peak(z, self.zeta_peak)
         u = rows["unknown_torque"][learned]
         self.n_learned += len(u)
-        self.su += _squares(u)
-        self.sdu += _squares(rows["nn_out"][learned] - u)
+        self.su = _squares(self.su, u)
+        self.sdu = _squares(self.sdu, rows["nn_out"][learned] - u)
 
     def _watch_chatter(self, t: np.ndarray, dsq: np.ndarray, tsq: np.ndarray) -> None:
         """The rows' |d tau|^2 and |tau|^2 [N^2 m^2] into the chatter blocks: a block closes at
@@ -232,11 +242,10 @@ class MetricsAccumulator:
             w0 = float(t[0])
         i = 0
         while (j := _block_end(t, i, w0)) < len(t):
-            wd += float(dsq[i:j + 1].sum())
-            wt += float(tsq[i:j + 1].sum())
+            wd, wt = _sum(wd, dsq[i:j + 1]), _sum(wt, tsq[i:j + 1])
             self._close_block(float(t[j]), w0, wd, wt, n_block + j + 1 - i)
             w0, wd, wt, n_block, i = float(t[j]), 0.0, 0.0, 0, j + 1
-        self.window = (w0, wd + float(dsq[i:].sum()), wt + float(tsq[i:].sum()), n_block + len(t) - i)
+        self.window = (w0, _sum(wd, dsq[i:]), _sum(wt, tsq[i:]), n_block + len(t) - i)
 
     def _close_block(self, t: float, w0: float, wd: float, wt: float, n_block: int) -> None:
         """The block from w0 to t [s] (sums wd, wt [N^2 m^2] over n_block rows) chatters or
