@@ -19,8 +19,10 @@ WORLD, LINK1, LINK2, TIP = "world", "link1", "link2", "tip"
 
 
 def joint_quaternion(angle: float) -> tuple[float, float, float, float]:
-    """Quaternion (x, y, z, w) of a rotation by ``angle`` [rad] about -y."""
-    h = 0.5 * angle
+    """Quaternion (x, y, z, w) of a rotation by ``angle`` [rad] about -y; y and w NaN for
+    an infinite angle as for a NaN one (math.sin refuses infinity; a diverged state is
+    still logged)."""
+    h = 0.5 * angle if math.isfinite(angle) else math.nan
     return (0.0, -math.sin(h), 0.0, math.cos(h))
 
 
