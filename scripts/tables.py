@@ -142,11 +142,10 @@ def params_table() -> str:
 
 
 def state_fields_table() -> str:
-    from hfpc.log.schema import STATE_FIELDS
+    from hfpc.sim.record import FIELDS
 
-    shapes = {"d": "", "2d": " (2)", "?": ""}
-    rows = [[str(n), f"`{f.name}`{shapes[f.kind]}", f.unit, f.meaning.replace("|", "\\|")]
-            for n, f in enumerate(STATE_FIELDS, start=1)]
+    rows = [[str(f.number), f"`{f.name}`" + (f" ({f.size})" if f.size > 1 else ""), f.unit,
+             f.meaning.replace("|", "\\|")] for f in FIELDS]
     return md(["#", "field", "unit", "meaning"], rows)
 
 
@@ -505,7 +504,7 @@ def mutation_table() -> str:
 
 TABLES: tuple[Table, ...] = (
     Table("params", "static", ("hfpc params",), params_table),
-    Table("state-fields", "static", ("src/hfpc/log/schema.py",), state_fields_table),
+    Table("state-fields", "static", ("src/hfpc/sim/record.py",), state_fields_table),
     Table("learning-deviations", "static", ("src/hfpc/presets.py",), learning_deviations_table),
     Table("verdict-thresholds", "static", ("src/hfpc/scenario.py",), verdict_thresholds_table),
     Table("paper", "cheap", PAPER_RUNS, paper_table),

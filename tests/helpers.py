@@ -105,6 +105,38 @@ def synthetic_steps(n: int, seed: int = 0) -> list[Step]:
     return out
 
 
+def message_class(schema: Any) -> Any:
+    """The protobuf class of a schema (name, FileDescriptorSet), as a decoder builds it."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
+def synthetic_rows(n: int, seed: int = 0) -> np.ndarray:
+    """n ROW rows of a made-up episode: t = k ms, smooth q, tip x from q, contact but for
+    rows 100-149 and 300-319 (force 0 there), force_error = force - force_des, random
+    other fields (singular 0 or 1)."""
+    from hfpc.sim.record import FIELDS, empty, rows
+
+    rng = np.random.default_rng(seed)
+    out = rows(empty(n))
+    for f in FIELDS:
+        out[f.name] = rng.standard_normal(out[f.name].shape)
+    k = np.arange(n)
+    out["t"] = t = k * 1e-3
+    out["q"] = q = np.stack([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)], axis=1)
+    out["x"] = fk(q.T).T
+    out["contact"] = contact = ~((100 <= k) & (k < 150) | (300 <= k) & (k < 320))
+    out["force"] = np.where(contact, 20.0 + out["force"], 0.0)
+    out["force_error"] = out["force"] - out["force_des"]
+    out["singular"] = rng.random(n) < 0.1
+    return out
+
+
 def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Any:
     """The closed form's terms as the oracle's matrices (C = h [[dq2, dq1 + dq2], [-dq1, 0]])."""
     from oracle import Terms

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import GEOM, synthetic_steps
+from helpers import GEOM, synthetic_rows
 from hfpc.log.reader import read_states
 from hfpc.log.writer import EpisodeLog
 from hfpc.view.plots import FIGURES, draw_figures, plot_paper_figures
@@ -17,7 +17,7 @@ from hfpc.view.plots import FIGURES, draw_figures, plot_paper_figures
 def log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("fig") / "synthetic.mcap"
     with EpisodeLog(path, GEOM, metadata={}, attachments={}) as log:
-        log.write(synthetic_steps(400, seed=3))
+        log.write(synthetic_rows(400, seed=3))
         log.close("completed", "test")
     return path
 

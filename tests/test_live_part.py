@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import GEOM, synthetic_steps
+from helpers import GEOM, synthetic_rows
 from hfpc.errors import HfpcError
 from hfpc.log.reader import iter_records, read_states
 from hfpc.log.writer import EpisodeLog, part_path
@@ -47,7 +47,7 @@ def snapshots(tmp_path_factory: pytest.TempPathFactory) -> tuple[bytes, bytes, i
     """(the .part with a chunk open, the same log closed, the offset of that chunk)."""
     path = tmp_path_factory.mktemp("live") / "live.mcap"
     log = EpisodeLog(path, GEOM, metadata={}, attachments={})
-    log.write(synthetic_steps(1500, seed=4))
+    log.write(synthetic_rows(1500, seed=4))
     live = part_path(path).read_bytes()
     log.close("ok", "")
     final = path.read_bytes()

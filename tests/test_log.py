@@ -6,7 +6,6 @@ import json
 import os
 import shutil
 import signal
-import struct
 import subprocess
 import sys
 import threading
@@ -15,12 +14,14 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as hst
 from mcap.reader import make_reader
-from mcap.records import Footer
+from mcap.records import Channel, Footer, Message
 
-from helpers import GEOM, require, synthetic_steps
+from helpers import GEOM, require, synthetic_rows
 from hfpc.errors import ConfigError, HfpcError
-from hfpc.log.channels import TOPICS
+from hfpc.log.channels import TOPICS, due
 from hfpc.log.reader import (
     iter_decoded,
     iter_records,
@@ -31,11 +32,13 @@ from hfpc.log.reader import (
     topic_schemas,
 )
 from hfpc.log.scene import FORCE_ARROW_SCALE
-from hfpc.log.schema import STATE_FIELDS
+from hfpc.log.schema import STATE_MESSAGE_SIZE, encode_rows
 from hfpc.log.tf import joint_quaternion
 from hfpc.log.writer import EpisodeLog, part_path
-from hfpc.sim.step import Step
+from hfpc.sim import record
+from hfpc.sim.record import FIELDS
 from hfpc.view import LAYOUT
+from oracle.state import V1_SIZE, encode_state_v1
 
 N_STEPS = 400
 DT = 1e-3
@@ -46,53 +49,90 @@ META = {
 ATTACH = {"model.xml": b"<mujoco model='arm'>\n  <worldbody/>\n</mujoco>\n"}
 
 
-def write_episode(path: Path, samples: list[Step], **kw: object) -> Path:
-    """The steps in batches of uneven size (as the episode loop hands them over), one event."""
+def write_episode(path: Path, samples: np.ndarray, **kw: object) -> Path:
+    """The rows in batches of uneven size (as the episode loop hands them over), one event."""
     with EpisodeLog(path, GEOM, metadata=META, attachments=ATTACH, **kw) as log:  # type: ignore[arg-type]
         k = 0
         for size in (1, 7, 100, 1):
             log.write(samples[k : k + size])
             k += size
         log.write(samples[k:])
-        log.event(samples[-1].t, "warning", "a warning from the runner")
+        log.event(float(samples["t"][-1]), "warning", "a warning from the runner")
         return log.close("ok", "reached t_end")
 
 
-def state_value(st: Step, name: str) -> object:
-    """What field ``name`` of /hfpc/state holds for step ``st``: the step's state, and the
-    command's reference and diagnostics."""
-    c = st.cmd
-    pairs = {"q": (st.q1, st.q2), "qd": (st.dq1, st.dq2), "x": (st.x1, st.x2), "x_des": (c.x_s1, c.x_s2),
-             "tau": (st.tau1, st.tau2), "r": (c.r1, c.r2), "unknown_torque": (st.u1, st.u2),
-             "nn_out": (c.nn_out1, c.nn_out2), "robust": (c.robust1, c.robust2)}  # fmt: skip
-    if name in pairs:
-        return pairs[name]
-    if name in ("beta_hat", "w_norm", "zeta_max", "force_used", "kappa"):
-        return getattr(c, name)
-    return c.F_s if name == "force_des" else getattr(st, name)
+@pytest.fixture(scope="module")
+def samples() -> np.ndarray:
+    return synthetic_rows(N_STEPS)
 
 
 @pytest.fixture(scope="module")
-def samples() -> list[Step]:
-    return synthetic_steps(N_STEPS)
-
-
-@pytest.fixture(scope="module")
-def episode(tmp_path_factory: pytest.TempPathFactory, samples: list[Step]) -> Path:
+def episode(tmp_path_factory: pytest.TempPathFactory, samples: np.ndarray) -> Path:
     return write_episode(tmp_path_factory.mktemp("log") / "ep.mcap", samples)
 
 
-def test_round_trip_is_exact(episode: Path, samples: list[Step]) -> None:
+def _bits(a: np.ndarray) -> np.ndarray:
+    """The float64 values' bit patterns (tells -0.0 from 0.0 and NaN payloads apart)."""
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+def unusual_rows(n: int, seed: int = 0) -> np.ndarray:
+    """n rows of random values, a third of them NaN, +-inf, -0.0, 0.0, the smallest subnormal
+    or the largest float; t = k ms; the bools 0 or 1."""
+    rng = np.random.default_rng(seed)
+    values = rng.standard_normal((n, record.WIDTH)) * 10.0 ** rng.integers(-300, 300, (n, record.WIDTH))
+    odd = np.array([np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 1.7976931348623157e308])
+    pick = rng.random(values.shape) < 1 / 3
+    values[pick] = rng.choice(odd, pick.sum())
+    rows = record.rows(values)
+    rows["t"] = np.arange(n) * 1e-3
+    for f in FIELDS:
+        if f.wire == "?":
+            rows[f.name] = rng.random(n) < 0.5
+    return rows
+
+
+def test_round_trip_is_exact(episode: Path, samples: np.ndarray) -> None:
     st = read_states(episode)
-    assert len(st["t"]) == len(samples)
-    for name, kind, _unit, _meaning in STATE_FIELDS:
-        if name == "force_error":
-            continue
-        expected = np.array([state_value(s, name) for s in samples])
-        assert np.array_equal(st[name], expected), name  # float64 exact
-        assert st[name].shape == ((len(samples), 2) if kind == "2d" else (len(samples),))
-    assert np.array_equal(st["force_error"], st["force"] - st["force_des"])
-    assert np.array_equal(st["log_time"], [round(s.t * 1e9) for s in samples])
+    for f in FIELDS:
+        want = samples[f.name] != 0 if f.wire == "?" else samples[f.name]
+        assert np.array_equal(st[f.name], want), f.name  # float64 exact
+        assert st[f.name].shape == ((N_STEPS, 2) if f.size == 2 else (N_STEPS,))
+    assert np.array_equal(st["log_time"], np.rint(samples["t"] * 1e9))
+
+
+def test_unusual_values_round_trip_bit_for_bit(tmp_path: Path) -> None:
+    rows = unusual_rows(3000)
+    st = read_states(write_episode(tmp_path / "odd.mcap", rows))
+    for f in FIELDS:
+        if f.wire == "?":
+            assert np.array_equal(st[f.name], rows[f.name] == 1.0), f.name
+        else:
+            assert np.array_equal(_bits(st[f.name]), _bits(rows[f.name])), f.name
+
+
+def test_messages_are_what_the_20_field_encoder_made_then_fields_21_on() -> None:
+    """Fields 1-20 byte for byte as the struct encoder of the 20-field logs wrote them (a
+    bool true where the value is not 0, NaN too); the new fields after them."""
+    rows = unusual_rows(500, seed=1)
+    rows["contact"][::7] = np.nan
+    data = encode_rows(rows)
+    assert len(data) == 500 * STATE_MESSAGE_SIZE
+    for i, row in enumerate(rows):
+        assert data[i * STATE_MESSAGE_SIZE : i * STATE_MESSAGE_SIZE + V1_SIZE] == encode_state_v1(row), i
+
+
+def test_a_generic_protobuf_decoder_reads_every_field(tmp_path: Path) -> None:
+    """mcap-protobuf-support's decoder, with the schema the file carries (Foxglove's way)."""
+    rows = unusual_rows(200, seed=2)
+    decoded = [m for _ch, _msg, m in iter_decoded(write_episode(tmp_path / "g.mcap", rows), ["/hfpc/state"])]
+    assert len(decoded) == len(rows)
+    for f in FIELDS:
+        values = np.array([list(getattr(m, f.name)) if f.size == 2 else getattr(m, f.name) for m in decoded])
+        if f.wire == "?":
+            assert np.array_equal(values, rows[f.name] == 1.0), f.name
+        else:
+            assert np.array_equal(_bits(values), _bits(rows[f.name])), f.name
 
 
 def test_file_validates_with_crcs(episode: Path) -> None:
@@ -127,7 +167,7 @@ def _layout_topics(layout: dict[str, Any]) -> set[str]:
         for p in cfg.get("paths", []):
             topic, _, field = p["value"].partition(".")
             topics.add(topic)
-            assert field.split("[")[0] in {f.name for f in STATE_FIELDS}, (panel_id, p)
+            assert field.split("[")[0] in {f.name for f in FIELDS}, (panel_id, p)
         topics.update(cfg.get("topics", {}))
         if "topicToRender" in cfg:
             topics.add(cfg["topicToRender"])
@@ -168,8 +208,8 @@ def test_joint_quaternion_lifts_the_arm() -> None:
         assert np.allclose(v, [np.cos(angle), 0.0, np.sin(angle)], atol=1e-15)
 
 
-def test_tf_reproduces_tip_position(episode: Path, samples: list[Step]) -> None:
-    by_time = {round(s.t * 1e9): s for s in samples}
+def test_tf_reproduces_tip_position(episode: Path, samples: np.ndarray) -> None:
+    by_time = {round(s["t"] * 1e9): s for s in samples}
     n = 0
     for _ch, message, m in iter_decoded(episode, ["/tf"]):
         chain = [(tf.parent_frame_id, tf.child_frame_id) for tf in m.transforms]
@@ -182,7 +222,8 @@ def test_tf_reproduces_tip_position(episode: Path, samples: list[Step]) -> None:
             r = tf.rotation
             rot = _qmul(rot, (r.x, r.y, r.z, r.w))
         s = by_time[message.log_time]
-        assert abs(pos[0] - s.x1) < 1e-9 and abs(pos[2] - s.x2) < 1e-9 and abs(pos[1]) < 1e-12
+        x1, x2 = s["x"]
+        assert abs(pos[0] - x1) < 1e-9 and abs(pos[2] - x2) < 1e-9 and abs(pos[1]) < 1e-12
         n += 1
     assert n == N_STEPS // 20  # 50 Hz over 0.4 s
 
@@ -198,8 +239,8 @@ def _qmul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, flo
     )
 
 
-def test_scene_entities_and_force_arrow(episode: Path, samples: list[Step]) -> None:
-    by_time = {round(s.t * 1e9): s for s in samples}
+def test_scene_entities_and_force_arrow(episode: Path, samples: np.ndarray) -> None:
+    by_time = {round(s["t"] * 1e9): s for s in samples}
     updates = list(iter_decoded(episode, ["/scene"]))
     assert len(updates) == N_STEPS // 20
     for _ch, message, m in updates:
@@ -208,10 +249,12 @@ def test_scene_entities_and_force_arrow(episode: Path, samples: list[Step]) -> N
         assert ents["link1"].frame_id == "link1" and ents["wall"].frame_id == "world"
         s = by_time[message.log_time]
         arrows = ents["contact_force"].arrows
-        if s.force > 0:
+        if s["force"] > 0:
             (a,) = arrows
-            assert a.shaft_length + a.head_length == pytest.approx(FORCE_ARROW_SCALE * s.force)
-            assert (a.pose.position.x, a.pose.position.z) == (s.x1, s.x2)
+            assert a.shaft_length + a.head_length == pytest.approx(FORCE_ARROW_SCALE * s["force"])
+            assert (a.pose.position.x, a.pose.position.z) == tuple(s["x"])
+            ref = ents["reference"].spheres[0].pose.position
+            assert (ref.x, ref.z) == tuple(s["x_des"])
         else:
             assert len(arrows) == 0
 
@@ -227,10 +270,75 @@ def test_events_contact_warning_and_end(episode: Path) -> None:
     assert (ev[-1].level, ev[-1].message) == ("info", "episode end: status=ok: reached t_end")
 
 
+def _file_order(path: Path) -> list[tuple[str, int]]:
+    """(topic, log_time) of every message, in the order of the file."""
+    topics: dict[int, str] = {}
+    order = []
+    for rec in iter_records(path):
+        if isinstance(rec, Channel):
+            topics[rec.id] = rec.topic
+        elif isinstance(rec, Message):
+            order.append((topics[rec.channel_id], rec.log_time))
+    return order
+
+
+def _per_step_order(rows: np.ndarray, period_ns: int = 20_000_000) -> list[tuple[str, int]]:
+    """(topic, log_time) of the messages the writer of one step at a time wrote for ``rows``:
+    each state, then a contact change, then /tf and /scene when due (both at 50 Hz)."""
+    out, contact, next_ns = [], False, 0
+    for r in rows:
+        t_ns = round(r["t"] * 1e9)
+        out.append(("/hfpc/state", t_ns))
+        if (r["contact"] != 0) != contact:
+            contact = not contact
+            out.append(("/events", t_ns))
+        if t_ns >= next_ns:
+            next_ns = (t_ns // period_ns + 1) * period_ns
+            out += [("/tf", t_ns), ("/scene", t_ns)]
+    return out
+
+
+@pytest.mark.parametrize("cuts", [(), (100, 150, 300, 320), (99, 101, 149, 151, 399), tuple(range(1, 400))])
+def test_messages_and_their_order_do_not_depend_on_the_batches(
+    tmp_path: Path, samples: np.ndarray, cuts: tuple[int, ...]
+) -> None:
+    """Contact events (a batch's first row against the batch before), /tf and /scene at the
+    rows where they are due, each message after its row's state in the file."""
+    path = tmp_path / "b.mcap"
+    with EpisodeLog(path, GEOM, metadata={}, attachments={}) as log:
+        for batch in np.split(samples, list(cuts)):
+            log.write(batch)
+        log.close("ok", "")
+    assert _file_order(path)[:-1] == _per_step_order(samples)  # the last: the episode's end
+    changes = [0, 100, 150, 300, 320]
+    assert [e.message for e in read_events(path)][:-1] == [
+        f"contact {'made' if samples['contact'][k] else 'lost'} at t={samples['t'][k]:.4f} s, "
+        f"F={samples['force'][k]:.4g} N" for k in changes]  # fmt: skip
+
+
+@given(times=hst.lists(hst.integers(0, 10**6), max_size=60), period=hst.integers(1, 5000),
+       cuts=hst.lists(hst.integers(0, 60), max_size=5))  # fmt: skip
+def test_due_is_the_per_step_grid(times: list[int], period: int, cuts: list[int]) -> None:
+    """Times in any order, repeated or not, in any batches: the rows the per-step rule picks
+    (due when t >= the next grid time, which then becomes the grid time after t)."""
+    want, next_ns = [], 0
+    for i, t in enumerate(times):
+        if t >= next_ns:
+            want.append(i)
+            next_ns = (t // period + 1) * period
+    got, cell, start = [], 0, 0
+    for part in np.split(np.array(times, dtype=np.int64), sorted(cuts)):
+        if len(part):
+            at, cell = due(part, period, cell)
+            got += (at + start).tolist()
+        start += len(part)
+    assert got == want and cell * period == next_ns
+
+
 def test_metadata_and_attachments_round_trip(episode: Path) -> None:
     meta = read_metadata(episode)
-    for name, record in META.items():
-        assert meta[name] == record
+    for name, entry in META.items():
+        assert meta[name] == entry
     assert meta["result"]["status"] == "ok" and meta["result"]["steps"] == str(N_STEPS)
     assert read_attachments(episode) == ATTACH
 
@@ -242,7 +350,7 @@ def test_existing_path_is_refused_and_left_alone(tmp_path: Path) -> None:
         EpisodeLog(path, GEOM, metadata={}, attachments={})
     assert path.read_bytes() == b"precious"
     assert sorted(tmp_path.iterdir()) == [path]
-    write_episode(path, synthetic_steps(30), overwrite=True)
+    write_episode(path, synthetic_rows(30), overwrite=True)
     assert len(read_states(path)["t"]) == 30
 
 
@@ -265,7 +373,7 @@ def test_bad_arguments_name_the_parameter(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="metadata names"):
         EpisodeLog(tmp_path / "a.mcap", GEOM, metadata={"result": {}}, attachments={})
     assert list(tmp_path.iterdir()) == []
-    s = synthetic_steps(2)
+    s = synthetic_rows(2)
     with EpisodeLog(tmp_path / "b.mcap", GEOM, metadata={}, attachments={}) as log:
         with pytest.raises(ConfigError, match="level must be one of 'info', 'warning', 'error'"):
             log.event(0.0, "debug", "x")
@@ -279,9 +387,9 @@ def test_bad_arguments_name_the_parameter(tmp_path: Path) -> None:
 
 
 def test_parallel_episodes_do_not_mix(tmp_path: Path) -> None:
-    a, b = synthetic_steps(200, seed=1), synthetic_steps(300, seed=2)
+    a, b = synthetic_rows(200, seed=1), synthetic_rows(300, seed=2)
 
-    def run(path: Path, ss: list[Step]) -> None:
+    def run(path: Path, ss: np.ndarray) -> None:
         write_episode(path, ss)
 
     threads = [
@@ -292,25 +400,26 @@ def test_parallel_episodes_do_not_mix(tmp_path: Path) -> None:
         th.start()
     for th in threads:
         th.join()
-    assert np.array_equal(read_states(tmp_path / "a.mcap")["qd"], [(s.dq1, s.dq2) for s in a])
-    assert np.array_equal(read_states(tmp_path / "b.mcap")["qd"], [(s.dq1, s.dq2) for s in b])
+    assert np.array_equal(read_states(tmp_path / "a.mcap")["qd"], a["qd"])
+    assert np.array_equal(read_states(tmp_path / "b.mcap")["qd"], b["qd"])
 
 
 _FOREVER = """
 import sys
 from pathlib import Path
-from helpers import make_command
 from hfpc.log.scene import ArmGeometry
 from hfpc.log.writer import EpisodeLog
-from hfpc.sim.step import Step
+from hfpc.sim.record import empty, rows
 log = EpisodeLog(Path(sys.argv[1]), ArmGeometry(), metadata={"run": {"seed": "1"}},
                  attachments={"model.xml": b"<mujoco/>"})
-cmd = make_command(F_s=20.0)
+row = rows(empty(1))
+row["force"], row["contact"] = 20.0, 1.0
 k = 0
 print("ready", flush=True)
 while True:
     t = k * 1e-3
-    log.write([Step(t, t, -t, 0.0, 0.0, 0.0, 0.0, 20.0, 20.0, True, 0.0, 0.0, cmd)])
+    row["t"], row["q"] = t, (t, -t)
+    log.write(row)
     k += 1
     if k % 500 == 0:
         print(k, flush=True)
@@ -336,7 +445,7 @@ def test_sigkill_leaves_readable_prefix(tmp_path: Path) -> None:
     assert proc.returncode == -signal.SIGKILL and part.exists() and not path.exists()
     st = read_states(part, recover=True)
     n = len(st["t"])
-    # what is lost is at most the chunk being filled (CHUNK_SIZE of state, about 700 steps),
+    # what is lost is at most the chunk being filled (CHUNK_SIZE, about 320 steps),
     # twice for margin: never the readable prefix before it
     assert n >= written - 1400, (n, written)
     assert np.array_equal(st["t"], np.arange(n) * 1e-3)  # a clean prefix
@@ -347,28 +456,36 @@ def test_sigkill_leaves_readable_prefix(tmp_path: Path) -> None:
         list(iter_records(part))
 
 
-def test_bad_step_still_ends_the_log(tmp_path: Path) -> None:
-    """A step that cannot be encoded (a torque that is not a float) fails its write; the
-    with block still closes the log, with the steps before it and the error as its end."""
+def test_a_refused_batch_still_ends_the_log(tmp_path: Path) -> None:
+    """A batch with a time that is no log time (NaN), or not of ROW rows, is refused whole
+    before any of it is written; the with block still closes the log, with the rows before
+    it and the error as its end."""
     path = tmp_path / "bad.mcap"
-    ss = synthetic_steps(10)
-    bad = ss[5]._replace(tau1="not a float")
-    with pytest.raises(struct.error, match="required argument is not a float"):
+    rows = synthetic_rows(10)
+    bad = rows[5:].copy()
+    bad["t"][3] = np.nan
+    not_rows = "^rows must be an array of the record's ROW dtype, got "
+    with pytest.raises(HfpcError, match=r"^the rows' times t must be finite and >= 0 \[s\], got nan$"):
         with EpisodeLog(path, GEOM, metadata={}, attachments={}) as log:
-            log.write(ss[:5])
-            log.write([bad, *ss[6:]])
+            log.write(rows[:5])
+            with pytest.raises(HfpcError, match=not_rows + "float64$"):
+                log.write(np.zeros(3))
+            with pytest.raises(HfpcError, match=not_rows + "<class 'list'>$"):
+                log.write([])
+            log.write(bad)
     assert path.exists() and not part_path(path).exists()
     assert len(read_states(path)["t"]) == 5
     last = read_events(path)[-1]
-    assert last.level == "error" and "required argument is not a float" in last.message
+    assert last.level == "error" and "times t must be finite" in last.message
     assert read_metadata(path)["result"]["status"] == "error"
+    assert read_metadata(path)["result"]["steps"] == "5"
 
 
 def test_event_follows_the_steps_before_it_in_the_file(tmp_path: Path) -> None:
     """An event comes after the steps written before it, so the file (not only the index) is
     in time order, whether steps come one by one or many at once."""
     path = tmp_path / "order.mcap"
-    steps = synthetic_steps(20)  # all in contact: no contact events
+    steps = synthetic_rows(20)  # all in contact: no contact events
     with EpisodeLog(path, GEOM, metadata={}, attachments={}) as log:
         for k in range(10):
             log.write(steps[k : k + 1])
@@ -376,14 +493,7 @@ def test_event_follows_the_steps_before_it_in_the_file(tmp_path: Path) -> None:
         log.write(steps[10:20])
         log.event(19 * DT, "info", "after twenty")
         log.close("ok", "done")
-    order = []
-    topics: dict[int, str] = {}
-    for rec in iter_records(path):
-        name = type(rec).__name__
-        if name == "Channel":
-            topics[rec.id] = rec.topic
-        elif name == "Message" and topics[rec.channel_id] in ("/hfpc/state", "/events"):
-            order.append((topics[rec.channel_id], rec.log_time))
+    order = [(topic, t) for topic, t in _file_order(path) if topic in ("/hfpc/state", "/events")]
     states = [t for topic, t in order if topic == "/hfpc/state"]
     assert states == [round(k * DT * 1e9) for k in range(20)]
     i_first = order.index(("/events", round(9 * DT * 1e9)))
@@ -397,6 +507,6 @@ def test_write_after_close_is_refused(tmp_path: Path) -> None:
     log = EpisodeLog(tmp_path / "closed.mcap", GEOM, metadata={}, attachments={})
     log.close("ok", "done")
     with pytest.raises(HfpcError, match="write called after close"):
-        log.write(synthetic_steps(1))
+        log.write(synthetic_rows(1))
     with pytest.raises(HfpcError, match="wall_moved called after close"):
         log.wall_moved(0.0, 0.01)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import GEOM, synthetic_steps
+from helpers import GEOM, synthetic_rows
 from hfpc.errors import ConfigError, HfpcError
 from hfpc.log.writer import EpisodeLog, part_path
 
@@ -19,7 +19,7 @@ def _open(path: Path, overwrite: bool = False) -> EpisodeLog:
 def test_path_that_appears_during_the_episode_is_kept(tmp_path: Path) -> None:
     path = tmp_path / "ep.mcap"
     log = _open(path)
-    log.write(synthetic_steps(20))
+    log.write(synthetic_rows(20))
     path.write_bytes(b"someone else's file")
     with pytest.raises(HfpcError, match="appeared during the episode; the log stays at"):
         log.close("completed", "test")
@@ -39,14 +39,14 @@ def test_existing_log_and_stale_part_are_refused_unless_overwrite(tmp_path: Path
         _open(path)
     assert part_path(path).read_bytes() == b"stale"
     log = _open(path, overwrite=True)
-    log.write(synthetic_steps(5))
+    log.write(synthetic_rows(5))
     assert log.close("completed", "test") == path and not part_path(path).exists()
 
 
 def test_overwrite_replaces_a_path_that_appeared(tmp_path: Path) -> None:
     path = tmp_path / "ep.mcap"
     log = _open(path, overwrite=True)
-    log.write(synthetic_steps(5))
+    log.write(synthetic_rows(5))
     path.write_bytes(b"in the way")
     assert log.close("completed", "test") == path
     assert path.read_bytes()[:8] == b"\x89MCAP0\r\n"
@@ -66,7 +66,7 @@ def test_events_and_topics_read_back(tmp_path: Path) -> None:
 
     path = tmp_path / "ep.mcap"
     log = _open(path)
-    log.write(synthetic_steps(200))
+    log.write(synthetic_rows(200))
     log.event(0.05, "warning", "a warning")
     assert log.close("diverged", "why") == path
     events = read_events(path)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap.writer import IndexType, Writer
 
-from helpers import GEOM, synthetic_steps
+from helpers import GEOM, message_class, synthetic_rows
 from hfpc.errors import HfpcError
 from hfpc.log import reader
 from hfpc.log.reader import (
@@ -25,16 +26,24 @@ from hfpc.log.reader import (
     read_states,
     topic_schemas,
 )
-from hfpc.log.schema import STATE_FIELDS
+from hfpc.log.schema import (
+    SCHEMA_NAME,
+    STATE_MESSAGE_SIZE,
+    decode_rows,
+    encode_rows,
+    state_file_descriptor_set,
+)
 from hfpc.log.writer import EpisodeLog
+from hfpc.sim.record import FIELDS, Field
+from oracle.state import V1_NAMES, V1_SIZE, encode_state_v1
 
 
 def _log(path: Path, batches: int = 0, attachments: dict[str, bytes] | None = None) -> Path:
     log = EpisodeLog(path, GEOM, metadata={"run": {"who": "test"}}, attachments=attachments or {})
     log.event(0.0, "info", "first event")
-    steps = synthetic_steps(500 * batches)
+    rows = synthetic_rows(500 * batches)
     for i in range(batches):
-        log.write(steps[500 * i : 500 * (i + 1)])
+        log.write(rows[500 * i : 500 * (i + 1)])
     return log.close("completed", "test")
 
 
@@ -58,12 +67,12 @@ def test_columns_have_their_types_and_shapes(full: Path) -> None:
     n = len(states["t"])
     assert n == 5000
     assert states["log_time"].dtype == np.int64 and states["log_time"].shape == (n,)
-    for name, kind, _unit, _meaning in STATE_FIELDS:
-        want = {"?": (bool, (n,)), "2d": (np.float64, (n, 2)), "d": (np.float64, (n,))}[kind]
-        assert (states[name].dtype, states[name].shape) == want, name
-    steps = synthetic_steps(5000)
-    assert states["contact"].tolist() == [s.contact for s in steps]
-    assert states["q"][:, 1].tolist() == [s.q2 for s in steps]
+    for f in FIELDS:
+        want = (bool, (n,)) if f.wire == "?" else (np.float64, (n, f.size) if f.size == 2 else (n,))
+        assert (states[f.name].dtype, states[f.name].shape) == want, f.name
+    rows = synthetic_rows(5000)
+    assert states["contact"].tolist() == (rows["contact"] != 0).tolist()
+    assert states["q"][:, 1].tolist() == rows["q"][:, 1].tolist()
 
 
 def test_an_empty_log_gives_typed_empty_columns(tmp_path: Path) -> None:
@@ -71,9 +80,9 @@ def test_an_empty_log_gives_typed_empty_columns(tmp_path: Path) -> None:
     code that indexes ``states["q"][:, 0]`` works on it."""
     states = read_states(_log(tmp_path / "empty.mcap"))
     assert states["log_time"].dtype == np.int64 and states["log_time"].shape == (0,)
-    for name, kind, _unit, _meaning in STATE_FIELDS:
-        want = {"?": (bool, (0,)), "2d": (np.float64, (0, 2)), "d": (np.float64, (0,))}[kind]
-        assert (states[name].dtype, states[name].shape) == want, name
+    for f in FIELDS:
+        want = (bool, (0,)) if f.wire == "?" else (np.float64, (0, f.size) if f.size == 2 else (0,))
+        assert (states[f.name].dtype, states[f.name].shape) == want, f.name
 
 
 def test_a_cut_log_is_refused_unless_recovering(full: Path, cut: Path) -> None:
@@ -158,12 +167,14 @@ def test_bytes_appended_after_opening_are_not_read(tmp_path: Path) -> None:
 
 def test_a_closed_log_reads_in_log_time_order(tmp_path: Path) -> None:
     """Steps written out of order (the second half first) come back sorted by time."""
-    steps = synthetic_steps(1000)
+    rows = synthetic_rows(1000)
     log = EpisodeLog(tmp_path / "ep.mcap", GEOM, metadata={}, attachments={})
-    log.write(steps[500:])
-    log.write(steps[:500])
-    t = read_states(log.close("completed", "test"))["t"]
-    assert t.tolist() == sorted(s.t for s in steps)
+    log.write(rows[500:])
+    log.write(rows[:500])
+    states = read_states(log.close("completed", "test"))
+    assert states["t"].tolist() == sorted(rows["t"])
+    assert np.array_equal(states["q"], rows["q"])
+    assert states["log_time"].tolist() == sorted(states["log_time"])
 
 
 def test_a_bad_chunk_crc_is_refused_when_reading_strictly(full: Path, tmp_path: Path) -> None:
@@ -192,3 +203,80 @@ def test_iter_decoded_is_strict_by_default_and_names_an_undecodable_topic(cut: P
     foreign = _foreign_log(tmp_path / "foreign.mcap", level=2)
     with pytest.raises(HfpcError, match=r"^no decoder for topic /raw \(json\) in '.*foreign.mcap'$"):
         list(iter_decoded(foreign, recover=True))
+
+
+STATE = message_class(SimpleNamespace(name=SCHEMA_NAME, data=state_file_descriptor_set()))
+"""hfpc.State as a generic protobuf encoder builds it from the log's schema (proto3)."""
+
+
+def _state_log(path: Path, messages: list[bytes], encoding: str = "protobuf") -> Path:
+    """A closed MCAP with ``messages`` on /hfpc/state, message i at i ms, written by the mcap
+    package's writer (so a message can have any layout)."""
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start()
+        protobuf = encoding == "protobuf"
+        sid = w.register_schema(SCHEMA_NAME, encoding, state_file_descriptor_set()) if protobuf else 0
+        channel = w.register_channel("/hfpc/state", encoding, sid)
+        for i, data in enumerate(messages):
+            w.add_message(channel, i * 1_000_000, data, i * 1_000_000)
+        w.finish()
+    return path
+
+
+def _field_message(f: Field, value: np.ndarray) -> bytes:
+    """The one-field hfpc.State of field ``f`` by the generic encoder (a zero is left out)."""
+    m = STATE()
+    if f.size == 2:
+        getattr(m, f.name).extend(value.tolist())
+    else:
+        setattr(m, f.name, bool(value) if f.wire == "?" else float(value))
+    return bytes(m.SerializeToString())
+
+
+def _assert_states(states: dict[str, np.ndarray], rows: np.ndarray,
+                   missing: frozenset[str] = frozenset()) -> None:
+    """states are the rows exactly; a field in ``missing`` is NaN (a bool false)."""
+    for f in FIELDS:
+        if f.name in missing:
+            assert not states[f.name].any() if f.wire == "?" else np.isnan(states[f.name]).all(), f.name
+        else:
+            want = rows[f.name] != 0 if f.wire == "?" else rows[f.name]
+            assert np.array_equal(states[f.name], want), f.name
+
+
+def test_a_log_of_the_20_field_layout_reads_with_nan_in_the_new_fields(tmp_path: Path) -> None:
+    rows = synthetic_rows(60)
+    old = [encode_state_v1(r) for r in rows]
+    assert {len(m) for m in old} == {V1_SIZE} != {STATE_MESSAGE_SIZE}  # not the layout: protobuf decodes it
+    states = read_states(_state_log(tmp_path / "old.mcap", old))
+    _assert_states(states, rows, missing={f.name for f in FIELDS} - set(V1_NAMES))
+    assert states["log_time"].tolist() == [i * 1_000_000 for i in range(60)]
+
+
+def test_messages_of_another_layout_are_decoded_by_protobuf(tmp_path: Path) -> None:
+    """Fields in reverse order (as long as the layout's messages, other tag bytes) and
+    messages lacking fields, beside messages of the layout."""
+    rows = synthetic_rows(31, seed=5)[1:]  # t > 0 and in contact: no field is 0 (left out) but singular
+    rows["singular"][:10] = 1.0
+    backwards = [b"".join(_field_message(f, r[f.name]) for f in reversed(FIELDS)) for r in rows[:10]]
+    assert {len(m) for m in backwards} == {STATE_MESSAGE_SIZE}
+    missing = frozenset({"q", "kappa", "h_hat", "lyapunov", "singular"})
+    partial = [b"".join(_field_message(f, r[f.name]) for f in FIELDS if f.name not in missing)
+               for r in rows[10:20]]  # fmt: skip
+    ours = [bytes(m) for m in np.frombuffer(encode_rows(rows[20:]), f"V{STATE_MESSAGE_SIZE}")]
+    states = read_states(_state_log(tmp_path / "foreign.mcap", backwards + partial + ours))
+    _assert_states({k: v[:10] for k, v in states.items()}, rows[:10])
+    _assert_states({k: v[10:20] for k, v in states.items()}, rows[10:20], missing)
+    _assert_states({k: v[20:] for k, v in states.items()}, rows[20:])
+
+
+def test_what_is_not_an_hfpc_state_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(HfpcError, match=r"^a /hfpc/state message is not an hfpc.State \("):
+        decode_rows([b"\xff\xff\xff"])
+    with pytest.raises(HfpcError, match="^hfpc.State field q must hold 2 values in every message$"):
+        decode_rows([bytes(STATE(q=[1.0, 2.0, 3.0]).SerializeToString())])
+    json_log = _state_log(tmp_path / "json.mcap", [b"{}"], encoding="json")
+    with pytest.raises(HfpcError, match=r"/hfpc/state in '.*json.mcap' is not hfpc.State protobuf \(encoding "
+                                        r"'json', schema None\)"):
+        read_states(json_log)

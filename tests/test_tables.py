@@ -59,12 +59,12 @@ def test_static_tables_are_what_their_declarations_give(tables: Any, name: str) 
 
 
 def test_state_field_table_lists_every_field(tables: Any) -> None:
-    from hfpc.log.schema import STATE_FIELDS
+    from hfpc.sim.record import FIELDS
 
     rows = TABLE_ROW.findall(tables.BY_NAME["state-fields"].make())[2:]  # after the head and the rule
-    assert len(rows) == len(STATE_FIELDS)
-    for number, (row, f) in enumerate(zip(rows, STATE_FIELDS, strict=True), start=1):
-        assert row.startswith(f"| {number} | `{f.name}`") and f.meaning.replace("|", "\\|") in row, row
+    assert len(rows) == len(FIELDS)
+    for row, f in zip(rows, FIELDS, strict=True):
+        assert row.startswith(f"| {f.number} | `{f.name}`") and f.meaning.replace("|", "\\|") in row, row
 
 
 def test_check_fails_on_a_changed_cell_and_write_repairs_it(

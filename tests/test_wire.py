@@ -9,30 +9,18 @@ arm_transforms, kept beside the tests as the reference).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pytest
 from foxglove.messages import FrameTransforms, SceneUpdate
-from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from google.protobuf.internal.encoder import _VarintBytes
 from hypothesis import given
 from hypothesis import strategies as st
 
+from helpers import message_class
 from hfpc.log.scene import ENTITY_IDS, ArmGeometry, SceneEncoder
 from hfpc.log.tf import TransformsEncoder
 from hfpc.log.wire import field_bytes, timestamp_field, varint
 from sdk_oracles import SceneBuilder, arm_transforms
-
-
-def message_class(schema: Any) -> Any:
-    """The protobuf class of an SDK schema (name, FileDescriptorSet), as a decoder builds it."""
-    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
-    pool = descriptor_pool.DescriptorPool()
-    for f in fds.file:
-        pool.Add(f)
-    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
-
 
 SCENE = message_class(SceneUpdate.get_schema())
 TRANSFORMS = message_class(FrameTransforms.get_schema())

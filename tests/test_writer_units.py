@@ -14,7 +14,7 @@ import foxglove
 import pytest
 from mcap.records import Attachment
 
-from helpers import GEOM, enospc, require, synthetic_steps
+from helpers import GEOM, enospc, require, synthetic_rows
 from hfpc.errors import ConfigError, HfpcError, StorageError
 from hfpc.log.lock import NameLock, lock_path
 from hfpc.log.reader import iter_records, read_events, read_metadata, read_states, topic_schemas
@@ -337,7 +337,7 @@ def test_default_rates_are_50_hz(tmp_path: Path) -> None:
 def test_result_record_and_end_event(tmp_path: Path) -> None:
     path = tmp_path / "ep.mcap"
     log = _log(path)
-    steps = synthetic_steps(250)
+    steps = synthetic_rows(250)
     log.write(steps[:100])
     log.write(steps[100:])
     assert log.close("completed", "reached the end") == path
@@ -390,7 +390,7 @@ def test_close_again_after_the_path_appeared_returns_the_part(tmp_path: Path) ->
     file that appeared instead."""
     path = tmp_path / "ep.mcap"
     log = _log(path)
-    log.write(synthetic_steps(10))
+    log.write(synthetic_rows(10))
     path.write_bytes(b"someone else's")
     with pytest.raises(HfpcError, match="appeared during the episode"):
         log.close("completed", "done")
@@ -413,7 +413,7 @@ def test_attachments_media_types_times_and_bytes(tmp_path: Path) -> None:
 def test_with_block_without_close_ends_as_unknown(tmp_path: Path) -> None:
     path = tmp_path / "ep.mcap"
     with _log(path) as log:
-        log.write(synthetic_steps(10))
+        log.write(synthetic_rows(10))
     assert log.closed is True and path.exists() and not part_path(path).exists()
     reason = "the with block ended without close(status, reason)"
     assert read_metadata(path)["result"] == {"status": "unknown", "reason": reason, "steps": "10",
@@ -425,7 +425,7 @@ def test_with_block_without_close_ends_as_unknown(tmp_path: Path) -> None:
 def test_exception_in_with_block_ends_as_error_with_its_first_line(tmp_path: Path) -> None:
     path = tmp_path / "ep.mcap"
     with pytest.raises(RuntimeError, match="controller blew up"), _log(path) as log:
-        log.write(synthetic_steps(5))
+        log.write(synthetic_rows(5))
         raise RuntimeError("controller blew up\ntraceback details")
     result = read_metadata(path)["result"]
     assert (result["status"], result["reason"]) == ("error", "RuntimeError: controller blew up")
@@ -456,7 +456,7 @@ def test_closed_reports_the_state_and_close_is_repeatable(tmp_path: Path) -> Non
 def test_log_is_written_as_part_until_closed(tmp_path: Path) -> None:
     path = tmp_path / "ep.mcap"
     log = _log(path)
-    log.write(synthetic_steps(20))
+    log.write(synthetic_rows(20))
     assert sorted(p.name for p in tmp_path.iterdir()) == [".ep.mcap.lock", "ep.mcap.part"]
     log.close("completed", "done")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ep.mcap"]
@@ -464,8 +464,8 @@ def test_log_is_written_as_part_until_closed(tmp_path: Path) -> None:
 
 def test_episodes_open_at_once_do_not_mix(tmp_path: Path) -> None:
     a, b = _log(tmp_path / "a.mcap"), _log(tmp_path / "b.mcap")
-    a.write(synthetic_steps(30))
-    b.write(synthetic_steps(7))
+    a.write(synthetic_rows(30))
+    b.write(synthetic_rows(7))
     a.event(0.01, "warning", "only in a")
     b.close("completed", "b")
     a.close("completed", "a")
@@ -480,7 +480,7 @@ def test_callers_context_channels_are_recorded(tmp_path: Path) -> None:
     ctx = foxglove.Context()
     camera = foxglove.Channel("/camera/side", message_encoding="json", context=ctx)
     log = _log(path, context=ctx)
-    log.write(synthetic_steps(5))
+    log.write(synthetic_rows(5))
     camera.log({"frame": 1}, log_time=2_000_000)
     log.close("completed", "done")
     assert set(topic_schemas(path)) == {"/hfpc/state", "/tf", "/scene", "/events", "/camera/side"}
@@ -492,7 +492,7 @@ def test_log_starts_no_threads(tmp_path: Path) -> None:
     require(None if os.path.isdir("/proc/self/task") else "counts OS threads in Linux's /proc")
     before = set(os.listdir("/proc/self/task"))
     log = _log(tmp_path / "ep.mcap")
-    log.write(synthetic_steps(1500))  # more than one 128 KiB chunk
+    log.write(synthetic_rows(1500))  # more than one 128 KiB chunk
     during = set(os.listdir("/proc/self/task"))
     log.close("completed", "done")
     assert during - before == set()
@@ -550,11 +550,11 @@ def test_full_disk_mid_episode_keeps_the_part(tmp_path: Path, monkeypatch: pytes
     log = _log(path)
     _fail_pwrite(monkeypatch, after=log.bytes_written + 150_000)  # room for one chunk
     with pytest.raises(StorageError) as err:
-        log.write(synthetic_steps(2000))  # about three 128 KiB chunks
+        log.write(synthetic_rows(2000))  # about three 128 KiB chunks
     assert str(err.value) == f"writing the log '{part_path(path)}' failed: {FULL}"
     size = part_path(path).stat().st_size
     assert log.write_failed == FULL and log.bytes_written == size
-    for later in (lambda: log.write(synthetic_steps(1)), lambda: log.event(0.0, "info", "x")):
+    for later in (lambda: log.write(synthetic_rows(1)), lambda: log.event(0.0, "info", "x")):
         with pytest.raises(StorageError, match="No space left on device"):
             later()
     assert log.close("completed", "done") == part_path(path)
@@ -569,7 +569,7 @@ def test_error_at_close_keeps_the_part(tmp_path: Path, monkeypatch: pytest.Monke
     """A delayed write error (NFS, quota) reported by close(2): the log is not renamed."""
     path = tmp_path / "ep.mcap"
     log = _log(path)
-    log.write(synthetic_steps(50))
+    log.write(synthetic_rows(50))
     _failing_close_of(part_path(path), monkeypatch)
     assert log.close("completed", "done") == part_path(path)
     monkeypatch.undo()
@@ -581,7 +581,7 @@ def test_error_at_close_keeps_the_part(tmp_path: Path, monkeypatch: pytest.Monke
 
 
 @pytest.mark.parametrize("call", [
-    lambda log: log.write(synthetic_steps(1)),
+    lambda log: log.write(synthetic_rows(1)),
     lambda log: log.event(0.0, "info", "late"),
     lambda log: log.wall_moved(0.0, 0.01),
 ])  # fmt: skip

@@ -1,4 +1,4 @@
-"""The episode's four channels in one foxglove Context, and what a step becomes on them.
+"""The episode's four channels in one foxglove Context, and what a batch of step rows becomes on them.
 
 /hfpc/state: hfpc.State protobuf, every step. /tf: foxglove.FrameTransforms at
 tf_rate_hz. /scene: foxglove.SceneUpdate at scene_rate_hz. /events: foxglove
@@ -9,19 +9,17 @@ simulation time [ns];
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-from typing import TYPE_CHECKING, Final
+from typing import Final
 
 import foxglove
+import numpy as np
 from foxglove.channels import LogChannel
 from foxglove.messages import FrameTransforms, Log, LogLevel, SceneUpdate, Timestamp
 
+from hfpc.errors import HfpcError
 from hfpc.log.scene import ArmGeometry, SceneEncoder
-from hfpc.log.schema import SCHEMA_NAME, encode_state, state_file_descriptor_set
+from hfpc.log.schema import SCHEMA_NAME, STATE_MESSAGE_SIZE, encode_rows, state_file_descriptor_set
 from hfpc.log.tf import TransformsEncoder
-
-if TYPE_CHECKING:
-    from hfpc.sim.step import Step
 
 STATE_TOPIC: Final = "/hfpc/state"
 TF_TOPIC: Final = "/tf"
@@ -55,41 +53,61 @@ class EpisodeChannels:
         self._tf_bytes = TransformsEncoder(geometry.lengths).encode
         self._tf_period = max(1, round(1e9 / tf_rate_hz))
         self._scene_period = max(1, round(1e9 / scene_rate_hz))
-        self._next_tf = 0
-        self._next_scene = 0
+        self._tf_cell = 0  # the first cell of the /tf grid not drawn yet
+        self._scene_cell = 0
         self._contact = False
         self._wall_moves: list[tuple[int, float]] = []  # (from t_ns, offset [m]), in time order
         self._wall_offset = 0.0
         self.t_ns = 0
         """log_time of the last step written [ns]."""
 
-    def write(self, steps: Iterable[Step]) -> None:
-        """Write each step's state, the /tf and /scene due, and contact transitions."""
+    def write(self, rows: np.ndarray) -> None:
+        """Write a batch of ROW rows in time order: /hfpc/state each, contact made or lost where
+        the contact column changes (the first row against the previous batch's last), /tf and
+        /scene at the rows where they are due, every message after the state of its row."""
+        data = encode_rows(rows)
+        k = len(rows)
+        if not k:
+            return
+        t = rows["t"]
+        bad = t[~(np.isfinite(t) & (t >= 0.0))]
+        if bad.size:  # a log time is an unsigned number of ns
+            raise HfpcError(f"the rows' times t must be finite and >= 0 [s], got {bad[0]}")
+        t_ns = np.rint(t * 1e9).astype(np.int64)
+        contact = rows["contact"] != 0
+        changed = np.flatnonzero(contact != np.concatenate(([self._contact], contact[:-1])))
+        tf, self._tf_cell = due(t_ns, self._tf_period, self._tf_cell)
+        scene, self._scene_cell = due(t_ns, self._scene_period, self._scene_cell)
+        marks = sorted([(j, 0) for j in changed.tolist()] + [(j, 1) for j in tf.tolist()]
+                       + [(j, 2) for j in scene.tolist()])
         # the raw channel: Channel.log only dispatches on the message type, and these are bytes
-        log_state = self._state.base.log
-        log_tf, log_scene = self._tf.base.log, self._scene.base.log
-        tf_period, scene_period = self._tf_period, self._scene_period
-        next_tf, next_scene, was_contact = self._next_tf, self._next_scene, self._contact
-        t_ns = self.t_ns
-        try:
-            for st in steps:
-                t, q1, q2, _dq1, _dq2, x1, x2, force, _measured, contact, _tau1, _tau2, c, _u1, _u2 = st
-                t_ns = round(t * 1e9)
-                log_state(encode_state(st), t_ns)
-                if contact != was_contact:
-                    was_contact = self._contact = bool(contact)
-                    word = "made" if was_contact else "lost"
-                    self.event(t_ns, "info", f"contact {word} at t={t:.4f} s, F={force:.4g} N")
-                if t_ns >= next_tf:
-                    next_tf = self._next_tf = (t_ns // tf_period + 1) * tf_period
-                    log_tf(self._tf_bytes(t_ns, q1, q2), t_ns)
-                if t_ns >= next_scene:
-                    next_scene = self._next_scene = (t_ns // scene_period + 1) * scene_period
-                    wall = self._wall_at(t_ns)
-                    scene = self._scene_bytes(t_ns, (x1, x2), (c.x_s1, c.x_s2), force, wall)
-                    log_scene(scene, t_ns)
-        finally:
-            self.t_ns = t_ns  # log_time of the last state written
+        log_state, size, ns = self._state.base.log, STATE_MESSAGE_SIZE, t_ns.tolist()
+        done = 0
+        for j, kind in [*marks, (k - 1, -1)]:
+            for i in range(done, j + 1):
+                log_state(data[i * size : (i + 1) * size], ns[i])
+            done = j + 1
+            if kind >= 0:
+                (self._contact_event, self._log_tf, self._log_scene)[kind](rows[j], ns[j])
+        self._contact = bool(contact[-1])
+        self.t_ns = ns[-1]
+
+    def _contact_event(self, row: np.void, t_ns: int) -> None:
+        """/events: contact made or lost at ``row``, logged at t_ns [ns]."""
+        word = "made" if row["contact"] != 0 else "lost"
+        self.event(t_ns, "info", f"contact {word} at t={row['t']:.4f} s, F={row['force']:.4g} N")
+
+    def _log_tf(self, row: np.void, t_ns: int) -> None:
+        """/tf of ``row``'s joint angles, at t_ns [ns]."""
+        q1, q2 = row["q"].tolist()
+        self._tf.base.log(self._tf_bytes(t_ns, q1, q2), t_ns)
+
+    def _log_scene(self, row: np.void, t_ns: int) -> None:
+        """/scene of ``row`` (tip, reference, force) and the wall in place at t_ns [ns]."""
+        x1, x2 = row["x"].tolist()
+        r1, r2 = row["x_des"].tolist()
+        scene = self._scene_bytes(t_ns, (x1, x2), (r1, r2), float(row["force"]), self._wall_at(t_ns))
+        self._scene.base.log(scene, t_ns)
 
     def wall_moved(self, t_ns: int, offset: float) -> None:
         """/scene draws the wall ``offset`` [m] beyond its place from t_ns [ns] on."""
@@ -107,3 +125,12 @@ class EpisodeChannels:
         sec, nsec = divmod(t_ns, 1_000_000_000)
         msg = Log(timestamp=Timestamp(sec=sec, nsec=nsec), level=LEVELS[level], message=message, name="hfpc")
         self._events.log(msg, log_time=t_ns)
+
+
+def due(t_ns: np.ndarray, period: int, cell: int) -> tuple[np.ndarray, int]:
+    """Where a message on a grid of ``period`` [ns] is due among times t_ns [ns], and the
+    grid's next cell: at the first time in each cell t // period not reached before (from
+    ``cell`` on), the cell after the latest one reached."""
+    cells = t_ns // period
+    before = np.maximum.accumulate(np.concatenate(([cell - 1], cells[:-1])))
+    return np.flatnonzero(cells > before), max(cell, int(cells.max()) + 1)

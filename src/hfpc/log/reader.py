@@ -26,7 +26,8 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from hfpc.errors import HfpcError
-from hfpc.log.schema import STATE_FIELDS
+from hfpc.log.schema import SCHEMA_NAME, decode_rows
+from hfpc.sim.record import FIELDS
 
 _LEVEL_NAMES = {0: "unknown", 1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
 
@@ -83,26 +84,21 @@ def iter_records(path: Path, *, recover: bool = False) -> Iterator[Any]:
                 raise HfpcError(f"'{path}' is not a complete MCAP file: {exc!r}") from exc
 
 
-def iter_decoded(
-    path: Path, topics: list[str] | None = None, *, recover: bool = False
-) -> Iterator[tuple[Channel, Message, Any]]:
-    """(channel, message, decoded protobuf) for the messages on ``topics`` (all if None).
+def iter_messages(
+    path: Path, topics: list[str] | None = None, *, recover: bool = False, log_time_order: bool = True
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """(schema or None, channel, message) of the messages on ``topics`` (all if None).
 
-    Closed files are read in log-time order through their index; recover=True
-    reads in file order up to the last complete chunk.
+    Closed files are read through their index, in log-time order (else in file order);
+    recover=True reads in file order up to the last complete chunk.
     """
     if not recover:
         with open(path, "rb") as f:
-            reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
-            for _schema, channel, message, decoded in reader.iter_decoded_messages(
-                topics=topics, log_time_order=True
-            ):
-                yield channel, message, decoded
+            reader = make_reader(f, validate_crcs=True)
+            yield from reader.iter_messages(topics=topics, log_time_order=log_time_order)
         return
-    factory = DecoderFactory()
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    decoders: dict[int, Any] = {}
     for record in iter_records(path, recover=True):
         if isinstance(record, Schema):
             schemas[record.id] = record
@@ -110,40 +106,53 @@ def iter_decoded(
             channels[record.id] = record
         elif isinstance(record, Message):
             channel = channels[record.channel_id]
-            if topics is not None and channel.topic not in topics:
-                continue
-            decode = decoders.get(channel.id)
+            if topics is None or channel.topic in topics:
+                yield schemas.get(channel.schema_id), channel, record
+
+
+def iter_decoded(
+    path: Path, topics: list[str] | None = None, *, recover: bool = False
+) -> Iterator[tuple[Channel, Message, Any]]:
+    """(channel, message, decoded protobuf) for the messages on ``topics`` (all if None), in
+    the order of :func:`iter_messages`."""
+    factory = DecoderFactory()
+    decoders: dict[int, Any] = {}
+    for schema, channel, message in iter_messages(path, topics, recover=recover):
+        decode = decoders.get(channel.id)
+        if decode is None:
+            decode = factory.decoder_for(channel.message_encoding, schema)
             if decode is None:
-                decode = factory.decoder_for(channel.message_encoding, schemas.get(channel.schema_id))
-                if decode is None:
-                    raise HfpcError(
-                        f"no decoder for topic {channel.topic} ({channel.message_encoding}) in '{path}'"
-                    )
-                decoders[channel.id] = decode
-            yield channel, record, decode(record.data)
+                raise HfpcError(
+                    f"no decoder for topic {channel.topic} ({channel.message_encoding}) in '{path}'"
+                )
+            decoders[channel.id] = decode
+        yield channel, message, decode(message.data)
 
 
 def read_states(path: Path, *, recover: bool = False) -> dict[str, np.ndarray]:
-    """The /hfpc/state series: t (N,) [s], q, qd, x, x_des, tau, r (N, 2), force... contact (N,).
+    """The /hfpc/state series, one entry per field of :data:`hfpc.sim.record.FIELDS`: t (N,)
+    [s], q, qd, x, x_des, tau, r... (N, 2), force... (N,), contact and singular (N,) bool
+    (false where a message lacks the field); a float field a message lacks is NaN.
 
-    Also ``log_time`` (N,) [ns], the messages' MCAP log times.
+    Also ``log_time`` (N,) [ns], the messages' MCAP log times. Raises HfpcError if the
+    topic's channel is not hfpc.State protobuf.
     """
-    columns: dict[str, list[Any]] = {name: [] for name, _k, _u, _m in STATE_FIELDS}
+    data: list[bytes] = []
     log_times: list[int] = []
-    for _ch, message, m in iter_decoded(path, ["/hfpc/state"], recover=recover):
+    # read in file order and sorted below: mcap's log-time merge compares message by message
+    messages = iter_messages(path, ["/hfpc/state"], recover=recover, log_time_order=False)
+    for schema, channel, message in messages:
+        if channel.message_encoding != "protobuf" or schema is None or schema.name != SCHEMA_NAME:
+            raise HfpcError(f"/hfpc/state in '{path}' is not {SCHEMA_NAME} protobuf (encoding "
+                            f"{channel.message_encoding!r}, schema {schema.name if schema else None!r})")
+        data.append(message.data)
         log_times.append(message.log_time)
-        for name, kind, _u, _m in STATE_FIELDS:
-            v = getattr(m, name)
-            columns[name].append(tuple(v) if kind == "2d" else v)
-    out: dict[str, np.ndarray] = {"log_time": np.asarray(log_times, dtype=np.int64)}
-    for name, kind, _u, _m in STATE_FIELDS:
-        if kind == "?":
-            out[name] = np.asarray(columns[name], dtype=bool)
-        elif kind == "2d":
-            out[name] = np.asarray(columns[name], dtype=np.float64).reshape(-1, 2)
-        else:
-            out[name] = np.asarray(columns[name], dtype=np.float64)
-    return out
+    times, rows = np.array(log_times, dtype=np.int64), decode_rows(data)
+    if not recover:  # log-time order, ties in file order (as mcap's merge orders them)
+        order = np.argsort(times, kind="stable")
+        times, rows = times[order], rows[order]
+    out = {f.name: rows[f.name] == 1.0 if f.wire == "?" else np.array(rows[f.name]) for f in FIELDS}
+    return {**out, "log_time": times}
 
 
 def read_events(path: Path, *, recover: bool = False) -> list[LoggedEvent]:

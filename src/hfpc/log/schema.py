@@ -1,135 +1,165 @@
-"""The /hfpc/state protobuf schema and a fixed-layout encoder of a :class:`~hfpc.sim.step.Step`.
+"""The /hfpc/state protobuf schema, and its encoder and decoder of step rows, all from
+:data:`hfpc.sim.record.FIELDS`.
 
-Every field is present in every message, so a message has a fixed layout and
-is encoded by one ``struct.pack`` call: scalars as ``double`` (wire type 1),
-(2,) arrays as packed ``repeated double`` (wire type 2, 16 bytes) and
-``contact`` as a ``bool`` varint. That is valid protobuf: any protobuf decoder
-(Foxglove's, ``mcap-protobuf-support``'s) reads it, and float64 values
-round-trip exactly. Field numbers never change; new fields get new numbers.
+Every field is in every message, so a message has one fixed layout, :data:`WIRE`: a numpy
+structured dtype of STATE_MESSAGE_SIZE bytes whose tag and length bytes are constants and
+whose values are a row's. A batch of k rows becomes one (k,) WIRE array, filled by one
+assignment per field: k messages, message i the bytes [i * size, (i + 1) * size) of its
+buffer. Per field: a scalar is a ``double`` (tag of wire type 1, 8 bytes little-endian), a
+pair a packed ``repeated double`` (tag of wire type 2, length 16, two doubles), a bool a
+varint 0 or 1 (tag of wire type 0). Tags of fields 1-15 are one byte, 16-2047 two.
+
+Order on the wire: the pairs of fields 1-14, then the scalars of 1-14, then fields 15 on by
+number. That is the order of the logs written before fields 21-26 existed, so their
+messages are a prefix of these; protobuf decoders accept fields in any order. Any decoder
+(Foxglove's, ``mcap-protobuf-support``'s) reads the messages, float64 exact.
+:func:`decode_rows` reads this layout back through the same dtype and any other message
+(a log older than a field, another encoder's order) through protobuf.
 """
 
 from __future__ import annotations
 
-import struct
-from typing import TYPE_CHECKING, Final, NamedTuple
+import functools
+from collections.abc import Mapping, Sequence
+from typing import Any, Final
 
-from google.protobuf import descriptor_pb2
+import numpy as np
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.message import DecodeError
 
-if TYPE_CHECKING:
-    from hfpc.sim.step import Step
+from hfpc.errors import HfpcError
+from hfpc.log.wire import FIXED64, LENGTH_DELIMITED, VARINT, key
+from hfpc.sim import record
+from hfpc.sim.record import FIELDS, ROW, Field
 
 SCHEMA_NAME: Final = "hfpc.State"
 """Full protobuf name of the state message (package ``hfpc``)."""
 
-class StateField(NamedTuple):
-    """One field of hfpc.State: kind "d" is a double, "2d" a packed (2,) double array, "?" a
-    bool; the unit and the meaning are what the docs' field table shows."""
 
-    name: str
-    kind: str
-    unit: str
-    meaning: str
-
-
-STATE_FIELDS: Final[tuple[StateField, ...]] = (
-    StateField("t", "d", "s", "simulation time at the start of the step"),
-    StateField("q", "2d", "rad", "joint angles"),
-    StateField("qd", "2d", "rad/s", "joint rates"),
-    StateField("x", "2d", "m", "tip position (x1, x2)"),
-    StateField("x_des", "2d", "m", "the tip's reference (x1 reference = x1e, unused by the law; x2s)"),
-    StateField("force", "d", "N", "contact normal force at this state (the true value; the controller "
-               "got it one step later)"),
-    StateField("force_des", "d", "N", "the force reference F_s"),
-    StateField("force_error", "d", "N", "force - force_des (derived, for the Plot panel)"),
-    StateField("tau", "2d", "N m", "applied joint torques"),
-    StateField("r", "2d", "rad/s", "filtered error (19)"),
-    StateField("beta_hat", "d", "N m", "adaptive bound Q^T phi^"),
-    StateField("w_norm", "d", "-", "Frobenius norm of W^"),
-    StateField("zeta_max", "d", "-", "largest RBF activation"),
-    StateField("contact", "?", "-", "tip on the wall"),
-    StateField("unknown_torque", "2d", "N m", "u = (h - h^) + F_e dq + T_d, from the plant's truth"),
-    StateField("nn_out", "2d", "N m", "W^T zeta, the network's torque"),
-    StateField("robust", "2d", "N m", "the bound term -beta r / (|r| + eps), its slope at most robust_gain"),
-    StateField("measured", "d", "N", "the reading the controller was given (noise, bias, faults, MuJoCo's "
-               "one-step delay)"),
-    StateField("force_used", "d", "N", "what the law used of the reading: its force observer's value, or "
-               "the reading itself"),
-    StateField("kappa", "d", "N/m", "the stiffness in the law's P: nominal_stiffness, or its online "
-               "estimate"),
-)
-"""The fields of hfpc.State in field-number order (number = index + 1)."""
+def _file_descriptor_set(syntax: str) -> descriptor_pb2.FileDescriptorSet:
+    """hfpc.State in ``syntax``: pairs repeated double, wire "?" bool, the rest double."""
+    fdp = descriptor_pb2.FieldDescriptorProto
+    fds = descriptor_pb2.FileDescriptorSet()
+    file = fds.file.add(name="hfpc/state.proto", package="hfpc", syntax=syntax)
+    msg = file.message_type.add(name=SCHEMA_NAME.split(".")[-1])
+    for f in FIELDS:
+        msg.field.add(name=f.name, number=f.number, json_name=f.name,
+                      type=fdp.TYPE_BOOL if f.wire == "?" else fdp.TYPE_DOUBLE,
+                      label=fdp.LABEL_REPEATED if f.size == 2 else fdp.LABEL_OPTIONAL)
+    return fds
 
 
 def state_file_descriptor_set() -> bytes:
-    """Serialized FileDescriptorSet of hfpc.State: the MCAP schema data."""
-    fdp = descriptor_pb2.FieldDescriptorProto
-    fds = descriptor_pb2.FileDescriptorSet()
-    f = fds.file.add()
-    f.name = "hfpc/state.proto"
-    f.package = "hfpc"
-    f.syntax = "proto3"
-    msg = f.message_type.add()
-    msg.name = SCHEMA_NAME.split(".")[-1]
-    for number, (name, kind, _unit, _meaning) in enumerate(STATE_FIELDS, start=1):
-        field = msg.field.add()
-        field.name = name
-        field.number = number
-        field.json_name = name
-        field.type = fdp.TYPE_BOOL if kind == "?" else fdp.TYPE_DOUBLE
-        field.label = fdp.LABEL_REPEATED if kind == "2d" else fdp.LABEL_OPTIONAL
-    return fds.SerializeToString()
+    """Serialized FileDescriptorSet of hfpc.State (proto3, so pairs are packed): the MCAP
+    schema data."""
+    return _file_descriptor_set("proto3").SerializeToString()
 
 
-_NUMBER: Final = {f.name: n for n, f in enumerate(STATE_FIELDS, start=1)}
-_FIRST: Final = STATE_FIELDS[:14]
-"""Fields 1-14 (one-byte tags); 15 has a one-byte tag too, 16 and later two-byte tags."""
-_SCALARS: Final = tuple(f.name for f in _FIRST if f.kind != "2d")
-_ARRAYS: Final = tuple(f.name for f in _FIRST if f.kind == "2d")
-_LATER: Final = tuple(f.name for f in STATE_FIELDS[14:])
-_LATER_KINDS: Final = tuple(f.kind for f in STATE_FIELDS[14:])
-assert set(_LATER_KINDS) <= {"2d", "d"}, "fields 15+ are (2,) arrays or doubles"  # noqa: S101
-assert len(STATE_FIELDS) <= 2047, "tags of at most two bytes"  # noqa: S101
+def _wire_type(f: Field) -> int:
+    return LENGTH_DELIMITED if f.size == 2 else VARINT if f.wire == "?" else FIXED64
 
 
-def _tag_bytes(number: int, wire_type: int) -> tuple[int, ...]:
-    """The varint bytes of tag (number << 3) | wire_type."""
-    v = number << 3 | wire_type
-    return (v,) if v < 0x80 else (v & 0x7F | 0x80, v >> 7)
+_ORDER: Final = (*sorted(FIELDS[:14], key=lambda f: f.size != 2), *FIELDS[14:])
+"""The fields in wire order: the 20-field logs' order, fields 21 on after it (module docstring)."""
+_TAGS: Final = {f.name: key(f.number, _wire_type(f)) for f in FIELDS}
 
 
-# Tag = (field_number << 3) | wire_type; wire type 1 = 64-bit, 2 = length-delimited,
-# 0 = varint. Packed (2,) double arrays of fields 1-14 come first on the wire, then the
-# scalars, then fields 15 on in their order, all in one struct: protobuf decoders
-# accept fields in any order.
-_LATER_TAGS: Final = tuple(_tag_bytes(_NUMBER[n], 2 if k == "2d" else 1)
-                           for n, k in zip(_LATER, _LATER_KINDS, strict=True))
-_ROW: Final = struct.Struct(
-    "<" + "BB2d" * len(_ARRAYS)
-    + "".join("B?" if f.kind == "?" else "Bd" for f in _FIRST if f.kind != "2d")
-    + "".join("B" * len(tag) + ("B2d" if k == "2d" else "d")
-              for tag, k in zip(_LATER_TAGS, _LATER_KINDS, strict=True))
-)
-_PACK_ROW = _ROW.pack
-_A_Q, _A_QD, _A_X, _A_XD, _A_TAU, _A_R = (_NUMBER[n] << 3 | 2 for n in _ARRAYS)
-_T_T, _T_F, _T_FD, _T_FE, _T_B, _T_W, _T_Z = (_NUMBER[n] << 3 | 1 for n in _SCALARS[:-1])
-_T_C = _NUMBER["contact"] << 3 | 0
-(_U0,), (_N0, _N1), (_R0, _R1), (_M0, _M1), (_FU0, _FU1), (_K0, _K1) = _LATER_TAGS
+def _layout(f: Field) -> list[tuple[Any, ...]]:
+    """The WIRE entries of one field: tag bytes, length of a pair, value."""
+    tag = [(f"{f.name}.tag", "u1", (len(_TAGS[f.name]),))]
+    if f.size == 2:
+        return [*tag, (f"{f.name}.len", "u1"), (f.name, "<f8", (2,))]
+    return [*tag, (f.name, "u1" if f.wire == "?" else "<f8")]
 
-STATE_MESSAGE_SIZE: Final = _ROW.size
+
+WIRE: Final = np.dtype([entry for f in _ORDER for entry in _layout(f)])
+"""One hfpc.State message as a packed numpy structured dtype (the module docstring's layout)."""
+
+STATE_MESSAGE_SIZE: Final = WIRE.itemsize
 """Bytes in one encoded hfpc.State message."""
 
 
-def encode_state(st: Step) -> bytes:
-    """The hfpc.State message of one step (STATE_MESSAGE_SIZE bytes, float64 exact):
-    x_des and force_des are the command's reference, r, beta_hat, w_norm, zeta_max,
-    nn_out, robust, force_used and kappa its diagnostics; unknown_torque is the step's u."""
-    t, q1, q2, dq1, dq2, x1, x2, f, measured, contact, tau1, tau2, c, u1, u2 = st
-    fd = c.F_s
-    return _PACK_ROW(
-        _A_Q, 16, q1, q2, _A_QD, 16, dq1, dq2, _A_X, 16, x1, x2,
-        _A_XD, 16, c.x_s1, c.x_s2, _A_TAU, 16, tau1, tau2, _A_R, 16, c.r1, c.r2,
-        _T_T, t, _T_F, f, _T_FD, fd, _T_FE, f - fd, _T_B, c.beta_hat, _T_W, c.w_norm,
-        _T_Z, c.zeta_max, _T_C, bool(contact),
-        _U0, 16, u1, u2, _N0, _N1, 16, c.nn_out1, c.nn_out2, _R0, _R1, 16, c.robust1, c.robust2,
-        _M0, _M1, measured, _FU0, _FU1, c.force_used, _K0, _K1, c.kappa,
-    )  # fmt: skip
+def _template() -> np.ndarray:
+    """A WIRE record with every tag and length set, its values 0."""
+    template = np.zeros((), WIRE)
+    for f in FIELDS:
+        template[f"{f.name}.tag"] = list(_TAGS[f.name])
+        if f.size == 2:
+            template[f"{f.name}.len"] = 16
+    return template
+
+
+def _offsets(names: Sequence[str]) -> np.ndarray:
+    """The message's byte offsets of the values of fields ``names``."""
+    fields: Mapping[str, tuple[Any, ...]] = WIRE.fields or {}
+    return np.array([fields[n][1] + i for n in names for i in range(fields[n][0].itemsize)], np.intp)
+
+
+_TEMPLATE: Final = _template()
+_TEMPLATE_BYTES: Final = _TEMPLATE.tobytes()
+_CONSTANT_AT: Final = np.setdiff1d(np.arange(STATE_MESSAGE_SIZE), _offsets([f.name for f in FIELDS]))
+"""Offsets of the tag and length bytes; _CONSTANTS their values."""
+_CONSTANTS: Final = np.frombuffer(_TEMPLATE_BYTES, np.uint8)[_CONSTANT_AT]
+_BOOL_AT: Final = _offsets([f.name for f in FIELDS if f.wire == "?"])
+
+
+def encode_rows(rows: np.ndarray) -> bytes:
+    """The hfpc.State messages of (k,) ROW rows, concatenated: message i is the bytes
+    [i * STATE_MESSAGE_SIZE, (i + 1) * STATE_MESSAGE_SIZE). Values are copied bit for bit;
+    a bool field is true where the row's value is not 0 (NaN too)."""
+    got = getattr(rows, "dtype", type(rows))
+    if got != ROW:
+        raise HfpcError(f"rows must be an array of the record's ROW dtype, got {got}")
+    wire = np.frombuffer(bytearray(_TEMPLATE_BYTES * len(rows)), WIRE)
+    for f in FIELDS:
+        wire[f.name] = rows[f.name] != 0 if f.wire == "?" else rows[f.name]
+    return wire.tobytes()
+
+
+def decode_rows(messages: Sequence[bytes]) -> np.ndarray:
+    """(N,) ROW rows of N hfpc.State messages; a bool field is 0.0 or 1.0.
+
+    A message of this module's layout (its size, tag and length bytes, bools 0 or 1) is
+    read as a WIRE record; any other through protobuf, a field it lacks (a log older than
+    the field) NaN. Raises HfpcError on a message that is not an hfpc.State.
+    """
+    out = record.rows(record.empty(len(messages)))
+    sizes = np.fromiter(map(len, messages), np.int64, len(messages))
+    fixed = np.flatnonzero(sizes == STATE_MESSAGE_SIZE)
+    joined = b"".join([messages[i] for i in fixed.tolist()])
+    raw = np.frombuffer(joined, np.uint8).reshape(-1, STATE_MESSAGE_SIZE)
+    fits = (raw[:, _CONSTANT_AT] == _CONSTANTS).all(axis=1) & (raw[:, _BOOL_AT] <= 1).all(axis=1)
+    at = fixed[fits]
+    wire = raw[fits].view(WIRE)[:, 0]
+    for f in FIELDS:
+        out[f.name][at] = wire[f.name]
+    others = np.ones(len(messages), bool)
+    others[at] = False
+    _decode_into(out, np.flatnonzero(others), messages)
+    return out
+
+
+@functools.cache
+def _message_class() -> Any:
+    """hfpc.State as a proto2 class: its scalars have presence, so a missing one is seen."""
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(_file_descriptor_set("proto2").file[0])
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(SCHEMA_NAME))
+
+
+def _decode_into(out: np.ndarray, at: np.ndarray, messages: Sequence[bytes]) -> None:
+    """Fill rows ``at`` of ``out`` (NaN) with the fields that the protobuf ``messages`` at
+    those indices hold."""
+    decode = _message_class().FromString
+    try:
+        decoded = [decode(messages[i]) for i in at.tolist()]
+    except DecodeError as exc:
+        raise HfpcError(f"a /hfpc/state message is not an {SCHEMA_NAME} ({exc})") from None
+    for f in FIELDS:
+        if f.size == 1:
+            out[f.name][at] = [getattr(m, f.name) if m.HasField(f.name) else np.nan for m in decoded]
+            continue
+        values = [tuple(getattr(m, f.name)) or (np.nan,) * f.size for m in decoded]
+        if any(len(v) != f.size for v in values):
+            raise HfpcError(f"{SCHEMA_NAME} field {f.name} must hold {f.size} values in every message")
+        out[f.name][at] = np.array(values).reshape(-1, f.size)

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import mimetypes
 import os
-from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Final
+from typing import Final
 
 import foxglove
+import numpy as np
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from hfpc.errors import ConfigError, HfpcError, StorageError, check_positive
@@ -27,11 +27,9 @@ from hfpc.log.scene import FORCE_ARROW_SCALE, ArmGeometry
 from hfpc.log.schema import SCHEMA_NAME
 from hfpc.safe_files import check_path, check_replaceable, create_new
 
-if TYPE_CHECKING:
-    from hfpc.sim.step import Step
-
 CHUNK_SIZE: Final = 128 * 1024
-"""Target uncompressed chunk size [bytes]: about 700 steps of state; what a kill can lose."""
+"""Target uncompressed chunk size [bytes]: about 320 steps with their /tf and /scene; what a
+kill can lose."""
 
 ZSTD_LEVEL: Final = 1
 """zstd level of the chunks: the fastest; float64 state compresses little at any level
@@ -269,14 +267,14 @@ class EpisodeLog:
         else:
             self.close("unknown", "the with block ended without close(status, reason)")
 
-    def write(self, steps: Sequence[Step]) -> None:
-        """Log physics steps, in time order: /hfpc/state each, /tf and /scene when due,
-        contact events."""
+    def write(self, rows: np.ndarray) -> None:
+        """Log a batch of physics steps, (k,) :data:`hfpc.sim.record.ROW` rows in time order:
+        /hfpc/state each, /tf and /scene when due, contact events."""
         if self._closed:
             raise HfpcError(f"write called after close() of '{self.path}'")
         self._check_written()
-        self._steps += len(steps)
-        self._channels.write(steps)
+        self._channels.write(rows)
+        self._steps += len(rows)  # a batch refused before anything was written is not counted
         self._check_written()
 
     def wall_moved(self, t: float, offset: float) -> None:
