@@ -37,7 +37,8 @@ def test_batches_of_1_and_k_give_the_same_log_and_metrics(tmp_path: Path, plant:
         path = tmp_path / f"b{size}.mcap"
         res = run_episode(s, log_path=path, record=True)
         assert res.metrics.status == "completed", res.metrics.reason
-        out[size] = (res.metrics.to_dict(), read_states(path), read_events(path), path.read_bytes(), res.series)
+        out[size] = (res.metrics.to_dict(), read_states(path), read_events(path), path.read_bytes(),
+                     res.series)
     ref = out[episode.BATCH]
     assert any("fault: force spike" in e.message for e in ref[2])
     for size in (1, 7):

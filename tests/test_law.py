@@ -18,8 +18,8 @@ import pytest
 from helpers import closed_form_terms
 from hfpc.control.controller import Controller
 from hfpc.control.law import Law, make_law, rbf_input_scale
-from hfpc.control.table import CONTROLLERS, LAW
 from hfpc.control.rbf import random_centres
+from hfpc.control.table import CONTROLLERS, LAW
 from hfpc.errors import ModelError
 from hfpc.model.files import ARM
 from hfpc.model.nominal import arm_from_pinocchio, load_pinocchio, nominal_arm
@@ -236,7 +236,8 @@ VECTORS = ("tau", "r", "dq_r", "ddq_r", "h_hat", "nn_out", "robust", "tau_e", "x
 SCALARS = ("beta_hat", "w_norm", "lyapunov", "sigma_min", "damping")
 
 
-def compare(b: dict[str, Any], a: OracleCommand, oracle: HybridForcePositionController, obs: Observation) -> None:
+def compare(b: dict[str, Any], a: OracleCommand, oracle: HybridForcePositionController,
+            obs: Observation) -> None:
     """Every number of the product's command ``b`` against the oracle's ``a`` at ``obs``."""
     d, t = a.diagnostics, obs.t
     # h^ and tau are sums whose summands can be 400 times larger than the sum near a
@@ -251,7 +252,8 @@ def compare(b: dict[str, Any], a: OracleCommand, oracle: HybridForcePositionCont
         _close(b[name], getattr(d, name), f"{name} at t = {t}")
     _close([b["force_error"]], d.force_error, f"force_error at t = {t}")
     _close([b["dforce"]], d.dforce, f"dforce at t = {t}")
-    _close([obs.force[0], b["force_used"]], [*d.force_measured, *d.force_used], f"force read, used at t = {t}")
+    _close([obs.force[0], b["force_used"]], [*d.force_measured, *d.force_used],
+           f"force read, used at t = {t}")
     _close([b["kappa"], b["lam_force"]], [d.kappa, d.lam_force], f"kappa, lambda_F at t = {t}")
     # activations: relative only (they are ~1e-130 in the literal paper, and exactly 0 often)
     _close(b["zeta_max"], d.zeta_max, f"zeta_max at t = {t}", floor=1e-300)
