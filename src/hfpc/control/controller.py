@@ -54,7 +54,7 @@ class Controller:
         row = np.full(WIDTH, np.nan)
         if not py_command(self.blob.data, self.blob.layout, self.spec.kind, t, np.asarray(q, float),
                           np.asarray(dq, float), force, row):
-            raise ValueError(f"H is singular at q = {tuple(q)}")
+            raise ValueError(f"H is singular at q = {tuple(float(v) for v in q)}")
         return row.view(ROW)[0]
 
     def advance(self, row: np.void, dt: float) -> None:

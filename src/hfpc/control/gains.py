@@ -41,38 +41,38 @@ below this (sum zeta_i^2): the literal paper's, for one."""
 
 
 class Gains(NamedTuple):
-    """The law's constants.
+    """The law's constants, by the scenario's names where they are its fields.
 
     lam: lambda of the position row [1/s]; use_network, use_bound: the controller's
-    switches (:mod:`hfpc.control.table`); eps: boundary layer [rad/s]; g_phi: Gamma_phi;
-    leak: phi leakage [1/s];
-    gamma_w: Gamma_W; kappa: nominal stiffness [N/m] and pp its P+ = 1/kappa [m/N];
-    singular_sigma [m/rad]; kd: K_d [N m s/rad]; damping_f: force_damping [N s/m]
-    (0: the force row's lambda is lam); lam_f_cap: the force row's largest lambda
-    [1/s]; w_leak: W^ leakage [1/s]; f_alpha: the force observer's correction per
-    step (0: the law uses the reading); k_alpha: the stiffness estimate's forgetting
-    per step (0: kappa fixed); x1e: where the law believes the wall is [m]; k_rob: the
-    robust term's largest slope [N m s/rad] (0: no limit).
+    switches (:mod:`hfpc.control.table`); boundary_layer [rad/s]; gamma_phi; phi_leakage
+    [1/s]; gamma_w: Gamma_W (given or derived); nominal_stiffness [N/m] and pp its P+ =
+    1/kappa [m/N]; singular_sigma [m/rad]; kd: K_d [N m s/rad] (given or derived);
+    force_damping [N s/m] (0: the force row's lambda is lam); lam_force_cap: the force
+    row's largest lambda [1/s] (lam_force_dt / dt); w_leakage [1/s]; force_filter_share:
+    the force observer's correction per step, 1 - exp(-dt / force_filter) (0: the law
+    uses the reading); stiffness_estimate_share: the estimate's forgetting per step, 1 -
+    exp(-dt / stiffness_estimate) (0: kappa fixed); wall_x: where the law believes the
+    wall is [m]; robust_gain: the robust term's largest slope [N m s/rad] (0: no limit).
     """
 
     lam: float
     use_network: bool
     use_bound: bool
-    eps: float
-    g_phi: float
-    leak: float
+    boundary_layer: float
+    gamma_phi: float
+    phi_leakage: float
     gamma_w: float
-    kappa: float
+    nominal_stiffness: float
     pp: float
     singular_sigma: float
     kd: float
-    damping_f: float = 0.0
-    lam_f_cap: float = math.inf
-    w_leak: float = 0.0
-    f_alpha: float = 0.0
-    k_alpha: float = 0.0
-    x1e: float = 0.61
-    k_rob: float = 0.0
+    force_damping: float = 0.0
+    lam_force_cap: float = math.inf
+    w_leakage: float = 0.0
+    force_filter_share: float = 0.0
+    stiffness_estimate_share: float = 0.0
+    wall_x: float = 0.61
+    robust_gain: float = 0.0
 
 
 def reference_path(s: Scenario, arm: TwoLinkArm) -> tuple[Array, Array]:

@@ -44,7 +44,10 @@ off the wall or only grazing it, and sensor noise dominates the reading."""
 
 _G = {name: i for i, name in enumerate(Gains._fields)}
 (G_LAM, G_NET, G_BOUND, G_EPS, G_GPHI, G_LEAK, G_GW, G_KAPPA, G_PP, G_SING, G_KD, G_DAMPF, G_LAMFCAP,
- G_WLEAK, G_FALPHA, G_KALPHA, G_X1E, G_KROB) = (_G[f] for f in Gains._fields)  # fmt: skip
+ G_WLEAK, G_FALPHA, G_KALPHA, G_X1E, G_KROB) = (_G[f] for f in (
+    "lam", "use_network", "use_bound", "boundary_layer", "gamma_phi", "phi_leakage", "gamma_w",
+    "nominal_stiffness", "pp", "singular_sigma", "kd", "force_damping", "lam_force_cap", "w_leakage",
+    "force_filter_share", "stiffness_estimate_share", "wall_x", "robust_gain"))  # fmt: skip
 
 # the adaptive state S: phi^ (4), |W^|^2, the filtered force (NaN before the first step),
 # the law's kappa, the estimate's forgetting sums, the nominal x1 of the last adapted step,
@@ -387,6 +390,7 @@ def rc_command(g: Array, ref: Array, arm: Array, S: Array, Z: Array, wk: Array, 
     f_force = Fs - g[0] * f_err + g[1] * S[S_INTEGRAL] - g[2] * dx0
     f_pos = -g[4] * (x[1] - x2s) - g[5] * (dx1 - dx2s)
     T[0], T[1], T[2], T[3], T[4], T[5] = 0.0, 0.0, dx0 - dFs / g[6], dx1 - dx2s, 0.0, 0.0
+    T[6], T[7], T[8], T[9], T[14] = f_err, x[0] - x1s, x[1] - x2s, g[6] * dx0, 0.0  # dF: kappa_nom dx1
     smin, big = sigma_min(H)
     if joint_errors(H, dH, dq, T, smin, big, 0.0, wk, Hp, dHp, Hm) < 0.0:  # r = H^-1 (dx - dx_d)
         return False

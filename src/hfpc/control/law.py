@@ -87,7 +87,8 @@ def blocks_of(law: Law) -> dict[str, Array]:
     return {
         "g": np.array(law.gains, dtype=float), "ref": np.array(law.reference, dtype=float),
         "arm": law.arm.consts, "rbf": np.array(rbf.exponent_rows),
-        "info": np.array((rbf.c_max, rbf.underflow_gap_sq, *scale)), "S": initial_state(law.gains.kappa),
+        "info": np.array((rbf.c_max, rbf.underflow_gap_sq, *scale)),
+        "S": initial_state(law.gains.nominal_stiffness),
         "W": np.zeros((n_centres, 2)), "Z": np.zeros(n_centres + SCRATCH_EXTRA),
         "Zs": np.zeros(n_centres + SCRATCH_EXTRA),
     }  # fmt: skip

@@ -31,6 +31,7 @@ from hfpc.errors import ConfigError, StorageError
 from hfpc.presets import PRESETS, preset
 from hfpc.safe_files import check_path
 from hfpc.scenario import CONTROLLERS, FIELDS, Scenario, coerce, label
+from hfpc.sim import compiled
 from hfpc.sim.metrics import Metrics
 from hfpc.sim.verdict import FIELDS as VERDICT_FIELDS
 
@@ -264,6 +265,7 @@ def run_parallel(
     """
     from hfpc.sim.pool import run_pool
 
+    compiled.ensure(quiet=quiet)  # here, once: the workers then load the compiled step from its cache
     with _progress(len(episodes), quiet) as bar:
         results = run_pool(episodes, pool_size(workers, len(episodes)), lambda: bar.update(1), failed_row)
     return [results[ep.index] for ep in episodes]
