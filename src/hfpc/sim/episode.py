@@ -255,9 +255,9 @@ def _loop(sim: Sim, scenario: Scenario, acc: MetricsAccumulator, kept: list[np.n
         events += [(end_t, "warning", w) for w in warnings]
         if kept is not None:
             kept.append(rows)
+        _write(log, rows, events)  # before the hook: what it logs or shows comes after the states
         if on_batch is not None and len(rows):
             on_batch(rows)
-        _write(log, rows, events)
         done += len(rows)
         if diverged is not None:
             return diverged[1]

@@ -45,7 +45,6 @@ from hfpc.model.plant import Plant, no_control_callback
 from hfpc.sim.blob import Blob, unpack
 from hfpc.sim.record import WIDTH
 from hfpc.sim.stepper import (
-    FULL,
     MUJOCO_WARNING,
     NON_FINITE,
     OK,
@@ -188,15 +187,20 @@ def control(tab: Ints, d_address: int) -> None:
     t = carray(_f64(tab[T_TIME]), (1,))[0]
     kind = int(P[P_KIND])
     first = PS[PS_ARMED] != 0.0 if P[P_ARMING] != 0.0 else t != PS[PS_T_LAST]
+    if PS[PS_K] >= tab[T_KMAX]:  # outside a batch (a user's mj_forward): the torque only
+        first = False
     for j in range(2):
         q[j], dq[j] = qpos[j], qvel[j]
     if not first:
-        if PS[PS_STATUS] == OK and PS[PS_K] > 0:
+        if PS[PS_STATUS] == OK:
             command(kind, g, ref, arm, rbf, info, S, W, Zs, wk, mats, t, q, dq, PS[PS_MEAS], scratch)
             clip(P, scratch, 2)
-            last = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[int(PS[PS_K]) - 1]
             for j in range(2):
-                ctrl[j] = last[C_TAU + j] = scratch[C_TAU + j]
+                ctrl[j] = scratch[C_TAU + j]
+            if PS[PS_PENDING] != 0.0:  # the step's torque is its last call's
+                last = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[int(PS[PS_K]) - 1]
+                for j in range(2):
+                    last[C_TAU + j] = scratch[C_TAU + j]
             td1, td2 = disturbance(P, t)
             qfrc[0], qfrc[1] = -td1, -td2
         return
@@ -210,8 +214,6 @@ def control(tab: Ints, d_address: int) -> None:
         status = NON_FINITE
     elif _warnings(tab) != PS[PS_WARN0]:
         status = MUJOCO_WARNING
-    elif K >= tab[T_KMAX]:
-        status = FULL
     if status == OK:
         row = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[K]
         reading = carray(_f64(tab[T_SENSOR]), (1,))[0]

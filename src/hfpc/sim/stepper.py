@@ -54,9 +54,8 @@ FLAG_DROPOUT, FLAG_SPIKE, FLAG_RETRACT, FLAG_STIFF = 1, 2, 4, 8
 """Bits of a step's fault flags: dropout on, a spike this step, the wall retracted, the
 stiffness stepped."""
 
-OK, NON_FINITE, SINGULAR_H, MUJOCO_WARNING, FULL = 0, 1, 2, 3, 4
-"""PS_STATUS: running; halted on a non-finite state, an exactly singular H, a MuJoCo warning,
-a full batch (no row left to write)."""
+OK, NON_FINITE, SINGULAR_H, MUJOCO_WARNING = 0, 1, 2, 3
+"""PS_STATUS: running; halted on a non-finite state, an exactly singular H, a MuJoCo warning."""
 
 
 @jit
