@@ -58,6 +58,7 @@ from hfpc.sim.stepper import (
     PS_K_MAX,
     PS_MEAS,
     PS_PENDING,
+    PS_READING,
     PS_STATUS,
     PS_T,
     PS_T_LAST,
@@ -170,6 +171,7 @@ def finish(tab: Ints) -> None:
     rows = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))
     row = rows[int(PS[PS_K]) - 1]
     force = carray(_f64(tab[T_SENSOR]), (1,))[0]
+    PS[PS_READING] = force
     close_row(row, force, force > 0.0)
     adapt(int(P[P_KIND]), g, S, W, Z, row, P[1])
     PS[PS_PENDING] = 0.0
@@ -216,7 +218,8 @@ def control(tab: Ints, d_address: int) -> None:
         status = MUJOCO_WARNING
     if status == OK:
         row = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[K]
-        reading = carray(_f64(tab[T_SENSOR]), (1,))[0]
+        # inside a batch nothing runs between two steps; across batches, the value saved then
+        reading = carray(_f64(tab[T_SENSOR]), (1,))[0] if K > 0 else PS[PS_READING]
         measured, sbits = sense(P, PS, t, reading, carray(_f64(tab[T_ERRORS]), (tab[T_KMAX],))[K])
         if not command(kind, g, ref, arm, rbf, info, S, W, Z, wk, mats, t, q, dq, measured, row):
             status = SINGULAR_H
@@ -330,6 +333,7 @@ class MujocoSim:
         self._warn_count = d.warning.number  # a live view of MuJoCo's warning counters
         self._no_warning = bytes(self._warn_count.nbytes)
         blob["PS"][PS_WARN0] = float(self._warn_count.sum())
+        blob["PS"][PS_READING] = float(d.sensordata[plant.touch_adr])  # the contact force at t0
         self._views = (d.qpos, d.qvel, d.ctrl, d.qfrc_applied, d.sensordata[plant.touch_adr:],
                        d.site_xpos[plant.tip_site], self._warn_count, self.model.geom_pos[plant.wall_geom],
                        self.model.pair_solref[plant.pair])  # kept alive: TABLE holds their addresses

@@ -43,10 +43,14 @@ PLANT_SIZE: Final = 23
 
 (PS_NEXT_SPIKE, PS_T_LAST, PS_STATUS, PS_K, PS_K_MAX, PS_WARN0, PS_PENDING, PS_MEAS, PS_TD1, PS_TD2,
  PS_Q1, PS_Q2, PS_DQ1, PS_DQ2, PS_T) = range(15)  # fmt: skip
-PLANT_STATE_SIZE: Final = 16
+PLANT_STATE_SIZE: Final = 17
 PS_ARMED: Final = 15
 """1: the next call is the first of a step (RK4 calls the callback four times a step at
 three different times, so Python steps it one step at a time and arms each)."""
+PS_READING: Final = 16
+"""MuJoCo: the sensor's value right after the last step of the last batch [N], which the
+next batch's first step reads (a user's mj_forward in between recomputes the sensor: the
+reading must not become fresher for it)."""
 WORK_SIZE: Final = 26
 """The ideal plant's RK4 work array: 4 stages (16), the stage state (4), tau (2), q, dq (4)."""
 
