@@ -4,19 +4,23 @@ from __future__ import annotations
 
 import inspect
 import math
+from typing import Any
 
+import numpy as np
 import pytest
 
+import hfpc.control.kernel as kernel_module
 import hfpc.control.raibert_craig as rc_module
-from hfpc.control.command import Command
-from hfpc.control.raibert_craig import RaibertCraigController, RcGains, rc_command
+from hfpc.control.controller import Controller
+from hfpc.control.kernel import S_INTEGRAL
+from hfpc.control.raibert_craig import RcGains
 from hfpc.control.reference import PaperReference
+from hfpc.control.table import CONTROLLERS as TABLE
+from hfpc.control.table import RAIBERT_CRAIG
 from hfpc.errors import ConfigError
 from hfpc.model.arm import TwoLinkArm
-from hfpc.model.plant import Plant
 from hfpc.presets import PRESETS
 from hfpc.scenario import CONTROLLERS, Scenario
-from hfpc.sim.build import make_controller
 from hfpc.sim.episode import run_episode
 
 LABELS = [*(("paper", c) for c in CONTROLLERS), ("learning", "paper")]
@@ -48,57 +52,109 @@ def test_raibert_craig_keeps_contact_and_tracks_x2() -> None:
     assert run_episode(weak, record=False).metrics.contact_fraction < 0.8  # the test can fail
 
 
+RC = Scenario(controller="raibert-craig")
+
+
 @pytest.fixture
-def rc(plant: Plant) -> RaibertCraigController:
-    c = make_controller(Scenario(controller="raibert-craig"), plant)
-    assert isinstance(c, RaibertCraigController)
+def rc(nominal: TwoLinkArm) -> Controller:
+    """The baseline as the episode builds it (its table row's factory) on the nominal arm."""
+    c = Controller(RC, nominal)
+    assert c.spec.kind == RAIBERT_CRAIG and TABLE[RC.controller].kind == RAIBERT_CRAIG
     return c
 
 
 Q1, Q2, DQ1, DQ2 = 0.4, -1.2, 0.3, -0.2
+Q, DQ = np.array([Q1, Q2]), np.array([DQ1, DQ2])
 
 
-def _cmd(rc: RaibertCraigController, t: float = 0.5, force: float = 12.0) -> Command:
-    return rc.command(t, Q1, Q2, DQ1, DQ2, force)
+def _cmd(rc: Controller, t: float = 0.5, force: float = 12.0) -> np.void:
+    return rc.command(t, Q, DQ, force)
 
 
-def test_torque_is_the_documented_law(rc: RaibertCraigController) -> None:
-    g = rc.gains
+def _flat(row: np.void) -> np.ndarray:
+    """A row's values as one float64 array (NaN where the command wrote nothing)."""
+    return np.frombuffer(row.tobytes(), dtype=np.float64)
+
+
+def _integral(rc: Controller) -> float:
+    """I = int (F_s - F) dt [N s], the baseline's one float of state."""
+    return float(rc.state[S_INTEGRAL])
+
+
+PLANT_FIELDS = ("t", "q", "qd", "x", "force", "force_error", "contact", "unknown_torque")
+"""The row's fields a plant writes: a command leaves them NaN."""
+
+
+def test_torque_is_the_documented_law(rc: Controller, nominal: TwoLinkArm) -> None:
+    g = RcGains.of(RC)
     cmd = _cmd(rc)
-    e = rc.arm.terms(Q1, Q2, DQ1, DQ2)
-    ref = rc.reference(0.5)
+    e = nominal.terms(Q1, Q2, DQ1, DQ2)
+    ref = PaperReference.of(RC)(0.5)
     dx1 = e.h11 * DQ1 + e.h12 * DQ2
     dx2 = e.h21 * DQ1 + e.h22 * DQ2
     f1 = ref.F_s + g.kp_force * (ref.F_s - 12.0) - g.kv_force * dx1
     f2 = g.kp_pos * (ref.x2s - e.x2) + g.kd_pos * (ref.dx2s - dx2)
     tau = (e.h11 * f1 + e.h21 * f2 + e.g1, e.h12 * f1 + e.h22 * f2 + e.g2)  # H^T [f1, f2] + G
-    assert (cmd.tau1, cmd.tau2) == pytest.approx(tau, rel=1e-12)
-    for i in "12":
-        parts = getattr(cmd, "tau_e" + i) + getattr(cmd, "robust" + i) + getattr(cmd, "h_hat" + i)
-        assert parts == pytest.approx(getattr(cmd, "tau" + i), rel=1e-12)
-    assert cmd.force_error == pytest.approx(12.0 - ref.F_s)
-    assert cmd.beta_hat == cmd.w_norm == cmd.zeta_max == 0.0
-    assert cmd.dphi == (0.0, 0.0, 0.0, 0.0) and cmd.zeta is None
-    assert cmd == rc_command(g, rc.arm, rc.reference, 0.0, 0.5, Q1, Q2, DQ1, DQ2, 12.0)
+    assert tuple(cmd["tau"]) == pytest.approx(tau, rel=1e-12)
+    np.testing.assert_allclose(cmd["tau_e"] + cmd["robust"] + cmd["h_hat"], cmd["tau"], rtol=1e-12)
+    # the terms: tau_e = H^T S f_F, robust = H^T (I - S) f_x, h_hat = G^
+    assert tuple(cmd["tau_e"]) == pytest.approx((e.h11 * f1, e.h12 * f1), rel=1e-12)
+    assert tuple(cmd["robust"]) == pytest.approx((e.h21 * f2, e.h22 * f2), rel=1e-12)
+    assert tuple(cmd["h_hat"]) == pytest.approx((e.g1, e.g2), rel=1e-12)
+    # r = H^-1 (dx - dx_d), dx_d = [dF_s / kappa_nom, dx2s]
+    H = np.array([[e.h11, e.h12], [e.h21, e.h22]])
+    r = np.linalg.solve(H, [dx1 - ref.dF_s / g.stiffness, dx2 - ref.dx2s])
+    np.testing.assert_allclose(cmd["r"], r, rtol=1e-12)
+    assert cmd["beta_hat"] == cmd["w_norm"] == cmd["zeta_max"] == cmd["lyapunov"] == 0.0
+    assert tuple(cmd["nn_out"]) == (0.0, 0.0)
+    assert cmd["measured"] == cmd["force_used"] == 12.0 and cmd["kappa"] == g.stiffness
+    assert cmd["force_des"] == ref.F_s and tuple(cmd["x_des"]) == (ref.x1s, ref.x2s)
+    assert cmd["sigma_min"] == pytest.approx(np.linalg.svd(H, compute_uv=False)[-1], rel=1e-12)
+    assert cmd["damping"] == 0.0 and cmd["singular"] == 0.0
+    for name in PLANT_FIELDS:
+        assert np.isnan(cmd[name]).all(), name
+    # a fresh baseline of the same scenario gives the same command, bit for bit
+    np.testing.assert_array_equal(_flat(Controller(RC, nominal).command(0.5, Q, DQ, 12.0)), _flat(cmd))
 
 
-def test_command_is_pure_and_advance_integrates_once(rc: RaibertCraigController) -> None:
+def test_internals_are_the_documented_diagnostics(rc: Controller, nominal: TwoLinkArm) -> None:
+    """Beyond the row: dq_r = dq - r, no acceleration, no network or bound; the force error
+    F - F_s the integral moves by, x - x_s, and the model dF = kappa_nom dx1
+    (:mod:`hfpc.control.raibert_craig`)."""
+    cmd = _cmd(rc)
+    d: dict[str, Any] = rc.internals()
+    e = nominal.terms(Q1, Q2, DQ1, DQ2)
+    ref = PaperReference.of(RC)(0.5)
+    np.testing.assert_allclose(d["dq_r"], DQ - cmd["r"], rtol=1e-12)
+    np.testing.assert_array_equal(d["ddq_r"], 0.0)
+    assert d["zeta"] is None
+    np.testing.assert_array_equal(d["dphi"], 0.0)
+    assert tuple(d["x"]) == pytest.approx((e.x1, e.x2), rel=1e-12)
+    assert d["force_error"] == pytest.approx(12.0 - ref.F_s)
+    assert tuple(d["x_error"]) == pytest.approx((e.x1 - ref.x1s, e.x2 - ref.x2s), rel=1e-12)
+    assert d["dforce"] == pytest.approx(RC.nominal_stiffness * (e.h11 * DQ1 + e.h12 * DQ2), rel=1e-12)
+
+
+def test_command_is_pure_and_advance_integrates_once(rc: Controller, nominal: TwoLinkArm) -> None:
     a, b = _cmd(rc), _cmd(rc)
-    assert (a.tau1, a.tau2) == (b.tau1, b.tau2) and rc.integral == 0.0
+    np.testing.assert_array_equal(_flat(a), _flat(b))
+    assert _integral(rc) == 0.0
     rc.advance(a, 0.001)
-    assert rc.integral == pytest.approx(-0.001 * a.force_error)
+    assert _integral(rc) == pytest.approx(-0.001 * (a["measured"] - a["force_des"]))  # -dt F~
     c = _cmd(rc)
-    e = rc.arm.terms(Q1, Q2, DQ1, DQ2)
-    extra = rc.gains.ki_force * rc.integral  # H^T [ki I, 0]
-    assert (c.tau1 - a.tau1, c.tau2 - a.tau2) == pytest.approx((e.h11 * extra, e.h12 * extra), rel=1e-9)
+    e = nominal.terms(Q1, Q2, DQ1, DQ2)
+    g = RcGains.of(RC)
+    extra = g.ki_force * _integral(rc)  # H^T [ki I, 0]
+    assert tuple(c["tau"] - a["tau"]) == pytest.approx((e.h11 * extra, e.h12 * extra), rel=1e-9)
     for _ in range(3):  # anti-windup: |ki I| <= integral_limit (each step adds F_s * 1 s >> limit)
         rc.advance(_cmd(rc, force=0.0), 1.0)
-    assert rc.gains.ki_force * rc.integral == pytest.approx(rc.gains.integral_limit)
-    saved = rc.integral
+    assert g.ki_force * _integral(rc) == pytest.approx(g.integral_limit)
+    saved, wound = _integral(rc), _cmd(rc)
     rc.reset()
-    assert rc.integral == 0.0
-    rc.integral = saved  # the state is the one float
-    assert rc.integral * rc.gains.ki_force == pytest.approx(rc.gains.integral_limit)
+    assert _integral(rc) == 0.0
+    assert not np.array_equal(_cmd(rc)["tau"], wound["tau"])
+    rc.blob["S"][S_INTEGRAL] = saved  # the state is the one float: the same command again
+    np.testing.assert_array_equal(_flat(_cmd(rc)), _flat(wound))
 
 
 def test_bad_rc_params_and_setup(nominal: TwoLinkArm) -> None:
@@ -108,11 +164,13 @@ def test_bad_rc_params_and_setup(nominal: TwoLinkArm) -> None:
         Scenario(rc_kp_pos=0.0)
     # ki_force = 0: no integral action, the clamp keeps the integral at 0
     s = Scenario(controller="raibert-craig", rc_ki_force=0.0)
-    c = RaibertCraigController(RcGains.of(s), nominal, PaperReference.of(s))
-    c.advance(c.command(0.0, Q1, Q2, DQ1, DQ2, 0.0), 0.001)
-    assert c.integral == 0.0
+    c = Controller(s, nominal)
+    c.advance(c.command(0.0, Q, DQ, 0.0), 0.001)
+    assert _integral(c) == 0.0
 
 
 def test_no_simulator_import_in_the_baseline() -> None:
-    src = inspect.getsource(rc_module)
-    assert "import mujoco" not in src and "from mujoco" not in src
+    """Neither the baseline's setup nor the compiled law it runs imports a simulator."""
+    for module in (rc_module, kernel_module):
+        src = inspect.getsource(module)
+        assert "import mujoco" not in src and "from mujoco" not in src, module.__name__

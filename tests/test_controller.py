@@ -8,6 +8,7 @@ import math
 import pathlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pytest
@@ -16,7 +17,10 @@ import hfpc.control
 import oracle
 from helpers import PAPER_ARM
 from hfpc.control import reference as product_reference
-from hfpc.control.law import PaperController, make_law
+from hfpc.control.controller import Controller
+from hfpc.control.kernel import S_PHI, S_WSQ
+from hfpc.control.kernel import reference as compiled_reference
+from hfpc.control.law import make_law
 from hfpc.control.rbf import random_centres, rbf_layer
 from hfpc.errors import ConfigError
 from hfpc.scenario import Scenario
@@ -356,29 +360,49 @@ def test_no_simulator_import() -> None:
             assert "mujoco" not in path.read_text(), path
 
 
-# -- the product's paper law (n = m = 2, s = 1, floats) -------------------------------
+# -- the product's paper law (n = m = 2, s = 1; compiled, stepped through Controller) -----
 
 
-def product(controller: str = "paper", **kw: object) -> PaperController:
+def scenario(controller: str = "paper", **kw: object) -> Scenario:
+    """The paper scenario with the oracle tests' kappa."""
+    return Scenario(controller=controller, nominal_stiffness=KAPPA, **kw)  # type: ignore[arg-type]
+
+
+def product(controller: str = "paper", **kw: object) -> Controller:
     """The product law on the paper arm with the oracle tests' kappa."""
-    s = Scenario(controller=controller, nominal_stiffness=KAPPA, **kw)  # type: ignore[arg-type]
-    return PaperController(make_law(s, PAPER_ARM))
+    return Controller(scenario(controller, **kw), PAPER_ARM)
 
 
-def p_command(c: PaperController, t: float):  # type: ignore[no-untyped-def]
+def _flat(row: np.void) -> np.ndarray:
+    """A row's values as one float64 array (NaN where the command wrote nothing)."""
+    return np.frombuffer(row.tobytes(), dtype=np.float64)
+
+
+def p_command(c: Controller, t: float, force: float | None = None) -> dict[str, Any]:
+    """The command at the consistent state of time t: the row's fields and the internals, by
+    name (and the row itself, for advance)."""
     q, dq, F = state(ARM2, Q2, t)
-    return c.command(t, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), float(F[0]))
+    row = c.command(t, q, dq, float(F[0]) if force is None else force)
+    return {**{name: row[name] for name in row.dtype.names or ()}, **c.internals(), "row": row}
 
 
-def _active(controller: str = "paper") -> PaperController:
+PHI = np.array([1.0, 2.0, 3.0, 4.0])
+
+
+def _active(controller: str = "paper") -> Controller:
     """A product controller whose RBF activations are not all zero (scaled inputs, wide
     Gaussians: r1 is ~ -27 rad/s here) with random W^ and phi^ = (1, 2, 3, 4)."""
     c = product(controller, input_norm=True, sigma=1000.0)
     rng = np.random.default_rng(3)
-    c.state.W[:] = rng.normal(size=c.W.shape)
-    c.state.w_sq = float(np.vdot(c.state.W, c.state.W))
-    c.state.phi = (1.0, 2.0, 3.0, 4.0)
+    W, S = c.blob["W"], c.blob["S"]
+    W[:] = rng.normal(size=W.shape)
+    S[S_WSQ] = float(np.vdot(W, W))
+    S[S_PHI:S_PHI + 4] = PHI
     return c
+
+
+def _phi(c: Controller) -> np.ndarray:
+    return c.state[S_PHI:S_PHI + 4]
 
 
 def test_product_r_equals_dq_minus_dq_r_and_ddq_r_is_its_derivative() -> None:
@@ -389,10 +413,10 @@ def test_product_r_equals_dq_minus_dq_r_and_ddq_r_is_its_derivative() -> None:
     for t in (0.0, 0.3, 0.7, 1.9, 3.1):
         _q, dq, _F = state(ARM2, Q2, t)
         cmd = p_command(c, t)
-        np.testing.assert_allclose([cmd.r1, cmd.r2], dq - [cmd.dq_r1, cmd.dq_r2], rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(cmd["r"], dq - cmd["dq_r"], rtol=1e-10, atol=1e-10)
         hi, lo = p_command(c, t + eps), p_command(c, t - eps)
-        fd = (np.array([hi.dq_r1, hi.dq_r2]) - [lo.dq_r1, lo.dq_r2]) / (2 * eps)
-        ddq_r = np.array([cmd.ddq_r1, cmd.ddq_r2])
+        fd = (hi["dq_r"] - lo["dq_r"]) / (2 * eps)
+        ddq_r = cmd["ddq_r"]
         np.testing.assert_allclose(ddq_r, fd, rtol=1e-6, atol=1e-6 * np.abs(ddq_r).max())
 
 
@@ -412,38 +436,41 @@ def test_product_h_hat_paper_square_case_independent() -> None:
     dq_r = Hi @ u
     ddq_r = Hi @ (du - T.dH @ Hi @ u)
     cmd = p_command(c, t)
-    np.testing.assert_allclose([cmd.dq_r1, cmd.dq_r2], dq_r, rtol=1e-10)
-    np.testing.assert_allclose([cmd.ddq_r1, cmd.ddq_r2], ddq_r, rtol=1e-10)
-    np.testing.assert_allclose([cmd.h_hat1, cmd.h_hat2], T.M @ ddq_r + T.C @ dq_r + T.G, rtol=1e-10)
-    np.testing.assert_allclose([cmd.tau_e1, cmd.tau_e2], T.H.T @ np.array([F[0], 0.0]), rtol=1e-12)
-    assert cmd.dforce == pytest.approx(dF, rel=1e-12) and not cmd.singular and cmd.damping == 0.0
+    np.testing.assert_allclose(cmd["dq_r"], dq_r, rtol=1e-10)
+    np.testing.assert_allclose(cmd["ddq_r"], ddq_r, rtol=1e-10)
+    np.testing.assert_allclose(cmd["h_hat"], T.M @ ddq_r + T.C @ dq_r + T.G, rtol=1e-10)
+    np.testing.assert_allclose(cmd["tau_e"], T.H.T @ np.array([F[0], 0.0]), rtol=1e-12)
+    assert cmd["dforce"] == pytest.approx(dF, rel=1e-12) and not cmd["singular"] and cmd["damping"] == 0.0
 
 
 def test_product_command_is_pure_and_adapt_is_euler() -> None:
     c = _active()
-    W0, phi0 = c.W, c.phi
+    W0, phi0 = c.W, _phi(c)
     t = 0.4
     q, dq, F = state(ARM2, Q2, t)
     a, b = p_command(c, t), p_command(c, t)
-    assert a.zeta is not None and a.zeta_max > 1e-3  # the network really is active here
-    for x, y in zip(a, b, strict=True):
-        np.testing.assert_array_equal(x, y)
+    assert a["zeta"] is not None and a["zeta_max"] > 1e-3  # the network really is active here
+    np.testing.assert_array_equal(_flat(a["row"]), _flat(b["row"]))
+    for name in a.keys() - {"row"}:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
     np.testing.assert_array_equal(c.W, W0)
-    assert c.phi == phi0
+    np.testing.assert_array_equal(_phi(c), phi0)
     dt = 1e-3
-    r = np.array([a.r1, a.r2])
+    r = a["r"]
     y = np.concatenate([r, [F[0] / 20.0], q, dq])  # input_norm divides F by |force_mean|
-    zeta = np.exp(-np.sum((c.law.rbf.centres - y) ** 2, axis=1) / 1000.0)
-    np.testing.assert_allclose(a.zeta, zeta, rtol=1e-12)
+    centres = make_law(scenario(input_norm=True, sigma=1000.0), PAPER_ARM).rbf.centres
+    zeta = np.exp(-np.sum((centres - y) ** 2, axis=1) / 1000.0)
+    np.testing.assert_allclose(a["zeta"], zeta, rtol=1e-12)
     dphi = 5.0 * np.array([1, np.linalg.norm(dq), 1, 1]) * np.linalg.norm(r)
-    np.testing.assert_allclose(a.dphi, dphi, rtol=1e-12)
-    c.advance(a, dt)
+    np.testing.assert_allclose(a["dphi"], dphi, rtol=1e-12)
+    c.advance(a["row"], dt)
     np.testing.assert_allclose(c.W, W0 + dt * (-10.0 * np.outer(zeta, r)), rtol=1e-12)
-    np.testing.assert_allclose(c.phi, np.array(phi0) + dt * dphi, rtol=1e-15)
-    assert c.state.w_sq == pytest.approx(float(np.sum(c.W**2)), rel=1e-12)
+    np.testing.assert_allclose(_phi(c), phi0 + dt * dphi, rtol=1e-15)
+    assert c.state[S_WSQ] == pytest.approx(float(np.sum(c.W**2)), rel=1e-12)
     c.reset()
     np.testing.assert_array_equal(c.W, 0.0)
-    assert c.phi == (0.0, 0.0, 0.0, 0.0)
+    np.testing.assert_array_equal(_phi(c), 0.0)
+    assert c.state[S_WSQ] == 0.0
 
 
 def test_product_tau_is_sum_of_terms_and_lyapunov() -> None:
@@ -451,19 +478,17 @@ def test_product_tau_is_sum_of_terms_and_lyapunov() -> None:
     t = 0.4
     q, dq, _F = state(ARM2, Q2, t)
     cmd = p_command(c, t)
-    r = np.array([cmd.r1, cmd.r2])
-    terms = {n: np.array([getattr(cmd, n + "1"), getattr(cmd, n + "2")])
-             for n in ("tau", "tau_e", "h_hat", "nn_out", "robust")}  # fmt: skip
-    total = terms["tau_e"] + terms["h_hat"] - 200.0 * r + terms["nn_out"] + terms["robust"]
-    np.testing.assert_allclose(terms["tau"], total, rtol=1e-12)
-    np.testing.assert_allclose(terms["nn_out"], c.W.T @ cmd.zeta, rtol=1e-12)
-    assert cmd.beta_hat == pytest.approx(1.0 + 2.0 * np.linalg.norm(dq) + 3.0 + 4.0)
-    np.testing.assert_allclose(terms["robust"], -cmd.beta_hat * r / np.linalg.norm(r), rtol=1e-12)
+    r = cmd["r"]
+    total = cmd["tau_e"] + cmd["h_hat"] - 200.0 * r + cmd["nn_out"] + cmd["robust"]
+    np.testing.assert_allclose(cmd["tau"], total, rtol=1e-12)
+    np.testing.assert_allclose(cmd["nn_out"], c.W.T @ cmd["zeta"], rtol=1e-12)
+    assert cmd["beta_hat"] == pytest.approx(1.0 + 2.0 * np.linalg.norm(dq) + 3.0 + 4.0)
+    np.testing.assert_allclose(cmd["robust"], -cmd["beta_hat"] * r / np.linalg.norm(r), rtol=1e-12)
     M = ARM2.terms(q, dq).M
-    W, phi = c.W, np.array(c.phi)
+    W, phi = c.W, _phi(c)
     L = 0.5 * r @ M @ r + 0.5 * np.sum(W * W) / 10.0 + 0.5 * phi @ phi / 5.0
-    assert cmd.lyapunov == pytest.approx(L, rel=1e-12)
-    assert cmd.w_norm == pytest.approx(np.linalg.norm(W), rel=1e-12)
+    assert cmd["lyapunov"] == pytest.approx(L, rel=1e-12)
+    assert cmd["w_norm"] == pytest.approx(np.linalg.norm(W), rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -471,24 +496,25 @@ def test_product_tau_is_sum_of_terms_and_lyapunov() -> None:
     [("model", ("nn_out", "robust")), ("model+nn", ("robust",)), ("model+bound", ("nn_out",))],
 )
 def test_product_switches_zero_their_term(controller: str, terms: tuple[str, ...]) -> None:
-    """Each ablation of SWITCHES drops exactly its terms (and their adaptation); tau_e stays."""
+    """Each ablation of the controller table drops exactly its terms (and their adaptation);
+    tau_e stays."""
     on, off = _active("paper"), _active(controller)
     a, b = p_command(on, 0.4), p_command(off, 0.4)
-    tau_a, tau_b = np.array([a.tau1, a.tau2]), np.array([b.tau1, b.tau2])
     dropped = np.zeros(2)
     for term in terms:
-        va = np.array([getattr(a, term + "1"), getattr(a, term + "2")])
-        assert np.abs(va).max() > 1e-6
-        assert getattr(b, term + "1") == getattr(b, term + "2") == 0.0
-        dropped += va
-    np.testing.assert_allclose(tau_b, tau_a - dropped, rtol=1e-12, atol=1e-9)
+        assert np.abs(a[term]).max() > 1e-6
+        np.testing.assert_array_equal(b[term], 0.0)
+        dropped += a[term]
+    np.testing.assert_allclose(b["tau"], a["tau"] - dropped, rtol=1e-12, atol=1e-9)
     W0 = off.W
-    off.advance(b, 1e-3)
+    off.advance(b["row"], 1e-3)
     if "nn_out" in terms:
         np.testing.assert_array_equal(off.W, W0)
     if "robust" in terms:
-        assert b.dphi == (0.0, 0.0, 0.0, 0.0) and off.phi == (1.0, 2.0, 3.0, 4.0)
-    assert (b.h_hat1, b.h_hat2) == (a.h_hat1, a.h_hat2) and (b.tau_e1, b.tau_e2) == (a.tau_e1, a.tau_e2)
+        np.testing.assert_array_equal(b["dphi"], 0.0)
+        np.testing.assert_array_equal(_phi(off), PHI)
+    np.testing.assert_array_equal(b["h_hat"], a["h_hat"])
+    np.testing.assert_array_equal(b["tau_e"], a["tau_e"])
 
 
 @pytest.mark.parametrize("force", [10.0, 20.0, 30.0])
@@ -496,14 +522,14 @@ def test_product_literal_paper_network_is_silent(force: float) -> None:
     """The product under the literal settings: every activation is below 1e-100 (exactly 0 at
     20 N, so zeta is None) and W never moves."""
     c = product()
-    q, dq, _ = state(ARM2, Q2, 0.2)
-    cmd = c.command(0.2, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]), force)
-    assert cmd.zeta_max < 1e-100
+    cmd = p_command(c, 0.2, force)
+    assert cmd["zeta_max"] < 1e-100
     if force == 20.0:
-        assert cmd.zeta is None and cmd.zeta_max == 0.0
-    c.advance(cmd, 1e-3)
+        assert cmd["zeta"] is None and cmd["zeta_max"] == 0.0
+    c.advance(cmd["row"], 1e-3)
     assert np.abs(c.W).max() < 1e-100
-    assert np.abs(c.law.rbf.centres).max() <= 2.0 and c.law.rbf.centres.shape == (10, 7)
+    centres = make_law(scenario(), PAPER_ARM).rbf.centres
+    assert np.abs(centres).max() <= 2.0 and centres.shape == (10, 7) and c.W.shape == (10, 2)
 
 
 def test_random_centres_seeded_and_ranged() -> None:
@@ -520,9 +546,13 @@ def test_random_centres_seeded_and_ranged() -> None:
 
 
 def test_product_reference_derivatives_and_equals_the_oracles() -> None:
+    """The product's reference (and the compiled one the law evaluates, from the same
+    constants): analytic derivatives against central differences, and equal to the oracle's."""
     ref = product_reference.PaperReference()
     r0 = ref(0.0)
     assert (r0.F_s, r0.x1s, r0.x2s) == (20.0, 0.61, 0.0)
+    constants = np.array(ref, dtype=float)
+    assert compiled_reference(constants, 0.0) == tuple(r0)
     eps = 1e-6
     for t in (0.5, 2.0):
         lo, mid, hi = ref(t - eps), ref(t), ref(t + eps)
@@ -532,6 +562,7 @@ def test_product_reference_derivatives_and_equals_the_oracles() -> None:
         o = PaperReference()(t)
         assert (mid.x1s, mid.x2s, mid.dx2s, mid.ddx2s) == (o.x_s[0], o.x_s[1], o.dx_s[1], o.ddx_s[1])
         assert (mid.F_s, mid.dF_s, mid.ddF_s) == (o.F_s[0], o.dF_s[0], o.ddF_s[0])
+        assert compiled_reference(constants, t) == pytest.approx(tuple(mid), rel=1e-14, abs=1e-15)
 
 
 def test_product_parameters_are_validated_by_the_scenario() -> None:

@@ -2,24 +2,28 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
-from hfpc.control.command import Command
-from hfpc.control.law import PaperController
+from hfpc.control.controller import Controller
 from hfpc.errors import HfpcError
 from hfpc.log.reader import iter_records
 from hfpc.log.writer import EpisodeLog
-from hfpc.model.plant import build_plant
+from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
-from hfpc.sim.build import make_controller, make_sim
-from hfpc.sim.episode import LOG_BATCH, EpisodeResult, run_episode, series
+from hfpc.sim import episode, record
+from hfpc.sim.build import make_sim
+from hfpc.sim.episode import BATCH, HOOK_BATCH, EpisodeResult, run_episode
+from hfpc.sim.metrics import ACTIVE_ZETA
 from hfpc.sim.mujoco_plant import MujocoSim
-from hfpc.sim.step import Step
+from hfpc.sim.step import Sim, halted
+from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PS_NEXT_SPIKE, PS_STATUS, PS_T, SINGULAR_H
+
+PLANT_FIELDS = ("t", "q", "qd", "x", "force", "force_error", "contact", "unknown_torque")
+"""The row's fields the plant writes (NaN in a command evaluated from Python)."""
 
 EXACT = dict(disturbance=0.0, friction1=0.0, friction2=0.0)  # exact model, nothing unknown
 
@@ -76,99 +80,84 @@ def test_paper_scenario_literal_result(paper_runs: dict[str, EpisodeResult]) -> 
     assert m.beta_hat > 10.0
 
 
-def _mujoco_sim(wrap: Callable[[PaperController], None] | None = None, **kw: object) -> MujocoSim:
-    """A 0.3 s MuJoCo sim of the paper law; ``wrap`` may replace the controller's command or
-    advance before the sim takes them (the sim binds ``command`` when it is built)."""
-    s = Scenario(duration=0.3, **kw)  # type: ignore[arg-type]
-    ctrl = make_controller(s, build_plant(s))
-    assert isinstance(ctrl, PaperController)
-    if wrap is not None:
-        wrap(ctrl)
-    sim = make_sim(s, ctrl)
-    assert isinstance(sim, MujocoSim) and sim.controller is ctrl
+def _mujoco_sim(**kw: object) -> MujocoSim:
+    """A 0.3 s MuJoCo sim of the paper law."""
+    sim = make_sim(Scenario(duration=0.3, **kw))  # type: ignore[arg-type]
+    assert isinstance(sim, MujocoSim)
     return sim
 
 
-def _trace(sim: MujocoSim, steps: int, extra_forward: bool) -> tuple[np.ndarray, int]:
-    calls = 0
-    ctrl = sim.controller
-    assert isinstance(ctrl, PaperController)
-    advance = ctrl.advance
-
-    def counted(cmd, dt):  # type: ignore[no-untyped-def]
-        nonlocal calls
-        calls += 1
-        advance(cmd, dt)
-
-    ctrl.advance = counted
-    rows = []
+def _trace(sim: MujocoSim, steps: int, extra_forward: bool) -> np.ndarray:
+    """``steps`` physics steps one at a time (a user's mj_forward before each, if
+    ``extra_forward``): each row's state and torque with the adaptive state after it."""
+    buf, flags = record.empty(1), np.zeros(1)
+    out = []
     with sim.running():
         for _ in range(steps):
             if extra_forward:
                 mujoco.mj_forward(sim.model, sim.data)
-            rec = sim.step()
-            rows.append(np.r_[rec.q1, rec.q2, rec.dq1, rec.dq2, rec.tau1, rec.tau2, ctrl.phi, ctrl.W.ravel()])
-    return np.array(rows), calls
+            assert sim.steps(buf, flags, 1) == 1, f"no row; PS_STATUS {sim.blob['PS'][PS_STATUS]:g}"
+            row = record.rows(buf)[0]
+            out.append(np.r_[row["q"], row["qd"], row["tau"], sim.blob["S"][:4], sim.blob["W"].ravel()])
+    return np.array(out)
 
 
 def test_adaptation_advances_once_per_step_despite_extra_forward() -> None:
-    base, n_base = _trace(_mujoco_sim(), 300, extra_forward=False)
-    extra, n_extra = _trace(_mujoco_sim(), 300, extra_forward=True)
-    assert n_base == n_extra == 300
+    """A user's mj_forward between steps (the callback runs in it too) does not move the
+    adaptive state nor change the trace: the same rows, phi^ and W^ as without it."""
+    base = _trace(_mujoco_sim(), 300, extra_forward=False)
+    extra = _trace(_mujoco_sim(), 300, extra_forward=True)
+    assert np.any(base[-1, 6:10] != 0.0)  # phi^ moved: the comparison covers the adaptation
     np.testing.assert_allclose(extra, base, rtol=0, atol=1e-9)
 
 
-def test_adaptation_advances_once_per_step_with_rk4() -> None:
+def test_adaptation_advances_once_per_step_with_rk4(nominal: TwoLinkArm) -> None:
     """RK4 runs the callback four times a step; the adaptive state moves once a step, with
     the command of the step's first call (the state at the step's start), which is also the
-    command the step reports."""
-    calls: list[tuple[float, Command]] = []
-    advanced: list[Command] = []
-    phi_rates = []
-
-    def wrap(ctrl: PaperController) -> None:
-        command, advance = ctrl.command, ctrl.advance
-
-        def counted(t, *args):  # type: ignore[no-untyped-def]
-            cmd = command(t, *args)
-            calls.append((t, cmd))
-            return cmd
-
-        def recorded(cmd, dt):  # type: ignore[no-untyped-def]
-            advanced.append(cmd)
-            phi_rates.append(np.array(cmd.dphi) * dt)
-            advance(cmd, dt)
-
-        ctrl.command, ctrl.advance = counted, recorded
-
-    sim = _mujoco_sim(wrap, integrator="RK4")
+    command the step reports (its row; the applied torque is the last stage's). Checked
+    against the same compiled law stepped from Python (Controller) on each row."""
+    s = Scenario(duration=0.3, integrator="RK4")
+    sim = make_sim(s)
+    assert isinstance(sim, MujocoSim)
+    n = 100
+    buf, flags = record.empty(n), np.zeros(n)
     with sim.running():
-        recs = [sim.step() for _ in range(100)]
-    assert len(calls) == 400  # the callback ran four times a step
-    assert len(phi_rates) == len(advanced) == 100  # the adaptive state moved once a step
-    np.testing.assert_allclose(sim.controller.phi, np.sum(phi_rates, axis=0), rtol=1e-12)  # type: ignore[attr-defined]
-    for k, rec in enumerate(recs):
-        t_first, first = calls[4 * k]
-        assert t_first == rec.t and first is advanced[k] is rec.cmd
+        assert sim.steps(buf, flags, n) == n
+    rows = record.rows(buf)
+    ctrl = Controller(s, nominal)
+    law = [f for f in record.NAMES if f not in PLANT_FIELDS + ("tau",)]
+    later_stages = 0
+    for row in rows:
+        first = ctrl.command(float(row["t"]), row["q"], row["qd"], float(row["measured"]))
+        for name in law:  # the row is the first call's command
+            np.testing.assert_array_equal(row[name], first[name], err_msg=name)
+        later_stages += not np.array_equal(row["tau"], first["tau"])
+        ctrl.advance(row, sim.dt)
+    assert later_stages > n // 2  # the later stages did recompute the torque
+    assert np.any(ctrl.state[:4] != 0.0)
+    np.testing.assert_allclose(sim.blob["S"], ctrl.state, rtol=1e-12, atol=0)  # moved once a step
+    np.testing.assert_allclose(sim.blob["W"], ctrl.W, rtol=1e-12, atol=0)
 
 
 def test_previous_callback_restored_on_error() -> None:
+    """An error inside the step (here the sensor's error stream fails) leaves the control
+    callback and the warning printer installed before the block in place."""
     def other(m: mujoco.MjModel, d: mujoco.MjData) -> None:
         pass
 
-    def wrap(ctrl: PaperController) -> None:
-        def boom(*args):  # type: ignore[no-untyped-def]
-            raise RuntimeError("controller failed")
-
-        ctrl.command = boom
+    def boom(k: int) -> np.ndarray:
+        raise RuntimeError("sensor failed")
 
     mujoco.set_mjcb_control(other)
     try:
-        sim = _mujoco_sim(wrap)
+        sim = _mujoco_sim()
+        sim.errors = boom
         warning_before = mujoco.get_mju_user_warning()
-        with pytest.raises(RuntimeError, match="controller failed"):
+        buf, flags = record.empty(1), np.zeros(1)
+        with pytest.raises(RuntimeError, match="sensor failed"):
             with sim.running():
-                sim.step()
+                assert mujoco.get_mjcb_control() is not other
+                sim.steps(buf, flags, 1)
         assert mujoco.get_mjcb_control() is other
         assert mujoco.get_mju_user_warning() is warning_before
     finally:
@@ -178,62 +167,77 @@ def test_previous_callback_restored_on_error() -> None:
 def test_force_reading_is_one_step_old() -> None:
     """The controller at step k sees the touch sensor value of step k-1."""
     sim = _mujoco_sim(x2_start=0.0)
+    buf, flags = record.empty(50), np.zeros(50)
     with sim.running():
-        recs = [sim.step() for _ in range(50)]
-    forces = [r.force for r in recs]
-    measured = [r.measured for r in recs]
-    assert max(forces) > 1.0
-    np.testing.assert_array_equal(measured[1:], forces[:-1])
-
-
-def _same_steps(a: list[Step], b: list[Step]) -> None:
-    """Steps equal bit for bit, the command's RBF activations (an array or None) included."""
-    assert len(a) == len(b)
-    for x, y in zip(a, b, strict=True):
-        assert x[:12] == y[:12]
-        assert {k: v for k, v in x.cmd._asdict().items() if k != "zeta"} == {
-            k: v for k, v in y.cmd._asdict().items() if k != "zeta"}
-        assert (x.cmd.zeta is None) == (y.cmd.zeta is None)
-        if x.cmd.zeta is not None:
-            assert np.array_equal(x.cmd.zeta, y.cmd.zeta)
+        assert sim.steps(buf, flags, 50) == 50
+    rows = record.rows(buf)
+    assert rows["force"].max() > 1.0
+    np.testing.assert_array_equal(rows["measured"][1:], rows["force"][:-1])
 
 
 def test_step_refuses_outside_running_and_identical_sims_step_alike() -> None:
-    """step() refuses outside ``with sim.running()``; inside, two sims of one scenario give
-    the same steps, bit for bit."""
+    """steps() refuses outside ``with sim.running()``; inside, two sims of one scenario give
+    the same rows, fault bits and adaptive state, bit for bit."""
     s = Scenario(duration=0.05)
     a, b = make_sim(s), make_sim(s)
     assert isinstance(a, MujocoSim) and isinstance(b, MujocoSim)
+    bufs, flags = [record.empty(30), record.empty(30)], [np.zeros(30), np.zeros(30)]
     with pytest.raises(RuntimeError, match="inside `with sim.running"):
-        a.step()
-    with a.running():
-        va = [a.step() for _ in range(30)]
-    with b.running():
-        vb = [b.step() for _ in range(30)]
-    _same_steps(va, vb)
+        a.steps(bufs[0], flags[0], 30)
+    assert np.isnan(bufs[0]).all()  # nothing written
+    for sim, buf, fl in zip((a, b), bufs, flags, strict=True):
+        with sim.running():
+            assert sim.steps(buf, fl, 30) == 30
+    assert bufs[0].tobytes() == bufs[1].tobytes() and flags[0].tobytes() == flags[1].tobytes()
+    assert a.blob.data.tobytes() == b.blob.data.tobytes()
+
+
+def _capture_sims(monkeypatch: pytest.MonkeyPatch) -> list[Sim]:
+    """The sims run_episode builds, in order."""
+    built: list[Sim] = []
+
+    def capture(s: Scenario) -> Sim:
+        built.append(make_sim(s))
+        return built[-1]
+
+    monkeypatch.setattr(episode, "make_sim", capture)
+    return built
 
 
 @pytest.mark.parametrize("plant", ["mujoco", "ideal"])
-def test_stepping_by_hand_equals_the_episode_loop(plant: str) -> None:
+def test_stepping_by_hand_equals_the_episode_loop(plant: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """The same scenario (network active, boundary layer on), stepped by hand through the Sim
-    protocol and run by run_episode: the same steps, series and adaptive state, bit for bit."""
+    protocol (batches of 37) and run by run_episode: the same rows, series and adaptive
+    state, bit for bit."""
     s = Scenario(plant=plant, duration=0.5, boundary_layer=0.02, input_norm=True, sigma=20.0)
     sim = make_sim(s)
+    parts = []
     with sim.running():
-        steps = [sim.step() for _ in range(s.n_steps)]
-    kept: list[Step] = []
-    res = run_episode(s, on_step=kept.append)
+        done = 0
+        while done < s.n_steps:
+            buf, flags = record.empty(37), np.zeros(37)
+            n = sim.steps(buf, flags, min(37, s.n_steps - done))
+            assert n > 0, halted(sim.blob)
+            parts.append(record.rows(buf[:n]).copy())
+            done += n
+    steps = np.concatenate(parts)
+    kept: list[np.ndarray] = []
+    built = _capture_sims(monkeypatch)
+    res = run_episode(s, on_batch=kept.append)
     assert res.ok and res.metrics.steps == s.n_steps
-    _same_steps(steps, kept)
-    by_hand = series(steps)
+    assert len(kept) > 1 and steps.tobytes() == np.concatenate(kept).tobytes()
+    by_hand = record.series(steps)
     assert by_hand.keys() == res.series.keys()
     for k in by_hand:
         assert np.array_equal(by_hand[k], res.series[k]), k
-    assert any(st.cmd.zeta is not None for st in steps)  # the network acts in this case
+    for block in ("S", "W"):
+        assert sim.blob[block].tobytes() == built[0].blob[block].tobytes(), block
+    assert float(steps["zeta_max"].max()) > ACTIVE_ZETA  # the network acts in this case
     assert float(np.abs(res.series["nn_out"]).max()) > 0.0
+    assert np.any(sim.blob["W"] != 0.0)
 
 
-# -- the one loop's paths: record=True / False, with and without an on_step hook ----------
+# -- the one loop's paths: record=True / False, with and without an on_batch hook ---------
 
 LOOP_CASES = {
     "paper": dict(duration=2.0),
@@ -263,34 +267,39 @@ def _messages(path: Path) -> list[tuple[str, int, bytes]]:
 PATHS = {
     "batched": dict(record=False),
     "recorded": dict(record=True),
-    "hooked": dict(record=False, on_step=True),
+    "hooked": dict(record=False, on_batch=True),
 }
-"""The loop's paths: no series, LOG_BATCH steps a batch (what the CLI and sweeps run); the
-series kept; an on_step hook, which makes every batch one step."""
+"""The loop's paths: no series, BATCH steps a batch (what the CLI and sweeps run); the
+series kept; an on_batch hook, which makes every batch HOOK_BATCH steps."""
 
 
 def _paths(s: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, EpisodeResult]:
     """The episode through each of PATHS, all logged; checks each path batches as it should."""
-    batches: list[int] = []
+    writes: list[int] = []
     write = EpisodeLog.write
 
-    def recorded(self: EpisodeLog, steps) -> None:  # type: ignore[no-untyped-def]
-        batches.append(len(steps))
-        write(self, steps)
+    def recorded(self: EpisodeLog, rows: np.ndarray) -> None:
+        writes.append(len(rows))
+        write(self, rows)
 
     monkeypatch.setattr(EpisodeLog, "write", recorded)
     out = {}
     for name, kw in PATHS.items():
-        batches.clear()
-        hooked: list[float] = []
-        hook = hooked.append if "on_step" in kw else None
-        res = run_episode(s, record=bool(kw["record"]), on_step=hook, log_path=tmp_path / f"{name}.mcap")
+        writes.clear()
+        hooked: list[int] = []
+
+        def hook(rows: np.ndarray, hooked: list[int] = hooked) -> None:
+            hooked.append(len(rows))
+
+        res = run_episode(s, record=bool(kw["record"]), on_batch=hook if "on_batch" in kw else None,
+                          log_path=tmp_path / f"{name}.mcap")
         n = res.metrics.steps
-        assert sum(batches) == n > 0  # every step logged once
-        if "on_step" in kw:
-            assert set(batches) == {1} and len(hooked) == n  # one step a batch, the hook saw each
-        else:
-            assert max(batches) == min(LOG_BATCH, n)  # LOG_BATCH steps a batch (events cut one short)
+        assert sum(writes) == n > 0  # every step logged once
+        if "on_batch" in kw:  # HOOK_BATCH steps a batch (the last one cut short), the hook saw each
+            assert sum(hooked) == n and set(hooked[:-1]) <= {HOOK_BATCH} and 0 < hooked[-1] <= HOOK_BATCH
+            assert max(writes) <= HOOK_BATCH
+        else:  # BATCH steps a batch (an event splits the log's writes of a batch)
+            assert max(writes) <= min(BATCH, n) and (n <= HOOK_BATCH or max(writes) > HOOK_BATCH)
         if kw["record"]:
             assert len(res.series["t"]) == n
         else:
@@ -312,7 +321,7 @@ def _assert_same(a_res: EpisodeResult, b_res: EpisodeResult) -> None:
 @pytest.mark.parametrize("case", list(LOOP_CASES))
 def test_loop_paths_agree(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Same metrics (bit for bit) and the same log, every message of every topic, whether the
-    series is recorded or not and whether an on_step hook makes the batches one step long."""
+    series is recorded or not and whether an on_batch hook makes the batches HOOK_BATCH long."""
     runs = _paths(Scenario(**LOOP_CASES[case]), tmp_path, monkeypatch)  # type: ignore[arg-type]
     base = runs["batched"]
     for name in ("recorded", "hooked"):
@@ -325,48 +334,76 @@ def test_loop_paths_agree(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyP
     assert expected is None or any(expected in m[2] for m in events)
 
 
-@pytest.mark.parametrize("fail", ["nan", "raise"])
+def poison_reading(monkeypatch: pytest.MonkeyPatch, t_from: float, value: float) -> None:
+    """The force reading the controller gets at the first step with t >= t_from [s] is
+    ``value`` (NaN, inf), so the compiled controller's torque is non-finite there: the
+    episode's sim gets a one-off spike of that amplitude in its plant block (P)."""
+    def poisoned(s: Scenario) -> Sim:
+        sim = make_sim(s)
+        P, PS = sim.blob["P"], sim.blob["PS"]
+        P[P_FAULTS], P[P_SPIKE], P[P_PERIOD], PS[PS_NEXT_SPIKE] = 1.0, value, 1e9, t_from
+        return sim
+
+    monkeypatch.setattr(episode, "make_sim", poisoned)
+
+
+def halt_at(monkeypatch: pytest.MonkeyPatch, k_halt: int) -> None:
+    """The episode's compiled step refuses step k_halt as it does when H is exactly
+    singular: the rows before it written, then PS_STATUS = SINGULAR_H at its time."""
+    def halting(s: Scenario) -> Sim:
+        sim = make_sim(s)
+        steps, done = sim.steps, [0]
+
+        def until_halt(buf: np.ndarray, flags: np.ndarray, k: int) -> int:
+            n = steps(buf, flags, min(k, k_halt - done[0]))
+            done[0] += n
+            if done[0] >= k_halt:
+                sim.blob["PS"][PS_STATUS], sim.blob["PS"][PS_T] = SINGULAR_H, k_halt * s.dt
+            return n
+
+        sim.steps = until_halt  # type: ignore[method-assign, assignment]
+        return sim
+
+    monkeypatch.setattr(episode, "make_sim", halting)
+
+
+@pytest.mark.parametrize("fail", ["nan", "halt"])
 def test_loop_paths_agree_on_failure(fail: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """A NaN torque (divergence check) or an exception in the controller at t = 0.1 s: the
-    same status, reason, metrics of the steps done, and log, on every path."""
-    import hfpc.control.law as law
-
-    original = law.command
-
-    def failing(*args):  # type: ignore[no-untyped-def]
-        cmd = original(*args)
-        if args[2] >= 0.1 - 1e-9:  # (law, state, t, ...)
-            if fail == "raise":
-                raise RuntimeError("controller failed")
-            return cmd._replace(tau1=np.nan)
-        return cmd
-
-    monkeypatch.setattr(law, "command", failing)  # PaperController binds law.command when built
+    """A NaN torque (divergence check) or the compiled step halting (H exactly singular) at
+    t = 0.1 s: the same status, reason, metrics of the steps done, and log, on every path."""
+    if fail == "nan":
+        poison_reading(monkeypatch, 0.1, np.nan)
+    else:
+        halt_at(monkeypatch, 100)
     runs = _paths(Scenario(duration=0.5), tmp_path, monkeypatch)
     for name in ("recorded", "hooked"):
         _assert_same(runs["batched"], runs[name])
-    status = {"nan": "diverged", "raise": "error"}[fail]
     m = runs["batched"].metrics
-    assert m.status == status and m.steps == (101 if fail == "nan" else 100)
+    assert (m.status, m.reason) == {
+        "nan": ("diverged", "non-finite tau at t = 0.1000 s"),
+        "halt": ("error", "HfpcError: H is exactly singular at t = 0.1000 s (no inverse)"),
+    }[fail]
+    assert m.steps == (101 if fail == "nan" else 100)
 
 
 def test_log_failure_ends_episode_without_duplicates(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A write that fails half-way through a batch of steps ends the episode with status
     "error"; the log is still closed, and no step is handed over twice."""
     original = EpisodeLog.write
-    calls = 0
+    failed: list[int] = []
 
-    def failing(self: EpisodeLog, steps) -> None:  # type: ignore[no-untyped-def]
-        nonlocal calls
-        calls += 1
-        if calls == 2:  # the second batch: half of it is written, then the disk "fails"
-            original(self, steps[: len(steps) // 2])
+    def failing(self: EpisodeLog, rows: np.ndarray) -> None:
+        if not failed and rows["t"][0] >= 1.0 - 1e-9:  # the second batch: half of a write, then "full"
+            failed.append(len(rows) // 2)
+            original(self, rows[: len(rows) // 2])
             raise HfpcError("disk full")
-        original(self, steps)
+        original(self, rows)
 
     monkeypatch.setattr(EpisodeLog, "write", failing)
-    res = run_episode(Scenario(duration=1.0), record=False, log_path=tmp_path / "fail.mcap")
+    res = run_episode(Scenario(duration=2.5), record=False, log_path=tmp_path / "fail.mcap")
     assert res.metrics.status == "error" and "disk full" in res.metrics.reason
+    assert res.metrics.steps == 2 * BATCH  # the batch that failed counted, none after it
     assert res.log_path is not None and res.log_path.exists()
     times = [t for topic, t, _ in _messages(res.log_path) if topic == "/hfpc/state"]
-    assert len(times) == len(set(times)) == LOG_BATCH + LOG_BATCH // 2  # 200 + 100, none twice
+    assert failed and failed[0] > 0
+    assert len(times) == len(set(times)) == BATCH + failed[0]  # the first batch and half a write, none twice

@@ -6,7 +6,6 @@ the recorded series."""
 from __future__ import annotations
 
 import errno
-import math
 import os
 import signal
 import threading
@@ -22,12 +21,16 @@ import pytest
 from mcap.records import Channel, Message
 
 import hfpc.log.writer as writer
-from helpers import enospc, fill_disk_at_close, make_command
+from helpers import enospc, fill_disk_at_close, make_rows
 from hfpc.errors import ConfigError
 from hfpc.log.reader import iter_records, read_attachments, read_events, read_metadata, read_states
 from hfpc.scenario import Scenario
+from hfpc.sim import episode
+from hfpc.sim.build import make_sim
 from hfpc.sim.episode import (
-    LOG_BATCH,
+    BATCH,
+    HOOK_BATCH,
+    MAX_RECORD_BYTES,
     EpisodeResult,
     Terminated,
     _StopFlag,
@@ -35,15 +38,17 @@ from hfpc.sim.episode import (
     inert_warning,
     raise_terminated,
     run_episode,
-    series,
     singular_event,
 )
 from hfpc.sim.ideal_plant import IdealSim
 from hfpc.sim.metrics import Metrics, MetricsAccumulator
-from hfpc.sim.step import Step
+from hfpc.sim.record import BYTES_PER_STEP, FIELDS, NAMES, series
+from hfpc.sim.step import Sim
+from hfpc.sim.stepper import PS_Q1, PS_T
 
 SHORT = Scenario(plant="ideal", duration=0.2)
-"""200 steps of the paper's law on the analytic arm: well under a second to build and run."""
+"""200 steps of the paper's law on the analytic arm: well under a second to build and run;
+10 batches of HOOK_BATCH steps when a hook is given."""
 
 ENOSPC = f"{os.strerror(errno.ENOSPC)} (errno {errno.ENOSPC})"
 """How the log names a full disk."""
@@ -79,13 +84,19 @@ def caught(sig: int) -> None:
         raise AssertionError(f"{signal.Signals(sig).name} was not caught: {type(exc).__name__}") from None
 
 
-def hook_at(k: int, action: Callable[[], None], done: list[float]) -> Callable[[Step], None]:
-    """An on_step hook that runs ``action`` during step k and notes each step it finished."""
-    def on_step(st: Step) -> None:
-        if len(done) == k:
+def hook_at(k: int, action: Callable[[], None], done: list[float]) -> Callable[[np.ndarray], None]:
+    """An on_batch hook that runs ``action`` during the batch holding step k and notes the
+    times of the rows of each batch it finished."""
+    def on_batch(rows: np.ndarray) -> None:
+        if len(done) <= k < len(done) + len(rows):
             action()
-        done.append(st.t)
-    return on_step
+        done.extend(rows["t"].tolist())
+    return on_batch
+
+
+def through(k: int) -> int:
+    """The steps an episode with a hook has run when the hook of step k's batch returns."""
+    return (k // HOOK_BATCH + 1) * HOOK_BATCH
 
 
 # --- the stop flag ------------------------------------------------------------------------
@@ -183,8 +194,8 @@ def test_an_episode_in_a_worker_thread_leaves_the_handlers_alone(cli_handlers: N
 
     def body() -> None:
         try:
-            out.append(run_episode(Scenario(plant="ideal", duration=0.02), record=False,
-                                   on_step=lambda st: seen.append(signal.getsignal(signal.SIGTERM))))
+            out.append(run_episode(Scenario(plant="ideal", duration=0.1), record=False,
+                                   on_batch=lambda rows: seen.append(signal.getsignal(signal.SIGTERM))))
         except BaseException as exc:  # noqa: BLE001 -- handed to the main thread
             out.append(exc)
 
@@ -201,41 +212,43 @@ def test_an_episode_in_a_worker_thread_leaves_the_handlers_alone(cli_handlers: N
 
 @pytest.mark.parametrize(("sig", "why"), [(signal.SIGINT, "interrupted by the user (Ctrl-C)"),
                                           (signal.SIGTERM, "terminated by SIGTERM")])
-def test_a_signal_ends_the_episode_after_its_step(
+def test_a_signal_ends_the_episode_after_its_batch(
         cli_handlers: None, tmp_path: Path, sig: int, why: str) -> None:
-    """The step the signal arrived in is finished (the hook returns normally), none starts
+    """The batch the signal arrived in is finished (the hook returns normally), none starts
     after it; the result and the closed log say which signal."""
     done: list[float] = []
     path = tmp_path / "sig.mcap"
-    r = run_episode(SHORT, log_path=path, on_step=hook_at(10, lambda: caught(sig), done))
-    assert len(done) == 11
+    r = run_episode(SHORT, log_path=path, on_batch=hook_at(30, lambda: caught(sig), done))
+    n = through(30)
+    assert n == 40 and len(done) == n
     m = r.metrics
     assert (m.status, m.reason) == ("interrupted", why)
     assert r.stop_signal == sig and not r.ok
-    assert m.steps == 11 and len(r.series["t"]) == 11 and r.series["t"][-1] == done[-1] == m.t_end
+    assert m.steps == n and len(r.series["t"]) == n and r.series["t"][-1] == done[-1] == m.t_end
     assert r.log_path == path and path.exists()
+    assert len(read_states(path)["t"]) == n
     assert read_events(path)[-1].message == f"episode end: status=interrupted: {why}"
     result = read_metadata(path)["result"]
-    assert (result["status"], result["reason"], result["steps"]) == ("interrupted", why, "11")
+    assert (result["status"], result["reason"], result["steps"]) == ("interrupted", why, str(n))
     assert signal.getsignal(sig) is (signal.default_int_handler if sig == signal.SIGINT else raise_terminated)
 
 
-def test_a_second_ctrl_c_stops_within_the_step(cli_handlers: None) -> None:
+def test_a_second_ctrl_c_stops_within_the_batch(cli_handlers: None) -> None:
     done: list[float] = []
 
     def twice() -> None:
         caught(signal.SIGINT)
         signal.raise_signal(signal.SIGINT)  # raises out of the hook: the episode ends at once
 
-    r = run_episode(SHORT, on_step=hook_at(10, twice, done))
-    assert len(done) == 10  # the hook of step 10 never finished
+    r = run_episode(SHORT, on_batch=hook_at(30, twice, done))
+    assert len(done) == HOOK_BATCH  # the hook of step 30's batch never finished
     assert (r.metrics.status, r.metrics.reason, r.stop_signal) == \
         ("interrupted", "interrupted by the user (Ctrl-C)", signal.SIGINT)
-    assert r.metrics.steps == 11  # the step itself was taken before the hook ran
+    assert r.metrics.steps == through(30)  # the batch itself was taken before the hook ran
 
 
 def test_a_repeated_sigterm_ends_the_episode_as_one_does(cli_handlers: None, tmp_path: Path) -> None:
-    """Three SIGTERMs in one step: the step's hook finishes, the episode ends after it, the
+    """Three SIGTERMs in one batch: the batch's hook finishes, the episode ends after it, the
     log is closed and says SIGTERM once."""
     done: list[float] = []
 
@@ -245,11 +258,12 @@ def test_a_repeated_sigterm_ends_the_episode_as_one_does(cli_handlers: None, tmp
             signal.raise_signal(signal.SIGTERM)
 
     path = tmp_path / "t.mcap"
-    r = run_episode(SHORT, log_path=path, on_step=hook_at(10, thrice, done))
-    assert len(done) == 11 and r.metrics.steps == 11
+    r = run_episode(SHORT, log_path=path, on_batch=hook_at(30, thrice, done))
+    assert len(done) == r.metrics.steps == through(30)
     assert (r.metrics.status, r.metrics.reason, r.stop_signal) == \
         ("interrupted", "terminated by SIGTERM", signal.SIGTERM)
     assert read_events(path)[-1].message == "episode end: status=interrupted: terminated by SIGTERM"
+    assert sum("SIGTERM" in e.message for e in read_events(path)) == 1
     assert signal.getsignal(signal.SIGTERM) is raise_terminated
 
 
@@ -258,9 +272,9 @@ def test_sigterm_then_ctrl_c_reports_sigterm(cli_handlers: None) -> None:
         caught(signal.SIGTERM)
         caught(signal.SIGINT)
 
-    r = run_episode(SHORT, record=False, on_step=hook_at(3, both, []))
+    r = run_episode(SHORT, record=False, on_batch=hook_at(3, both, []))
     assert (r.metrics.status, r.metrics.reason) == ("interrupted", "terminated by SIGTERM")
-    assert r.stop_signal == signal.SIGTERM and r.metrics.steps == 4
+    assert r.stop_signal == signal.SIGTERM and r.metrics.steps == through(3)
 
 
 @pytest.mark.parametrize(("exc", "sig", "why"), [
@@ -274,9 +288,9 @@ def test_an_interrupt_raised_without_the_flag_counts_as_its_signal(
     def boom() -> None:
         raise exc
 
-    r = run_episode(SHORT, on_step=hook_at(5, boom, []))
+    r = run_episode(SHORT, on_batch=hook_at(45, boom, []))
     assert (r.metrics.status, r.metrics.reason, r.stop_signal) == ("interrupted", why, sig)
-    assert r.metrics.steps == 6
+    assert r.metrics.steps == through(45)
 
 
 def test_sigterm_at_its_default_action_ends_the_episode_cleanly(tmp_path: Path) -> None:
@@ -287,10 +301,10 @@ def test_sigterm_at_its_default_action_ends_the_episode_cleanly(tmp_path: Path) 
             caught(signal.SIGTERM)
 
     with handlers(sigterm=signal.SIG_DFL):
-        r = run_episode(SHORT, log_path=tmp_path / "t.mcap", on_step=hook_at(20, term, []))
+        r = run_episode(SHORT, log_path=tmp_path / "t.mcap", on_batch=hook_at(50, term, []))
         assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
     assert (r.metrics.status, r.metrics.reason) == ("interrupted", "terminated by SIGTERM")
-    assert r.stop_signal == signal.SIGTERM and r.metrics.steps == 21
+    assert r.stop_signal == signal.SIGTERM and r.metrics.steps == through(50)
 
 
 def test_an_episode_that_is_not_interrupted_has_no_stop_signal(cli_handlers: None) -> None:
@@ -310,32 +324,43 @@ def test_a_failing_hook_ends_the_episode_with_an_error(tmp_path: Path, message: 
         raise RuntimeError(message)
 
     path = tmp_path / "e.mcap"
-    r = run_episode(SHORT, log_path=path, on_step=hook_at(7, boom, []))
+    r = run_episode(SHORT, log_path=path, on_batch=hook_at(27, boom, []))
     assert (r.metrics.status, r.metrics.reason) == ("error", reason)
-    assert r.metrics.steps == 8 and r.stop_signal is None and not r.ok
+    assert r.metrics.steps == through(27) and r.stop_signal is None and not r.ok
     assert r.log_path == path
     result = read_metadata(path)["result"]
     assert (result["status"], result["reason"]) == ("error", reason.strip())
 
 
+def _capture_sims(monkeypatch: pytest.MonkeyPatch) -> list[Sim]:
+    """The sims run_episode builds, in order."""
+    built: list[Sim] = []
+
+    def capture(s: Scenario) -> Sim:
+        built.append(make_sim(s))
+        return built[-1]
+
+    monkeypatch.setattr(episode, "make_sim", capture)
+    return built
+
+
 def test_a_non_finite_state_ends_the_episode_as_diverged(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The integrator blows up to NaN in one step (torque and force still finite): the next
-    step finds the state non-finite."""
-    rk4 = IdealSim.integrate
-    calls = {"n": 0}
+    """The state turns NaN between two steps (every row so far finite: torque and force
+    too; here the hook writes NaN into the ideal plant's state, its blob's PS block): the
+    compiled step finds it non-finite at the next step and writes no row."""
+    built = _capture_sims(monkeypatch)
+    done: list[float] = []
 
-    def blows_up(self: IdealSim, t: float, s: Any, tau1: float, tau2: float) -> Any:
-        calls["n"] += 1
-        return (math.nan,) * 4 if calls["n"] == 6 else rk4(self, t, s, tau1, tau2)
+    def blow_up() -> None:
+        built[0].blob["PS"][PS_Q1 + 1] = np.nan  # q2 after the batch of steps 20-39
 
-    monkeypatch.setattr(IdealSim, "integrate", blows_up)
     path = tmp_path / "d.mcap"
-    r = run_episode(SHORT, log_path=path)
-    assert (r.metrics.status, r.metrics.reason) == ("diverged", "non-finite state at t = 0.0060 s")
-    assert r.metrics.steps == 6
+    r = run_episode(SHORT, log_path=path, on_batch=hook_at(30, blow_up, done))
+    assert (r.metrics.status, r.metrics.reason) == ("diverged", "non-finite state at t = 0.0400 s")
+    assert r.metrics.steps == len(done) == 40 and np.isfinite(r.series["tau"]).all()
     assert read_metadata(path)["result"]["status"] == "diverged"
-    assert read_events(path)[-1].message == "episode end: status=diverged: non-finite state at t = 0.0060 s"
+    assert read_events(path)[-1].message == "episode end: status=diverged: non-finite state at t = 0.0400 s"
 
 
 @pytest.fixture
@@ -349,9 +374,9 @@ def disk_full_from_first_batch(monkeypatch: pytest.MonkeyPatch) -> None:
             raise enospc()
         return pwrite(fd, data, offset)
 
-    def filling_write(self: writer.EpisodeLog, steps: Any) -> None:
+    def filling_write(self: writer.EpisodeLog, rows: np.ndarray) -> None:
         full["on"] = True
-        write(self, steps)
+        write(self, rows)
 
     monkeypatch.setattr(writer.os, "pwrite", failing_pwrite)
     monkeypatch.setattr(writer.EpisodeLog, "write", filling_write)
@@ -359,14 +384,14 @@ def disk_full_from_first_batch(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_a_full_disk_stops_the_episode_at_the_failed_batch(
         tmp_path: Path, disk_full_from_first_batch: None) -> None:
-    """Steps reach the log LOG_BATCH at a time: the first batch's write fails, no later step
+    """Steps reach the log BATCH at a time: the first batch's write fails, no later step
     runs, nothing is handed over twice; the reason names the .part that stays."""
     path = tmp_path / "full.mcap"
     part = writer.part_path(path)
-    r = run_episode(Scenario(plant="ideal", duration=1.0), log_path=path)
+    r = run_episode(Scenario(plant="ideal", duration=2.5), log_path=path)
     m = r.metrics
     assert m.status == "error" and not r.ok
-    assert m.steps == LOG_BATCH and len(r.series["t"]) == LOG_BATCH
+    assert m.steps == BATCH and len(r.series["t"]) == BATCH
     assert m.t_end == r.series["t"][-1]
     assert m.reason == (f"writing the log '{part}' failed: {ENOSPC} at t = {m.t_end:.3f} s; nothing more was "
                         f"written, the partial log stays at {part} (hfpc plot reads it)")
@@ -382,10 +407,10 @@ def test_a_storage_error_without_a_log_is_an_error_too() -> None:
     def full() -> None:
         raise StorageError("cannot write the frame: No space left on device")
 
-    r = run_episode(SHORT, on_step=hook_at(7, full, []))
+    r = run_episode(SHORT, on_batch=hook_at(27, full, []))
     m = r.metrics
-    assert m.status == "error" and m.steps == 8
-    assert m.reason == "cannot write the frame: No space left on device at t = 0.007 s"  # no log to name
+    assert m.status == "error" and m.steps == through(27) == 40
+    assert m.reason == "cannot write the frame: No space left on device at t = 0.039 s"  # no log to name
 
 
 def test_a_disk_that_fills_at_the_close_is_an_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -404,14 +429,14 @@ def test_a_disk_that_fills_at_the_close_is_an_error(tmp_path: Path, monkeypatch:
 def test_a_simulator_warning_ends_the_episode_and_is_logged_once(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """MuJoCo's warnings (an unstable simulation) end the episode as diverged, the warning
-    its reason, on /events at the step it appeared."""
+    its reason, on /events once, at the last step of the batch it appeared in."""
     text = "MuJoCo warning mjWARN_BADQACC (x1, info 0): Nan, Inf or huge value in QACC at DOF 0."
-    monkeypatch.setattr(IdealSim, "warnings", lambda self: [text] if self.t > 0.0125 else [])
+    monkeypatch.setattr(IdealSim, "warnings", lambda self: [text] if self.blob["PS"][PS_T] > 1.2 else [])
     path = tmp_path / "w.mcap"
-    r = run_episode(SHORT, log_path=path)
-    assert (r.metrics.status, r.metrics.reason, r.metrics.steps) == ("diverged", text, 13)
+    r = run_episode(Scenario(plant="ideal", duration=3.0), log_path=path)
+    assert (r.metrics.status, r.metrics.reason, r.metrics.steps) == ("diverged", text, 2 * BATCH)
     logged = [(e.t, e.level) for e in read_events(path) if e.message == text]
-    assert logged == [(pytest.approx(0.012), "warning")]
+    assert logged == [(pytest.approx(r.metrics.t_end), "warning")] and r.metrics.t_end == pytest.approx(1.999)
 
 
 def test_entering_the_damped_region_is_one_event(tmp_path: Path) -> None:
@@ -425,25 +450,25 @@ def test_entering_the_damped_region_is_one_event(tmp_path: Path) -> None:
     assert about_h[0].message.startswith("near-singular H: sigma_min = 0.267 m/rad below singular_sigma; ")
 
 
-def test_a_signal_in_a_step_that_fails_is_still_reported(cli_handlers: None) -> None:
-    """SIGTERM arrives, then the same step fails: the episode ended by the error, and the
+def test_a_signal_in_a_batch_that_fails_is_still_reported(cli_handlers: None) -> None:
+    """SIGTERM arrives, then the same batch fails: the episode ended by the error, and the
     signal is reported so that a sweep stops too."""
     def both() -> None:
         caught(signal.SIGTERM)
         raise RuntimeError("hook failed")
 
-    r = run_episode(SHORT, on_step=hook_at(4, both, []))
+    r = run_episode(SHORT, on_batch=hook_at(4, both, []))
     assert (r.metrics.status, r.metrics.reason, r.stop_signal) == (
         "error", "RuntimeError: hook failed", signal.SIGTERM)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_in_the_last_step_completes_the_episode_and_is_reported(
+def test_a_signal_in_the_last_batch_completes_the_episode_and_is_reported(
         cli_handlers: None, sig: int) -> None:
     """No step is left to stop at: every step ran, so "completed", and the caller still
     learns of the signal (hfpc run exits with its code instead of drawing the figures)."""
     done: list[float] = []
-    r = run_episode(SHORT, on_step=hook_at(SHORT.n_steps - 1, lambda: caught(sig), done))
+    r = run_episode(SHORT, on_batch=hook_at(SHORT.n_steps - 1, lambda: caught(sig), done))
     assert len(done) == r.metrics.steps == SHORT.n_steps
     assert (r.metrics.status, r.ok, r.stop_signal) == ("completed", True, sig)
 
@@ -466,17 +491,24 @@ def test_a_signal_before_the_previous_handler_is_known_falls_back_to_pythons(
 
 def test_divergence_names_the_quantity_beyond_its_limit() -> None:
     """A quantity exactly at its limit is within it, also when another one is beyond."""
-    from hfpc.sim.episode import DIVERGED_FORCE, DIVERGED_TORQUE, divergence
+    from hfpc.sim.episode import DIVERGED_FORCE, DIVERGED_POSITION, DIVERGED_TORQUE, divergence
 
-    def st(tau: float, force: float, x_err: float) -> Step:
-        cmd = make_command(F_s=force, x_s2=0.1)
-        return Step(1.5, 0.0, 0.0, 0.0, 0.0, 0.61, 0.1 + x_err, force, force, True, tau, -tau, cmd)
+    def rows(tau: float, force: float, x_err: float) -> np.ndarray:
+        """A fine row at t = 1.499 s, then one at t = 1.5 s with these values (x2s = 0.1 m)."""
+        out = make_rows(2, t=(1.499, 1.5), x=(0.61, 0.1), x_des=(0.61, 0.1), force=10.0, force_des=10.0,
+                        measured=10.0, contact=1.0)
+        out[1]["tau"], out[1]["force"], out[1]["x"] = (tau, -tau), force, (0.61, 0.1 + x_err)
+        return out
 
-    assert divergence(st(DIVERGED_TORQUE, 2 * DIVERGED_FORCE, 0.0)) == (
-        "contact force 2e+04 N beyond 10000 N at t = 1.5000 s")
-    assert divergence(st(0.0, DIVERGED_FORCE, 3.0)) == "x2 error 3 m beyond 2 m at t = 1.5000 s"
-    assert divergence(st(-2 * DIVERGED_TORQUE, 0.0, 0.0)) == (
-        "torque 2e+05 N m beyond 100000 N m at t = 1.5000 s")
+    assert divergence(rows(DIVERGED_TORQUE, DIVERGED_FORCE, -DIVERGED_POSITION)) is None  # at the limits
+    assert divergence(rows(DIVERGED_TORQUE, 2 * DIVERGED_FORCE, 0.0)) == (
+        1, "contact force 2e+04 N beyond 10000 N at t = 1.5000 s")
+    assert divergence(rows(0.0, DIVERGED_FORCE, 3.0)) == (1, "x2 error 3 m beyond 2 m at t = 1.5000 s")
+    assert divergence(rows(-2 * DIVERGED_TORQUE, 0.0, 0.0)) == (
+        1, "torque 2e+05 N m beyond 100000 N m at t = 1.5000 s")
+    assert divergence(rows(np.nan, 0.0, 0.0)) == (1, "non-finite tau at t = 1.5000 s")
+    assert divergence(rows(0.0, np.inf, 0.0)) == (1, "contact force inf N beyond 10000 N at t = 1.5000 s")
+    assert divergence(make_rows(0)) is None
 
 
 # --- what a completed episode gives ---------------------------------------------------------
@@ -497,14 +529,12 @@ def test_a_completed_episode_result_and_its_log(tmp_path: Path) -> None:
     warned = [e for e in events if e.level == "warning"]
     assert [(e.t, e.message) for e in warned] == [(pytest.approx(m.t_end), r.warnings[0])]
     assert events[-1].message == "episode end: status=completed: reached t = 0.2 s"
-    # the recorded series are the logged states
+    # the recorded series are the logged states, every field of the record
     states = read_states(path)
-    pairs = {"t": "t", "q": "q", "dq": "qd", "x": "x", "x_des": "x_des", "force": "force",
-             "force_des": "force_des", "tau": "tau", "r": "r", "u": "unknown_torque", "nn_out": "nn_out",
-             "robust": "robust"}
-    for name, logged in pairs.items():
-        np.testing.assert_array_equal(r.series[name], states[logged], err_msg=name)
-    np.testing.assert_array_equal(r.series["contact"], states["contact"].astype(float))
+    assert sorted(r.series) == sorted(NAMES)
+    for f in FIELDS:
+        logged = states[f.name].astype(float) if f.wire == "?" else states[f.name]
+        np.testing.assert_array_equal(r.series[f.name], logged, err_msg=f.name)
 
 
 def test_a_controller_without_network_gives_no_warning(tmp_path: Path) -> None:
@@ -530,8 +560,12 @@ def test_the_log_writes_into_the_given_context(tmp_path: Path) -> None:
     ctx = foxglove.Context()
     extra = foxglove.Channel("/extra", context=ctx)
     path = tmp_path / "ctx.mcap"
-    r = run_episode(SHORT, log_path=path, record=False, context=ctx,
-                    on_step=lambda st: extra.log({"t": st.t}, log_time=round(st.t * 1e9)))
+
+    def on_batch(rows: np.ndarray) -> None:
+        for t in rows["t"].tolist():
+            extra.log({"t": t}, log_time=round(t * 1e9))
+
+    r = run_episode(SHORT, log_path=path, record=False, context=ctx, on_batch=on_batch)
     assert r.ok
     topics: dict[int, str] = {}
     states = hooks = 0
@@ -552,28 +586,34 @@ def test_the_log_writes_into_the_given_context(tmp_path: Path) -> None:
 
 
 def test_record_memory_guard() -> None:
-    """record=True keeps about 3 kB a step: 735,000 steps are refused before anything is
-    built; 715,000 fit under the 2 GiB limit."""
-    long = Scenario(duration=735.0)
+    """record=True keeps one ROW (BYTES_PER_STEP, about 300 B) a step: one step more than
+    fits in 2 GiB is refused before anything is built; the most that fit are accepted."""
+    fit = MAX_RECORD_BYTES // BYTES_PER_STEP
+    assert 5_000_000 < fit < 10_000_000  # about 7 M steps: 2 h at the paper's dt
+    dt = 1e-4
+    check_record_memory(Scenario(duration=fit * dt, dt=dt))
+    over = Scenario(duration=(fit + 1) * dt, dt=dt)
+    assert over.n_steps == fit + 1
     with pytest.raises(ConfigError) as exc:
-        run_episode(long)
+        run_episode(over)
     assert str(exc.value) == (
-        "record=True would keep about 2.21 GB of series for 735000 steps (limit 2.15 GB); pass "
+        f"record=True would keep about 2.15 GB of series for {fit + 1} steps (limit 2.15 GB); pass "
         "record=False (the log keeps them) or a shorter duration / larger dt"
     )
-    check_record_memory(Scenario(duration=715.0))
+    with pytest.raises(ConfigError, match=r"about 10\.\d GB of series for 36000000 steps"):
+        run_episode(Scenario(duration=3600.0, dt=dt))
 
 
 # --- event texts ----------------------------------------------------------------------------
 
 
 def test_singular_event_texts() -> None:
-    assert singular_event(make_command(singular=True, sigma_min=0.0123, damping=0.00456)) == (
+    assert singular_event(make_rows(1, singular=1.0, sigma_min=0.0123, damping=0.00456)[0]) == (
         "warning",
         "near-singular H: sigma_min = 0.0123 m/rad below singular_sigma; "
         "damped least-squares inverse, mu = 0.00456 m/rad",
     )
-    assert singular_event(make_command(singular=False, sigma_min=0.0314, damping=0.00456)) == (
+    assert singular_event(make_rows(1, singular=0.0, sigma_min=0.0314, damping=0.00456)[0]) == (
         "info", "H regular again: sigma_min = 0.0314 m/rad; exact inverse",
     )
 
@@ -601,33 +641,19 @@ def test_inert_warning_text_and_when_it_is_given() -> None:
 # --- series ---------------------------------------------------------------------------------
 
 
-def test_series_columns_from_hand_made_steps() -> None:
-    """Each column reads its own field (every field a different number), one row per step;
-    pairs are (n, 2) float arrays even from integer fields."""
-    names = [n for n in make_command()._fields if n not in ("singular", "dphi", "zeta")]
-    steps = []
-    for k in range(3):
-        cmd = make_command(**{n: 1000 * k + 10 * i for i, n in enumerate(names)})
-        steps.append(Step(k, 2 + k, 3 + k, 4 + k, 5 + k, 6 + k, 7 + k, 8 + k, 9 + k, k % 2 == 0,
-                          10 + k, 11 + k, cmd, 12 + k, 13 + k))
-    s = series(steps)
-    assert sorted(s) == sorted(["t", "q", "dq", "x", "x_des", "force", "measured", "force_des", "tau", "r",
-                                "h_hat", "nn_out", "robust", "u", "beta_hat", "w_norm", "zeta_max",
-                                "lyapunov", "contact"])
-    k = np.arange(3)
-    c = {n: 1000 * k + 10 * i for i, n in enumerate(names)}
-    expected = {
-        "t": k, "q": np.c_[2 + k, 3 + k], "dq": np.c_[4 + k, 5 + k], "x": np.c_[6 + k, 7 + k],
-        "force": 8 + k, "measured": 9 + k, "contact": np.array([1.0, 0.0, 1.0]), "tau": np.c_[10 + k, 11 + k],
-        "u": np.c_[12 + k, 13 + k], "x_des": np.c_[c["x_s1"], c["x_s2"]], "force_des": c["F_s"],
-        "r": np.c_[c["r1"], c["r2"]], "h_hat": np.c_[c["h_hat1"], c["h_hat2"]],
-        "nn_out": np.c_[c["nn_out1"], c["nn_out2"]], "robust": np.c_[c["robust1"], c["robust2"]],
-        "beta_hat": c["beta_hat"], "w_norm": c["w_norm"], "zeta_max": c["zeta_max"],
-        "lyapunov": c["lyapunov"],
-    }  # fmt: skip
-    for name, want in expected.items():
-        np.testing.assert_array_equal(s[name], want, err_msg=name)
-        if want.ndim == 2:
-            assert s[name].shape == (3, 2) and s[name].dtype == np.float64, name
-    empty = series([])
+def test_series_columns_from_hand_made_rows() -> None:
+    """Each column reads its own field (every field a different number), one entry per row;
+    pairs are (n, 2) float64 arrays, scalars (n,), each a copy of the rows."""
+    k = np.arange(3.0)
+    values = {f.name: (np.c_[100 * i + k, 100 * i + 10 + k] if f.size == 2 else 100 * i + k)
+              for i, f in enumerate(FIELDS)}
+    rows = make_rows(3, **values)
+    s = series(rows)
+    assert list(s) == list(NAMES)
+    for f in FIELDS:
+        np.testing.assert_array_equal(s[f.name], values[f.name], err_msg=f.name)
+        assert s[f.name].shape == ((3, 2) if f.size == 2 else (3,)) and s[f.name].dtype == np.float64, f.name
+    s["q"][0, 0] = -1.0
+    assert rows["q"][0, 0] == values["q"][0, 0]  # a copy, not a view of the rows
+    empty = series(make_rows(0))
     assert empty["q"].shape == (0, 2) and empty["t"].shape == (0,)

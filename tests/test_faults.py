@@ -14,8 +14,11 @@ import pytest
 from hfpc.errors import ConfigError
 from hfpc.log.reader import read_events
 from hfpc.scenario import Scenario
+from hfpc.sim.build import make_sim
 from hfpc.sim.episode import EpisodeResult, run_episode
-from hfpc.sim.faults import DROPOUT_READING, Faults
+from hfpc.sim.faults import DROPOUT_READING, fault_events
+from hfpc.sim.record import COLUMN, empty
+from hfpc.sim.stepper import P_FAULTS, clip, sense, wall_state
 
 PLANTS = ["mujoco", "ideal"]
 T = 2.5
@@ -25,7 +28,7 @@ def _run(plant: str, tmp: Path | None = None, **kw: object) -> EpisodeResult:
     s = Scenario(plant=plant, duration=T, **kw)  # type: ignore[arg-type]
     r = run_episode(s, log_path=None if tmp is None else tmp / "f.mcap")
     assert r.metrics.status == "completed", r.metrics.reason
-    for k in ("q", "dq", "tau", "force", "measured", "x"):
+    for k in ("q", "qd", "tau", "force", "measured", "x"):
         assert np.all(np.isfinite(r.series[k])), k
     return r
 
@@ -141,7 +144,17 @@ def test_fault_fields_validated_by_scenario() -> None:
     with pytest.raises(ConfigError, match="stiffness_step must be <="):
         Scenario(stiffness_step=1e7, stiffness_step_time=1.0)
     assert not Scenario().faults_on
-    f = Faults(Scenario())
-    assert not f.on
-    assert f.measure(1.0, 3.0) == 3.0 and f.wall_offset(1.0) == 0.0 and f.stiffness(1.0) is None
-    assert f.clip(1e6, -1e6) == (1e6, -1e6) and f.pop_notes() == [] and f.pop_wall_moves() == []
+    # the compiled step's fault functions on a default scenario's plant blocks: all pass-through
+    blob = make_sim(Scenario()).blob
+    P, PS = blob["P"], blob["PS"].copy()
+    assert P[P_FAULTS] == 0.0  # the step's fault switch is off
+    for t in (0.0, 1.0, 7.5):
+        assert sense(P, PS, t, 3.0, 0.0) == (3.0, 0)
+        assert wall_state(P, t) == (0.0, 0.0, 0)
+    np.testing.assert_array_equal(PS, blob["PS"])  # no spike scheduled
+    row = empty(1)[0]
+    tau = slice(COLUMN["tau"], COLUMN["tau"] + 2)
+    row[tau] = (1e6, -1e6)
+    clip(P, row, 2)
+    assert tuple(row[tau]) == (1e6, -1e6)
+    assert fault_events(np.arange(5) * 1e-3, np.zeros(5), 0) == ([], [], 0)

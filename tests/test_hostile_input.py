@@ -6,15 +6,17 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from hfpc.errors import ConfigError
 from hfpc.presets import preset
+from hfpc.sim.build import make_sim
 from hfpc.sim.episode import run_episode
-from hfpc.sim.faults import Faults
+from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PLANT_SIZE, PLANT_STATE_SIZE, PS_NEXT_SPIKE, sense
 from rel_helpers import HANG_S, assert_refused, hfpc, inproc
 
 QUICK = ("--duration", "0.05", "--no-plot")
@@ -63,23 +65,34 @@ def test_fault_period_below_dt_returns_within_seconds(tmp_path: Path) -> None:
     _nothing_left(tmp_path)
 
 
+def _spike_reader(P: np.ndarray, PS: np.ndarray) -> Callable[[float], float]:
+    """The force reading the compiled step's sensor gives at t [s] for a true 0 N (the fault
+    schedule in P, its state in PS)."""
+    def read(t: float) -> float:
+        return float(sense(P, PS, t, 0.0, 0.0)[0])
+    return read
+
+
 def test_spike_schedule_cannot_loop_for_ever() -> None:
-    """Faults computes the next spike in one step: a period below the spacing of floats
-    near t (which a loop adding the period would never pass) returns at once."""
-    params = SimpleNamespace(dropout_start=0.0, dropout_end=0.0, spike_amplitude=1.0, spike_period=1e-20,
-                             retract_distance=0.0, retract_start=0.0, retract_end=0.0, tau_limit=0.0,
-                             stiffness_step=0.0, stiffness_step_time=0.0, faults_on=True)
-    f = Faults(params)  # type: ignore[arg-type]
-    t0 = time.monotonic()
-    assert f.measure(1000.0, 0.0) == 1.0
-    assert f.measure(1000.001, 0.0) == 1.0
-    assert time.monotonic() - t0 < HANG_S
+    """The sensor computes the next spike in one step: a period below the spacing of floats
+    near t (which a loop adding the period would never pass) fires once per step, its next
+    spike after t and no later than the next step. (The scenario refuses such a period: the
+    schedule is set directly, as a caller of the compiled step could.)"""
+    P, PS = np.zeros(PLANT_SIZE), np.zeros(PLANT_STATE_SIZE)
+    P[P_FAULTS], P[P_SPIKE], P[P_PERIOD] = 1.0, 1.0, 1e-20
+    PS[PS_NEXT_SPIKE] = 1e-20  # as the plant's blocks start it: one period
+    read = _spike_reader(P, PS)
+    assert read(1000.0) == 1.0
+    assert 1000.0 < PS[PS_NEXT_SPIKE] <= 1000.001
+    assert read(1000.001) == 1.0
+    assert 1000.001 < PS[PS_NEXT_SPIKE] <= 1000.002
 
 
 def test_spike_schedule_unchanged() -> None:
     s = preset("paper").with_overrides({"spike_amplitude": 5.0, "spike_period": 0.25})
-    f = Faults(s)
-    hits = [k for k in range(2000) if f.measure(k * 1e-3, 0.0) == 5.0]
+    blob = make_sim(s).blob
+    read = _spike_reader(blob["P"].copy(), blob["PS"].copy())
+    hits = [k for k in range(2000) if read(k * 1e-3) == 5.0]
     assert hits == [250, 500, 750, 1000, 1250, 1500, 1750]
 
 

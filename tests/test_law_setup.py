@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from helpers import PAPER_ARM
-from hfpc.control.law import rbf_input_scale, rbf_of
+from hfpc.control.controller import Controller
+from hfpc.control.kernel import S_PHI, S_WSQ
+from hfpc.control.law import make_law, rbf_input_scale, rbf_of
 from hfpc.control.rbf import UNDERFLOW_EXPONENT, RbfLayer, reference_inputs
 from hfpc.control.reference import PaperReference
 from hfpc.presets import preset
@@ -102,46 +104,40 @@ def test_width_from_the_centre_spacing() -> None:
 def test_a_singular_h_without_the_damped_inverse_is_an_error() -> None:
     """singular_sigma = 0 turns the damped inverse off; at q2 = 0 (arm straight) H has no
     inverse and the law says so, naming q, instead of dividing by zero."""
-    from hfpc.control.law import command as law_command
-    from hfpc.control.law import initial_state, make_law
-
-    law = make_law(_paper(singular_sigma=0.0), PAPER_ARM)
-    state = initial_state(law)
-    law_command(law, state, 0.1, 0.3, 0.2, 0.0, 0.0, 20.0)  # a regular q: a command
-    with pytest.raises(np.linalg.LinAlgError, match=r"^Singular matrix: H is singular at q = \(0.3, 0.0\)$"):
-        law_command(law, state, 0.1, 0.3, 0.0, 0.0, 0.0, 20.0)
+    c = Controller(_paper(singular_sigma=0.0), PAPER_ARM)
+    row = c.command(0.1, np.array([0.3, 0.2]), np.zeros(2), 20.0)  # a regular q: a command
+    assert np.isfinite(row["tau"]).all() and row["damping"] == 0.0
+    with pytest.raises(ValueError, match=r"^H is singular at q = \(0.3, 0.0\)$"):
+        c.command(0.1, np.array([0.3, 0.0]), np.zeros(2), 20.0)
 
 
 def test_the_robust_term_is_zero_at_r_zero_without_a_boundary_layer() -> None:
     """-beta r / |r| has no value at r = 0; the law gives 0 there (and no division by zero),
     whatever beta^ is. The reference stands still (F_s = 20 N, x2s = 0) and the arm is at
     rest on it with the measured force equal to F_s, so r = 0 exactly."""
-    from hfpc.control.law import command as law_command
-    from hfpc.control.law import initial_state, make_law
-
-    law = make_law(_paper(x2_final=0.0, force_amp=0.0), PAPER_ARM)
-    state = initial_state(law)
-    state.phi = (1.0, 2.0, 3.0, 4.0)
-    c = law_command(law, state, 1.0, -0.3, 0.6, 0.0, 0.0, 20.0)  # q1 = -q2 / 2: x2 = 0
-    assert (c.r1, c.r2, c.beta_hat) == (0.0, 0.0, 8.0)
-    assert (c.robust1, c.robust2) == (0.0, 0.0) and np.isfinite([c.tau1, c.tau2]).all()
+    s = _paper(x2_final=0.0, force_amp=0.0)
+    assert s.boundary_layer == 0.0
+    c = Controller(s, PAPER_ARM)
+    c.blob["S"][S_PHI:S_PHI + 4] = (1.0, 2.0, 3.0, 4.0)
+    row = c.command(1.0, np.array([-0.3, 0.6]), np.zeros(2), 20.0)  # q1 = -q2 / 2: x2 = 0
+    assert (*row["r"], row["beta_hat"]) == (0.0, 0.0, 8.0)
+    assert tuple(row["robust"]) == (0.0, 0.0) and np.isfinite(row["tau"]).all()
 
 
 def test_activations_that_all_underflow_are_reported_as_none() -> None:
     """y inside the centres' ball (so the law must compute every zeta_i) but farther than
     sqrt(underflow_gap_sq) from each centre: every zeta_i is exactly 0, and the command says
     so as the documented None, with zeta_max = 0 and no network torque."""
-    from hfpc.control.law import command as law_command
-    from hfpc.control.law import initial_state, make_law
-
-    law = make_law(_paper(centre_range=20.0), PAPER_ARM)
-    state = initial_state(law)
-    state.W[:] = 1.0
+    s = _paper(centre_range=20.0)
+    law = make_law(s, PAPER_ARM)
+    c = Controller(s, PAPER_ARM)
+    c.blob["W"][:] = 1.0
+    c.blob["S"][S_WSQ] = float(np.vdot(c.blob["W"], c.blob["W"]))
     x1s, x2s, *_ = law.reference.values(0.5)
     q1, q2 = PAPER_ARM.inverse_kinematics(x1s + 0.002, x2s)
-    c = law_command(law, state, 0.5, q1, q2, 0.0, 0.0, 20.0)
-    y = np.array([c.r1, c.r2, 20.0, q1, q2, 0.0, 0.0])
+    row = c.command(0.5, np.array([q1, q2]), np.zeros(2), 20.0)
+    y = np.array([*row["r"], 20.0, q1, q2, 0.0, 0.0])
     reach = np.sqrt(law.rbf.underflow_gap_sq)
     assert np.linalg.norm(y) - law.rbf.c_max < 0.0  # no shortcut: y is not past every centre
     assert np.linalg.norm(law.rbf.centres - y, axis=1).min() > reach
-    assert c.zeta is None and c.zeta_max == 0.0 and (c.nn_out1, c.nn_out2) == (0.0, 0.0)
+    assert c.internals()["zeta"] is None and row["zeta_max"] == 0.0 and tuple(row["nn_out"]) == (0.0, 0.0)

@@ -2,67 +2,94 @@
 
 u = (h(y) - h^(y)) + F_e dq + T_d with h = M ddq_r + C dq_r + G of the plant's
 TRUE arm and h^ the command's. Here the true and nominal terms are computed
-independently of :func:`hfpc.sim.unknowns.unknown_torque`, as matrices from
-:meth:`TwoLinkArm.eval`.
+independently of the compiled step's :func:`hfpc.sim.stepper.unknown_torque`, as
+matrices from :meth:`TwoLinkArm.terms`, with the command's dq_r and ddq_r replayed
+through :class:`hfpc.control.controller.Controller` on the rows' inputs.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from helpers import PAPER_ARM
-from hfpc.control.law import PaperController, make_law
+from hfpc.control.controller import Controller, controller_blocks, work_blocks
 from hfpc.log.reader import read_events, read_states
 from hfpc.model.arm import TwoLinkArm
 from hfpc.model.plant import build_plant, compiled_arm
 from hfpc.presets import preset
 from hfpc.scenario import Scenario
-from hfpc.sim.build import make_sim, nominal, true_arm
+from hfpc.sim import record
+from hfpc.sim.blob import Blob
+from hfpc.sim.build import initial_q, make_sim, nominal, plant_blocks, true_arm
 from hfpc.sim.episode import run_episode
-from hfpc.sim.step import Step
-from hfpc.sim.unknowns import Disturbance
+from hfpc.sim.ideal_plant import IdealSim
+from hfpc.sim.step import SensorErrors
 
 QUIET = {"friction1": 0.0, "friction2": 0.0, "disturbance": 0.0}
 """No friction, no T_d: with an exact nominal model nothing is unknown."""
 
 
-def steps_of(s: Scenario, n: int, controller: PaperController | None = None) -> list[Step]:
-    sim = make_sim(s, controller)
+def rows_of(s: Scenario, n: int, controller_arm: TwoLinkArm | None = None) -> np.ndarray:
+    """The first n step rows of scenario ``s``'s episode; with ``controller_arm`` (the ideal
+    plant only) its controller is built on that arm instead of the scenario's nominal one,
+    everything else as :func:`hfpc.sim.build.make_sim` builds it."""
+    if controller_arm is None:
+        sim: Any = make_sim(s)
+    else:
+        assert s.plant == "ideal"
+        plant = build_plant(s)
+        blob = Blob({**controller_blocks(s, controller_arm), **work_blocks(),
+                     **plant_blocks(s, plant, initial_q(s, plant))})  # fmt: skip
+        sim = IdealSim(blob, SensorErrors(s).draw, plant.xml)
+    buf, flags = record.empty(n), np.zeros(n)
     with sim.running():
-        return [sim.step() for _ in range(n)]
+        assert sim.steps(buf, flags, n) == n
+    return record.rows(buf).copy()
 
 
-def h_terms(arm: TwoLinkArm, st: Step) -> np.ndarray:
-    """M ddq_r + C dq_r + G of ``arm`` at the step's state, as matrices."""
-    e = arm.terms(st.q1, st.q2, st.dq1, st.dq2)
+def replay(s: Scenario, arm: TwoLinkArm, rows: np.ndarray) -> list[dict[str, Any]]:
+    """The internals (dq_r, ddq_r, ...) of each row's command: scenario ``s``'s controller on
+    the nominal ``arm``, stepped from Python on the rows' inputs; each command is the row's
+    (the same compiled law in the same state: the replay is the episode's controller)."""
+    c = Controller(s, arm)
+    out = []
+    for row in rows:
+        b = c.command(float(row["t"]), row["q"], row["qd"], float(row["measured"]))
+        for name in ("h_hat", "r", "force_used"):
+            np.testing.assert_array_equal(b[name], row[name], err_msg=f"{name} at t = {row['t']}")
+        out.append(c.internals())
+        c.advance(b, s.dt)
+    return out
+
+
+def h_terms(arm: TwoLinkArm, row: np.void, d: dict[str, Any]) -> np.ndarray:
+    """M ddq_r + C dq_r + G of ``arm`` at the row's state, as matrices, with the command's
+    dq_r and ddq_r (``d``, its internals)."""
+    (q1, q2), (dq1, dq2) = row["q"], row["qd"]
+    e = arm.terms(float(q1), float(q2), float(dq1), float(dq2))
     M = np.array([[e.m11, e.m12], [e.m12, e.m22]])
-    C = e.h * np.array([[st.dq2, st.dq1 + st.dq2], [-st.dq1, 0.0]])
-    c = st.cmd
-    return M @ np.array([c.ddq_r1, c.ddq_r2]) + C @ np.array([c.dq_r1, c.dq_r2]) + np.array([e.g1, e.g2])
-
-
-def u_of(st: Step) -> np.ndarray:
-    return np.array([st.u1, st.u2])
+    C = e.h * np.array([[dq2, dq1 + dq2], [-dq1, 0.0]])
+    return M @ d["ddq_r"] + C @ d["dq_r"] + np.array([e.g1, e.g2])
 
 
 def test_u_is_zero_with_an_exact_model_on_mujoco() -> None:
     # the nominal arm (Pinocchio, arm.xml) and the compiled model describe the same arm
     s = preset("paper").with_overrides({"plant": "mujoco", **QUIET})
-    steps = steps_of(s, 3000)
-    worst = max(float(np.abs(u_of(st)).max()) for st in steps)
-    assert worst < 1e-9
+    rows = rows_of(s, 3000)
+    assert float(np.abs(rows["unknown_torque"]).max()) < 1e-9
     # ... and h^ itself is far from zero, so u = 0 is a cancellation, not an absence
-    assert max(abs(st.cmd.h_hat1) for st in steps) > 10.0
+    assert float(np.abs(rows["h_hat"][:, 0]).max()) > 10.0
 
 
 def test_u_is_zero_with_an_exact_model_on_the_ideal_plant() -> None:
     s = preset("paper").with_overrides({"plant": "ideal", **QUIET})
-    exact = PaperController(make_law(s, true_arm(build_plant(s))))  # nominal = the plant's arm
-    steps = steps_of(s, 3000, exact)
-    assert max(float(np.abs(u_of(st)).max()) for st in steps) < 1e-9
+    rows = rows_of(s, 3000, true_arm(build_plant(s)))  # nominal = the plant's arm
+    assert float(np.abs(rows["unknown_torque"]).max()) < 1e-9
+    assert float(np.abs(rows["h_hat"][:, 0]).max()) > 10.0
 
 
 @pytest.mark.parametrize("mass_scale", [0.6, 1.2])
@@ -70,16 +97,18 @@ def test_u_on_the_ideal_plant_is_true_minus_nominal(mass_scale: float) -> None:
     s = preset("paper").with_overrides({"plant": "ideal", "mass_scale": mass_scale})
     plant = build_plant(s)
     true, nom = true_arm(plant), nominal(s, plant)
-    td = Disturbance(s.disturbance, s.disturbance_freq)
     fr = np.array([s.friction1, s.friction2])
-    steps = steps_of(s, 2000)
-    for st in steps[::97]:
-        expected = (h_terms(true, st) - h_terms(nom, st) + fr * np.array([st.dq1, st.dq2])
-                    + np.array(td(st.t)))  # fmt: skip
+    rows = rows_of(s, 2000)
+    internals = replay(s, nom, rows)
+    for k in range(0, len(rows), 97):
+        row, d = rows[k], internals[k]
+        t = float(row["t"])
+        td = s.disturbance * np.array([np.cos(s.disturbance_freq * t), np.sin(s.disturbance_freq * t)])
+        expected = h_terms(true, row, d) - h_terms(nom, row, d) + fr * row["qd"] + td
         # the command's h^ is the nominal arm's terms
-        np.testing.assert_allclose([st.cmd.h_hat1, st.cmd.h_hat2], h_terms(nom, st), rtol=0, atol=1e-9)
-        np.testing.assert_allclose(u_of(st), expected, rtol=0, atol=1e-9)
-    assert max(float(np.abs(u_of(st)).max()) for st in steps) > 50.0
+        np.testing.assert_allclose(row["h_hat"], h_terms(nom, row, d), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(row["unknown_torque"], expected, rtol=0, atol=1e-9)
+    assert float(np.abs(rows["unknown_torque"]).max()) > 50.0
 
 
 @pytest.mark.parametrize("plant_name", ["mujoco", "ideal"])
@@ -92,12 +121,15 @@ def test_payload_adds_its_own_terms(plant_name: str) -> None:
     # the payload alone: a point mass at the tip; MuJoCo's body also has its 1e-6 kg m^2 inertia
     own = 1e-6 if plant_name == "mujoco" else 0.0
     tip_mass = TwoLinkArm(m1=0.0, m2=payload, lc1=l1, lc2=l2, l1=l1, lt=l2, a2=own, g=bare_arm.g)
-    steps = steps_of(s, 2000)
-    for st in steps[::89]:
-        without = h_terms(bare_arm, st) - np.array([st.cmd.h_hat1, st.cmd.h_hat2])
-        np.testing.assert_allclose(u_of(st) - without, h_terms(tip_mass, st), rtol=0, atol=1e-9)
+    rows = rows_of(s, 2000)
+    internals = replay(s, nominal(s, build_plant(s)), rows)
+    for k in range(0, len(rows), 89):
+        row, d = rows[k], internals[k]
+        without = h_terms(bare_arm, row, d) - row["h_hat"]
+        own_terms = h_terms(tip_mass, row, d)
+        np.testing.assert_allclose(row["unknown_torque"] - without, own_terms, rtol=0, atol=1e-9)
     # the payload's gravity alone is payload g l2 at the least: u is not zero any more
-    assert min(float(np.abs(u_of(st)).max()) for st in steps) > 0.5 * payload * 9.8 * l2 * 0.1
+    assert float(np.abs(rows["unknown_torque"]).max(axis=1).min()) > 0.5 * payload * 9.8 * l2 * 0.1
 
 
 def test_the_compiled_arm_is_what_mujoco_simulates() -> None:
@@ -123,7 +155,7 @@ def test_logged_u_nn_out_and_robust(tmp_path: Path) -> None:
     s = preset("learning").with_overrides({"plant": "ideal", "duration": 0.5})
     result = run_episode(s, log_path=tmp_path / "a.mcap")
     states = read_states(tmp_path / "a.mcap")
-    np.testing.assert_array_equal(states["unknown_torque"], result.series["u"])
+    np.testing.assert_array_equal(states["unknown_torque"], result.series["unknown_torque"])
     np.testing.assert_array_equal(states["nn_out"], result.series["nn_out"])
     np.testing.assert_array_equal(states["robust"], result.series["robust"])
     assert np.abs(states["nn_out"]).max() > 1.0

@@ -5,15 +5,20 @@ noise, and the learning preset's targets as properties (MuJoCo, T_d and friction
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
+from hfpc.control.controller import Controller
 from hfpc.control.gains import reference_path
 from hfpc.control.law import make_law
 from hfpc.errors import ConfigError
+from hfpc.model.arm import TwoLinkArm
 from hfpc.model.plant import build_plant
 from hfpc.presets import LEARNING, preset
+from hfpc.scenario import Scenario
+from hfpc.sim import record
 from hfpc.sim.build import make_sim, nominal
 from hfpc.sim.episode import run_episode
 from oracle.rbf import RbfNetwork
@@ -53,16 +58,17 @@ def test_gamma_w_is_gamma_w_dt_of_the_adaptation_limit(over: dict[str, float]) -
 
 def test_the_force_rows_lambda_follows_the_stiffness_and_is_capped() -> None:
     for kappa, want in ((1e3, 10.0), (1e4, 100.0), (7e4, 700.0), (2e5, 700.0)):
-        _s, law = _law(nominal_stiffness=kappa)
-        cmd = law_command(law)
-        assert cmd.lam_force == pytest.approx(want, rel=1e-12), kappa
+        s, law = _law(nominal_stiffness=kappa)
+        assert law_command(s, law.arm)["lam_force"] == pytest.approx(want, rel=1e-12), kappa
         assert law.gains.lam == 100.0  # the position row keeps the paper's lambda
 
 
-def law_command(law):  # type: ignore[no-untyped-def]
-    from hfpc.control.law import command, initial_state
-
-    return command(law, initial_state(law), 1.0, 0.3, 0.8, 0.0, 0.0, 20.0)
+def law_command(s: Scenario, arm: TwoLinkArm) -> dict[str, Any]:
+    """The internals of the compiled law's first command at t = 1 s, q = (0.3, 0.8), at rest,
+    20 N read."""
+    c = Controller(s, arm)
+    c.command(1.0, np.array([0.3, 0.8]), np.zeros(2), 20.0)
+    return c.internals()
 
 
 def test_a_derived_gain_and_its_value_exclude_each_other() -> None:
@@ -95,10 +101,12 @@ def test_the_adaptation_loop_goes_unstable_past_its_sampled_limit() -> None:
 def test_the_stiffness_estimate_finds_the_wall(plant: str) -> None:
     s = LEARN.with_overrides({"plant": plant, "wall_stiffness": 5e4, "duration": 1.0})
     sim = make_sim(s)
+    buf, flags = record.empty(1000), np.zeros(1000)
     with sim.running():
-        steps = [sim.step() for _ in range(1000)]
-    assert steps[0].cmd.kappa == 1e4  # the nominal stiffness until the first sample
-    assert steps[-1].cmd.kappa == pytest.approx(5e4, rel=0.002 if plant == "ideal" else 0.01)
+        assert sim.steps(buf, flags, 1000) == 1000
+    kappa = record.rows(buf)["kappa"]
+    assert kappa[0] == 1e4  # the nominal stiffness until the first sample
+    assert kappa[-1] == pytest.approx(5e4, rel=0.002 if plant == "ideal" else 0.01)
 
 
 def test_with_noise_the_observer_keeps_the_weights_small() -> None:
@@ -135,7 +143,7 @@ def test_learning_reaches_its_target_and_the_network_does_it(learning_run) -> No
     assert late <= 0.05  # the paper point's target, over t = 2-5 s
     off = run_episode(LEARN.with_overrides({"duration": 5.0, "controller": "model+bound"}), record=False)
     assert off.metrics.force_rms_late >= 10 * late
-    t, u, nn = series["t"], series["u"], series["nn_out"]
+    t, u, nn = series["t"], series["unknown_torque"], series["nn_out"]
     w = t >= 2.0
     share = 1.0 - math.sqrt(np.sum((nn[w] - u[w]) ** 2) / np.sum(u[w] ** 2))
     assert share > 0.8
@@ -145,7 +153,7 @@ def test_u_on_mujoco_is_the_friction_and_the_disturbance(learning_run) -> None: 
     """With an exact nominal arm, u = F_e dq + T_d: 5.3 dq1 + 80 cos 2t, 2.4 dq2 + 80 sin 2t
     (the paper's signs: T_d on the left of (1), so the law must add it)."""
     series, _late = learning_run
-    t, dq, u = series["t"], series["dq"], series["u"]
+    t, dq, u = series["t"], series["qd"], series["unknown_torque"]
     want = np.stack([5.3 * dq[:, 0] + 80.0 * np.cos(2.0 * t), 2.4 * dq[:, 1] + 80.0 * np.sin(2.0 * t)],
                     axis=1)
     np.testing.assert_allclose(u, want, rtol=0, atol=1e-9)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from helpers import PAPER_ARM, closed_form_terms, new_data
-from hfpc.control.law import PaperController
 from hfpc.errors import ConfigError, ModelError
 from hfpc.model.arm import TwoLinkArm
 from hfpc.model.files import ARM
@@ -41,15 +40,15 @@ def test_gravity_copied_from_mujoco(plant: Plant, nominal: TwoLinkArm, pinocchio
 
 
 def test_given_gravity_is_used() -> None:
-    """make_sim hands the compiled plant's gravity over: the controller's arm is the one read
-    with it; a given gravity is used as is."""
+    """make_sim hands the compiled plant's gravity over: the controller's arm (the constants
+    its compiled law reads) is the one read with it; a given gravity is used as is."""
     sim = make_sim(Scenario(duration=0.01))
-    ctrl = sim.controller  # type: ignore[attr-defined]
-    assert isinstance(ctrl, PaperController)
-    assert ctrl.law.arm == nominal_arm(ARM, 1.0, (0.0, 0.0, -9.8))
+    np.testing.assert_array_equal(sim.blob["arm"], nominal_arm(ARM, 1.0, (0.0, 0.0, -9.8)).consts)
+    moon_arm = nominal_arm(ARM, 1.0, (0.0, 0.0, -1.62))
+    assert not np.array_equal(sim.blob["arm"], moon_arm.consts)  # gravity is in the constants
     moon = load_pinocchio(ARM, 1.0, (0.0, 0.0, -1.62))
     assert np.array_equal(moon.gravity.linear, [0.0, 0.0, -1.62])
-    assert nominal_arm(ARM, 1.0, (0.0, 0.0, -1.62)).g == 1.62
+    assert moon_arm.g == 1.62
 
 
 def test_pinocchio_equals_mujoco(plant: Plant, nominal: TwoLinkArm, pinocchio_arm: PinocchioArm) -> None:

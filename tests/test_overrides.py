@@ -13,26 +13,34 @@ import pytest
 from helpers import X1E, press
 from hfpc.cli import build_parser
 from hfpc.cli.common import scenario_from_args
-from hfpc.control.law import PaperController
-from hfpc.control.raibert_craig import RaibertCraigController
+from hfpc.control.kernel import G_EPS, G_GPHI, G_KAPPA, G_KD, G_LAM, G_LEAK
+from hfpc.control.kernel import reference as compiled_reference
+from hfpc.control.raibert_craig import RcGains
+from hfpc.control.table import CONTROLLERS, LAW, RAIBERT_CRAIG
 from hfpc.errors import ConfigError
+from hfpc.model.arm_kernel import terms_arrays, two_link_terms
 from hfpc.model.contact import solref_solimp
 from hfpc.model.plant import build_plant
 from hfpc.presets import LEARNING, PRESETS, load_toml, preset
 from hfpc.scenario import FIELDS, PARAMS, Scenario
-from hfpc.sim.build import initial_q, make_controller, make_sim
+from hfpc.sim.blob import Blob
+from hfpc.sim.build import initial_q, make_sim
 from hfpc.sim.mujoco_plant import MujocoSim
+from hfpc.sim.stepper import P_KIND, disturbance
 
 
-def _paper_controller(s: Scenario) -> PaperController:
-    c = make_controller(s, build_plant(s))
-    assert isinstance(c, PaperController)
-    return c
+def _paper_controller(s: Scenario) -> Blob:
+    """The blocks of the episode's controller (the paper law's gains, RBF layer, reference,
+    nominal arm), as make_sim builds them."""
+    assert CONTROLLERS[s.controller].kind == LAW
+    return make_sim(s).blob
 
 
-def _mass_matrix(c: PaperController, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    e = c.law.arm.terms(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
-    return np.array([[e.m11, e.m12], [e.m12, e.m22]])
+def _mass_matrix(c: Blob, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """M^ of the controller's nominal arm (the constants its compiled law reads)."""
+    M, C, G, x, H, dH = terms_arrays()
+    two_link_terms(c["arm"], q, dq, M, C, G, x, H, dH)
+    return M
 
 
 @pytest.mark.parametrize("kappa", [5e3, 2e4])
@@ -43,7 +51,7 @@ def test_wall_stiffness_override_changes_the_plant_slope(kappa: float) -> None:
     slope = (sensed[1] - sensed[0]) / (pen[1] - pen[0])
     assert slope == pytest.approx(kappa, rel=0.02)
     # the controller's belief is a separate field and is untouched
-    assert _paper_controller(s).law.gains.kappa == pytest.approx(1e4)
+    assert _paper_controller(s)["g"][G_KAPPA] == pytest.approx(1e4)
 
 
 def test_mass_scale_changes_the_nominal_model_not_the_plant() -> None:
@@ -82,8 +90,9 @@ def test_plant_side_overrides_reach_the_plant() -> None:
     t = Scenario().with_overrides({"disturbance": 10.0, "disturbance_freq": 3.0, "sensor_bias": 0.5})
     sim = make_sim(t)
     assert isinstance(sim, MujocoSim)
-    assert sim.disturbance(0.0) == pytest.approx((10.0, 0.0))
-    assert sim.sensor.error() == pytest.approx(0.5)
+    assert disturbance(sim.blob["P"], 0.0) == pytest.approx((10.0, 0.0))
+    assert disturbance(sim.blob["P"], np.pi / 6) == pytest.approx((0.0, 10.0), abs=1e-12)  # 3 rad/s
+    assert sim.errors(1).tolist() == pytest.approx([0.5])
 
 
 def test_sensor_noise_is_seeded() -> None:
@@ -91,7 +100,7 @@ def test_sensor_noise_is_seeded() -> None:
     for seed in (3, 3, 4):
         sim = make_sim(Scenario(sensor_noise=2.0, seed=seed))
         assert isinstance(sim, MujocoSim)
-        draws.append([sim.sensor.error() for _ in range(5)])
+        draws.append(sim.errors(5).tolist())
     assert draws[0] == draws[1] and draws[0] != draws[2]
     assert 0.2 < float(np.std(draws[0] + draws[2])) < 6.0
 
@@ -102,23 +111,26 @@ def test_controller_side_overrides_reach_the_controller() -> None:
          "gamma_phi": 40, "nominal_stiffness": 2e4}
     )
     c = _paper_controller(s)
-    assert c.law.rbf.scale is not None
-    assert c.law.rbf.scale[2] == pytest.approx(20.0)
-    g = c.law.gains
-    assert g.eps == 0.05 and g.leak == 0.1
-    assert (g.lam, g.kd, g.g_phi) == (150.0, 300.0, 40.0)
-    assert g.kappa == 2e4
+    scale = c["info"][2:]  # the RBF input's divisors: y = [r, F, q, dq]
+    assert scale[2] == pytest.approx(20.0) and np.array_equal(np.delete(scale, 2), np.ones(6))
+    np.testing.assert_array_equal(_paper_controller(Scenario())["info"][2:], 1.0)  # the paper: unscaled
+    g = c["g"]
+    assert g[G_EPS] == 0.05 and g[G_LEAK] == 0.1
+    assert (g[G_LAM], g[G_KD], g[G_GPHI]) == (150.0, 300.0, 40.0)
+    assert g[G_KAPPA] == 2e4
     rs = Scenario(controller="raibert-craig", rc_kp_pos=5e4, rc_ki_force=10.0)
-    rc = make_controller(rs, build_plant(rs))
-    assert isinstance(rc, RaibertCraigController)
-    assert (rc.gains.kp_pos, rc.gains.ki_force) == (5e4, 10.0)
+    rc = make_sim(rs).blob
+    assert rc["P"][P_KIND] == CONTROLLERS[rs.controller].kind == RAIBERT_CRAIG  # the step runs the baseline
+    gains = RcGains(*rc["g"].tolist())
+    assert (gains.kp_pos, gains.ki_force) == (5e4, 10.0)
 
 
 def test_reference_and_initial_state_overrides() -> None:
     s = Scenario().with_overrides({"force_mean": 15, "force_amp": 0.2, "x2_final": 0.3, "x2_start": 0.1})
-    ref = _paper_controller(s).law.reference(np.pi / 2)
-    assert ref.F_s == pytest.approx(15 * (1 - 0.2))
-    assert _paper_controller(s).law.reference(1e3).x2s == pytest.approx(0.3)
+    c = _paper_controller(s)
+    _x1s, _x2s, _dx2s, _ddx2s, F_s, _dF_s, _ddF_s = compiled_reference(c["ref"], np.pi / 2)
+    assert F_s == pytest.approx(15 * (1 - 0.2))
+    assert compiled_reference(c["ref"], 1e3)[1] == pytest.approx(0.3)  # x2s
     plant = build_plant(s)
     q0 = initial_q(s, plant)
     d = mujoco.MjData(plant.model)

@@ -6,24 +6,22 @@ from pathlib import Path
 
 import numpy as np
 
-from helpers import make_command
+from helpers import make_rows
 from hfpc.log.scene import ArmGeometry
 from hfpc.log.writer import EpisodeLog
-from hfpc.sim.step import Step
 from hfpc.view.plots import FIGURES, plot_paper_figures
 
 
 def _write_log(path: Path, n: int = 300) -> Path:
-    steps = []
-    for k in range(n):
-        t = k * 1e-3
-        x2 = 0.5 * (1 - np.exp(-t))
-        force = 20.0 + np.sin(50 * t)
-        cmd = make_command(x_s1=0.61, x_s2=x2, F_s=20.0 * (1 - 0.5 * np.sin(t)))
-        steps.append(Step(t, 0.2 + 0.1 * t, -1.0 + 0.2 * t, 0.1, 0.2, 0.61, x2, force, force, True,
-                          0.0, 0.0, cmd))  # fmt: skip
+    t = np.arange(n) * 1e-3
+    x2 = 0.5 * (1 - np.exp(-t))
+    force = 20.0 + np.sin(50 * t)
+    force_des = 20.0 * (1 - 0.5 * np.sin(t))
+    x = np.c_[np.full(n, 0.61), x2]
+    rows = make_rows(n, t=t, q=np.c_[0.2 + 0.1 * t, -1.0 + 0.2 * t], qd=(0.1, 0.2), x=x, x_des=x, force=force,
+                     measured=force, force_des=force_des, force_error=force - force_des, contact=1.0)
     with EpisodeLog(path, ArmGeometry(), metadata={}, attachments={}) as log:
-        log.write(steps)
+        log.write(rows)
         return log.close("ok", "done")
 
 

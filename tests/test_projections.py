@@ -1,5 +1,6 @@
 """Projections (7)-(12) and their time derivatives, for general s <= m <= n (the oracle's), and
-the product's damped H+ near a singularity against them."""
+the product's compiled H+ (exact, and damped near a singularity) against them, on the paper's
+arm and on a redundant 3-link arm."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from hfpc.control.singular import damped_errors, damping
+from hfpc.control import kernel
 from hfpc.errors import ConfigError
 from oracle import (
     PlanarArm,
@@ -201,8 +202,70 @@ def test_singular_damping_bounded_property(q1: float, q2: float, dq1: float, dq2
     assert 0.0 < mu <= 0.02 and np.isfinite(dmu2)
     assert np.linalg.norm(Hp, 2) <= 1.1 / 0.02 + 1e-9
     assert all(np.all(np.isfinite(a)) for a in (Hp, Hm, dHp, dHm))
-    # the product's damping is the same function
-    assert damping(T.H, T.dH, smin, 0.02) == pytest.approx((mu, dmu2), rel=1e-12, abs=1e-15)
+    # the product's damped inverse is the same function
+    _same_damped_inverse(T.H, T.dH, 0.02, rtol=1e-9, sigma_atol=1e-12)
+
+
+@settings(max_examples=100, deadline=None)
+@given(q1=st.floats(-3.2, 3.2), q2=st.floats(-1e-3, 1e-3), q3=st.floats(-1e-3, 1e-3),
+       dq=arrays(np.float64, (3,), elements=st.floats(-3, 3)))
+def test_singular_damping_bounded_property_redundant(q1: float, q2: float, q3: float, dq: np.ndarray) -> None:
+    """The same on the redundant 3-link arm, near and at its stretched singularity (q2 = q3 = 0):
+    the product's damped H+ (the only inverse it has for n > 2) is the oracle's, bounded and
+    finite. For n > 2 sigma_min comes from det(H H^T), which loses half the digits at the
+    singularity: within 1e-7 of the SVD's there (about sqrt(eps) |H|), as the oracle's own
+    Gram form (test_sigma_min)."""
+    T = ARM3.terms(np.array([q1, q2, q3]), dq)
+    Hp, _Hm, _dHp = _same_damped_inverse(T.H, T.dH, 0.02, rtol=1e-7, sigma_atol=1e-7)
+    assert np.linalg.norm(Hp, 2) <= 1.1 / 0.02 + 1e-9
+
+
+def _product_inverse(H: np.ndarray, dH: np.ndarray,
+                     threshold: float) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
+    """(sigma_min, mu, H+, d(H+), H-) of hfpc.control.kernel for any 2 x n H."""
+    n = H.shape[1]
+    smin, big = kernel.sigma_min(H)
+    Hp, dHp, Hm = np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full((n, n), np.nan)
+    mu = kernel.pseudo_inverse(H, dH, smin, big, threshold, Hp, dHp, Hm)
+    return smin, mu, Hp, dHp, Hm
+
+
+def _close(got: np.ndarray, want: np.ndarray, rtol: float, what: str) -> None:
+    scale = max(1.0, float(np.abs(want).max()))
+    np.testing.assert_allclose(got, want, rtol=rtol, atol=rtol * scale, err_msg=what)
+
+
+def _same_damped_inverse(H: np.ndarray, dH: np.ndarray, threshold: float, rtol: float,
+                         sigma_atol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The product's sigma_min(H) against the SVD's, and its H+, d(H+), H- and mu against the
+    oracle's damping and projections at that sigma; returns the product's H+, H-, d(H+)."""
+    smin, mu, Hp, dHp, Hm = _product_inverse(H, dH, threshold)
+    assert smin == pytest.approx(sigma_min(H), rel=rtol, abs=sigma_atol)
+    mu_o, dmu2_o = singular_damping(H, dH, smin, threshold)
+    assert mu == pytest.approx(mu_o, rel=1e-12, abs=1e-15)
+    Hp_o, Hm_o, dHp_o, _ = jacobian_projections(H, dH, mu_o, dmu2_o)
+    _close(Hp, Hp_o, rtol, "H+")
+    _close(dHp, dHp_o, rtol, "d(H+)")
+    _close(Hm, Hm_o, rtol, "H-")
+    assert all(np.all(np.isfinite(a)) for a in (Hp, Hm, dHp))
+    return Hp, Hm, dHp
+
+
+@pytest.mark.parametrize(("arm", "P", "q0", "dq"), CASES[:2])
+def test_product_exact_inverse_equals_the_projections(arm: PlanarArm, P: np.ndarray, q0: np.ndarray,
+                                                      dq: np.ndarray) -> None:
+    """Away from a singularity (threshold 0: undamped) the product's H+ is the pseudo-inverse,
+    its d(H+) and H- the oracle's, for n = 2 (H- = 0) and the redundant n = 3 (H- a projector)."""
+    T = arm.terms(q0, dq)
+    smin, mu, Hp, dHp, Hm = _product_inverse(T.H, T.dH, 0.0)
+    assert mu == 0.0 and smin == pytest.approx(sigma_min(T.H), rel=1e-12)
+    exact = jacobian_projections(T.H, T.dH)
+    _close(Hp, np.linalg.pinv(T.H), 1e-12, "H+")
+    _close(dHp, exact.dH_pinv, 1e-10, "d(H+)")
+    _close(Hm, exact.H_null, 1e-12, "H-")
+    np.testing.assert_allclose(T.H @ Hp, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(Hm @ Hm, Hm, atol=1e-12)
+    assert (np.abs(Hm).max() > 0.1) == (arm.n > 2)
 
 
 def test_varying_damping_derivatives_match_central_differences() -> None:
@@ -224,25 +287,28 @@ def test_varying_damping_derivatives_match_central_differences() -> None:
     np.testing.assert_allclose(dHm, (Hm_p - Hm_m) / (2 * eps), atol=1e-6 * scale)
 
 
-def test_product_damped_errors_equal_the_projections() -> None:
-    """hfpc.control.singular.damped_errors: dq_r = H+ u, r = H+ e + H- dq, ddq_r = d(H+) u + H+ du
-    with the damped H+ and its exact derivative, on near-singular states of the paper arm."""
+@pytest.mark.parametrize("arm", [ARM2, ARM3], ids=["paper-2link", "redundant-3link"])
+def test_product_joint_errors_equal_the_projections(arm: PlanarArm) -> None:
+    """hfpc.control.kernel.joint_errors: dq_r = H+ u, r = H+ e + H- dq, ddq_r = d(H+) u + H+ du
+    with the damped H+ and its exact derivative on near-singular states (and the exact inverse
+    on the others), for the paper arm and the redundant 3-link arm."""
     rng = np.random.default_rng(11)
-    n = 0
-    for _ in range(50):
-        q = np.array([rng.uniform(-1, 1), rng.normal(0, 0.02)])
-        dq = rng.normal(0, 0.5, 2)
-        T = ARM2.terms(q, dq)
-        smin = sigma_min(T.H)
-        if not smin < 0.02:
-            continue
-        n += 1
+    n, damped = arm.n, 0
+    for _ in range(100):
+        q = np.concatenate([[rng.uniform(-1, 1)], rng.normal(0, 0.1, n - 1)])
+        dq = rng.normal(0, 0.5, n)
+        T = arm.terms(q, dq)
+        smin, big = kernel.sigma_min(T.H)
         mu, dmu2 = singular_damping(T.H, T.dH, smin, 0.02)
+        damped += smin < 0.02
         Hp, Hm, dHp, _ = jacobian_projections(T.H, T.dH, mu, dmu2)
         u, e, du = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
-        H = ((T.H[0, 0], T.H[0, 1]), (T.H[1, 0], T.H[1, 1]))
-        dH = ((T.dH[0, 0], T.dH[0, 1]), (T.dH[1, 0], T.dH[1, 1]))
-        got = damped_errors(H, dH, smin, 0.02, (u[0], u[1]), (e[0], e[1]), (du[0], du[1]), (dq[0], dq[1]))
-        want = np.array([*(Hp @ u), *(Hp @ e + Hm @ dq), *(dHp @ u + Hp @ du), mu])
-        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
-    assert n > 20
+        task = np.zeros(16)
+        task[0:2], task[2:4], task[4:6] = u, e, du
+        wk = np.full((3, n), np.nan)
+        mats = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, n))
+        got_mu = kernel.joint_errors(T.H, T.dH, dq, task, smin, big, 0.02, wk, *mats)
+        want = np.array([*(Hp @ u), *(Hp @ e + Hm @ dq), *(dHp @ u + Hp @ du)])
+        np.testing.assert_allclose(wk.ravel(), want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+        assert got_mu == pytest.approx(mu, rel=1e-12, abs=1e-15)
+    assert 20 < damped < 100  # both regimes visited

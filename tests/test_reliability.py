@@ -13,17 +13,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import hfpc.control.law as law
-import hfpc.control.raibert_craig as raibert_craig
 from hfpc.cli import main
-from hfpc.control.command import Command
-from hfpc.control.law import PaperController, adapt, initial_state, make_law
+from hfpc.control.controller import Controller
 from hfpc.log.reader import iter_records, read_events, read_metadata, read_states
 from hfpc.log.writer import part_path
 from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
-from hfpc.sim.build import paper_law
+from hfpc.sim import episode
+from hfpc.sim.build import make_sim, paper_law
 from hfpc.sim.episode import run_episode
+from hfpc.sim.step import Sim
+from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PS_NEXT_SPIKE
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
@@ -50,19 +50,17 @@ def test_gain_that_really_diverges(plant: str, tmp_path: Path) -> None:
     assert len(read_states(tmp_path / "d.mcap")["t"]) == m.steps
 
 
-def _nan_after(monkeypatch: pytest.MonkeyPatch, controller: str, t_nan: float, value: float) -> None:
-    """From t_nan [s] on, the controller's tau1 is ``value`` (NaN, inf). The paper law's
-    command is patched where PaperController binds it (when built); the baseline's where
-    RaibertCraigController calls it (every step)."""
-    module, name = (law, "command") if controller == "paper" else (raibert_craig, "rc_command")
-    original = getattr(module, name)
-    at = 2 if controller == "paper" else 4  # t among the positional arguments
+def _nan_after(monkeypatch: pytest.MonkeyPatch, t_nan: float, value: float) -> None:
+    """At the first step with t >= t_nan [s] the force reading the compiled controller gets
+    is ``value`` (NaN, inf), so its torque is non-finite there (either controller): the
+    episode's sim gets a one-off spike of that amplitude in its plant block (P)."""
+    def poisoned(s: Scenario) -> Sim:
+        sim = make_sim(s)
+        P, PS = sim.blob["P"], sim.blob["PS"]
+        P[P_FAULTS], P[P_SPIKE], P[P_PERIOD], PS[PS_NEXT_SPIKE] = 1.0, value, 1e9, t_nan
+        return sim
 
-    def patched(*args):  # type: ignore[no-untyped-def]
-        cmd: Command = original(*args)
-        return cmd._replace(tau1=value) if args[at] >= t_nan - 1e-9 else cmd
-
-    monkeypatch.setattr(module, name, patched)
+    monkeypatch.setattr(episode, "make_sim", poisoned)
 
 
 @pytest.mark.parametrize("controller", ["paper", "raibert-craig"])
@@ -70,23 +68,19 @@ def _nan_after(monkeypatch: pytest.MonkeyPatch, controller: str, t_nan: float, v
 def test_forced_nan_torque_stops_at_that_step(
     plant: str, controller: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    _nan_after(monkeypatch, controller, 0.1, np.nan)
+    _nan_after(monkeypatch, 0.1, np.nan)
     r = run_episode(Scenario(plant=plant, controller=controller, duration=0.5), log_path=tmp_path / "n.mcap")
     assert r.metrics.status == "diverged"
     assert r.metrics.reason == "non-finite tau at t = 0.1000 s"
-    assert r.metrics.steps == 101
+    assert r.metrics.steps == 101 and len(read_states(tmp_path / "n.mcap")["t"]) == 101
     assert np.all(np.isfinite(r.series["q"])) and np.all(np.isfinite(r.series["tau"][:-1]))
+    assert not np.isfinite(r.series["tau"][-1]).any()
     assert "status=diverged: non-finite tau" in read_events(tmp_path / "n.mcap")[-1].message
 
 
 def test_cli_forced_nan_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                 capsys: pytest.CaptureFixture[str]) -> None:
-    original = law.command
-
-    def inf_now(*args):  # type: ignore[no-untyped-def]
-        return original(*args)._replace(tau1=np.inf, tau2=np.inf)
-
-    monkeypatch.setattr(law, "command", inf_now)
+    _nan_after(monkeypatch, 0.0, np.inf)
     code = main(["run", "paper", "--out", str(tmp_path), "--name", "n", "--no-plot", "--duration", "0.1"])
     err = capsys.readouterr().err
     assert code == 1
@@ -187,7 +181,7 @@ def test_stretched_arm_is_damped_and_warned(plant: str, tmp_path: Path) -> None:
     assert exact.metrics.status == "diverged"
     r = run_episode(Scenario(plant=plant, disturbance=0.0, **STRETCHED), log_path=tmp_path / "s.mcap")
     assert r.metrics.status == "completed", r.metrics.reason
-    for k in ("q", "dq", "tau", "force"):
+    for k in ("q", "qd", "tau", "force"):
         assert np.all(np.isfinite(r.series[k]))
     assert np.min(np.abs(r.series["q"][:, 1])) < 0.05  # really stretched (sigma_min < 0.01)
     assert r.metrics.tau_peak < 2000.0
@@ -195,8 +189,8 @@ def test_stretched_arm_is_damped_and_warned(plant: str, tmp_path: Path) -> None:
     assert len(warn) == 1 and warn[0].level == "warning"  # once per entry: it entered once
 
 
-def _controller(nominal: TwoLinkArm, **kw: object) -> PaperController:
-    return PaperController(make_law(Scenario(**kw), nominal))  # type: ignore[arg-type]
+def _controller(nominal: TwoLinkArm, **kw: object) -> Controller:
+    return Controller(Scenario(**kw), nominal)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("q2", [0.0, np.pi, 1e-9, -1e-9])
@@ -204,26 +198,33 @@ def test_exactly_singular_q_gives_finite_torque(q2: float, nominal: TwoLinkArm) 
     ctrl = _controller(nominal)
     for dq in ((0.0, 0.0), (0.3, -0.5)):
         for F in (0.0, 25.0):
-            cmd = ctrl.command(0.7, 0.4, q2, *dq, F)
-            state = initial_state(ctrl.law)
-            adapt(ctrl.law, state, cmd, 1e-3)  # dW = -Gamma_W zeta r^T and dphi, over one step
-            for a in ((cmd.tau1, cmd.tau2), state.W, cmd.dphi, state.phi):
+            ctrl.reset()
+            cmd = ctrl.command(0.7, np.array([0.4, q2]), np.array(dq), F)
+            inside = ctrl.internals()
+            dphi, dq_r, ddq_r = (np.asarray(inside[k], dtype=float) for k in ("dphi", "dq_r", "ddq_r"))
+            ctrl.advance(cmd, 1e-3)  # dW = -Gamma_W zeta r^T and dphi, over one step
+            for a in (cmd["tau"], ctrl.W, dphi, ctrl.state[:4]):
                 assert np.all(np.isfinite(a))
-            assert cmd.singular and cmd.sigma_min < 1e-6 and cmd.damping == pytest.approx(0.02, rel=1e-6)
-            assert np.all(np.isfinite((cmd.ddq_r1, cmd.ddq_r2))) and np.hypot(cmd.dq_r1, cmd.dq_r2) < 1e4
+            assert cmd["singular"] and cmd["sigma_min"] < 1e-6
+            assert cmd["damping"] == pytest.approx(0.02, rel=1e-6)
+            assert np.all(np.isfinite(ddq_r)) and np.hypot(*dq_r) < 1e4
 
 
 def test_damping_off_above_threshold_and_continuous(nominal: TwoLinkArm) -> None:
     ctrl = _controller(nominal)
-    regular = ctrl.command(0.3, 0.3, 1.2, 0.0, 0.0, 5.0)
-    assert not regular.singular and regular.damping == 0.0
-    exact = _controller(nominal, singular_sigma=0.0).command(0.3, 0.3, 1.2, 0.0, 0.0, 5.0)
-    assert (regular.tau1, regular.tau2) == (exact.tau1, exact.tau2)  # bit-identical above the threshold
+
+    def command(c: Controller, q2: float, dq: float) -> np.void:
+        return c.command(0.3, np.array([0.3, q2]), np.array([dq, dq]), 5.0)
+
+    regular = command(ctrl, 1.2, 0.0)
+    assert not regular["singular"] and regular["damping"] == 0.0
+    exact = command(_controller(nominal, singular_sigma=0.0), 1.2, 0.0)
+    assert regular["tau"].tobytes() == exact["tau"].tobytes()  # bit-identical above the threshold
     # across the threshold (sigma_min = 0.02 near q2 = 0.1037 rad) tau is continuous
-    taus = [ctrl.command(0.3, 0.3, q2, 0.1, 0.1, 5.0) for q2 in np.linspace(0.100, 0.108, 81)]
-    flags = [c.singular for c in taus]
+    taus = [command(ctrl, q2, 0.1) for q2 in np.linspace(0.100, 0.108, 81)]
+    flags = [bool(c["singular"]) for c in taus]
     assert any(flags) and not all(flags)
-    steps = np.abs(np.diff([(c.tau1, c.tau2) for c in taus], axis=0)).max(axis=1)
+    steps = np.abs(np.diff([c["tau"] for c in taus], axis=0)).max(axis=1)
     k = flags.index(False) - 1  # the step that crosses the threshold
     # no jump: the crossing step is like its neighbours (measured 28.6 vs 28.3-28.6 N m)
     assert steps[k] < 1.05 * max(steps[k - 3 : k].max(), steps[k + 1 : k + 4].max())

@@ -74,13 +74,14 @@ def test_run_under_gnu_timeouts_two_sigterms(tmp_path: Path) -> None:
 def test_run_episode_sigterm_in_process(tmp_path: Path) -> None:
     """The Python API: SIGTERM during run_episode ends it "interrupted", stop_signal says
     SIGTERM. The signal is sent from another thread once the episode reaches step 100 (an
-    event, so it never comes before the episode's handler is in place)."""
+    event set by the on_batch hook, so it never comes before the episode's handler is in place)."""
     import os
     import threading
 
+    import numpy as np
+
     from hfpc.presets import preset
     from hfpc.sim.episode import run_episode
-    from hfpc.sim.step import Step
 
     reached, done = threading.Event(), threading.Event()
 
@@ -89,15 +90,15 @@ def test_run_episode_sigterm_in_process(tmp_path: Path) -> None:
         if not done.is_set():  # never after the episode: this process has no handler then
             os.kill(os.getpid(), signal.SIGTERM)
 
-    def on_step(st: Step) -> None:
-        if st.t >= 0.1:
+    def on_batch(rows: np.ndarray) -> None:
+        if rows["t"][-1] >= 0.1:
             reached.set()
 
     sender = threading.Thread(target=send_when_reached)
     sender.start()
     s = preset("paper").with_overrides({"duration": 3600.0})
     try:
-        r = run_episode(s, log_path=tmp_path / "t.mcap", record=False, on_step=on_step)
+        r = run_episode(s, log_path=tmp_path / "t.mcap", record=False, on_batch=on_batch)
     finally:
         done.set()
         reached.set()
