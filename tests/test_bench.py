@@ -23,7 +23,7 @@ def test_bench_quick_reports_every_case(
     monkeypatch.setitem(sys.modules, spec.name, bench)  # its dataclasses look themselves up there
     spec.loader.exec_module(bench)
     out = tmp_path / "bench.json"
-    argv = ["--quick", "--repeat", "1", "--no-sweep", "--no-rss", "--no-video", "--json", str(out)]
+    argv = ["--quick", "--repeat", "1", "--no-sweep", "--no-rss", "--no-video", "--no-cli", "--json", str(out)]
     assert bench.main(argv) == 0
     res = json.loads(out.read_text())
     cases = [r["case"][:4] for r in res["rows"]]
@@ -37,11 +37,10 @@ def test_bench_quick_reports_every_case(
     # the breakdown is wired to the table and to the replay (its sum equals (c) by
     # construction, so that is not what is checked here)
     parts = list(res["breakdown_us"].values())
-    inside = res["controller_in_episode"]
     by_case = {r["case"][:4]: r["us_per_step"] for r in res["rows"]}
-    assert parts[0] == by_case["(a')"] and parts[1] == inside["compute_us"] > 0.0
-    assert parts[2] == inside["advance_us"] and parts[4] == by_case["(c) "] - by_case["(b) "]
-    assert 0.0 < res["controller_in_episode"]["rbf_evaluated_fraction"] < 1.0
+    assert parts[0] == by_case["(a')"] and parts[1] == by_case["(b) "] - by_case["(a')"]
+    assert parts[2] == by_case["(c) "] - by_case["(b) "]
     assert res["ratios"]["(f)/(b)"] == pytest.approx(by_case["(f) "] / by_case["(b) "], rel=1e-12)
     printed = capsys.readouterr().out
     assert "| (c) paper episode, full MCAP logging |" in printed and "where a logged step's" in printed
+    assert "| logged paper episode <= 3x the bare loop (stretch 2x) |" in printed

@@ -33,7 +33,7 @@ import numpy as np
 import pytest
 
 import hfpc.view.live
-from helpers import require, require_module
+from helpers import make_rows, require, require_module
 from hfpc.cli import main
 from hfpc.log.channels import TOPICS
 from hfpc.log.reader import read_metadata, read_states
@@ -105,7 +105,8 @@ def test_port_in_use_is_refused_before_anything_runs(
 
 
 def _rec(t: float) -> Any:
-    return SimpleNamespace(t=t)
+    """A batch of one step row at t [s]."""
+    return make_rows(1, t=t)
 
 
 class _Clock:
@@ -151,11 +152,18 @@ def test_pacer_never_slows_a_slow_simulation(monkeypatch: pytest.MonkeyPatch) ->
 
 
 def test_time_broadcaster_every_10_ms_of_simulation_time() -> None:
+    """Step by step, every 10 ms; in batches of 20 ms, the last 10 ms grid point each batch
+    reached (never a time past the batch's last state)."""
     sent: list[int] = []
     b = TimeBroadcaster(SimpleNamespace(broadcast_time=sent.append))
     for k in range(100):
         b(_rec(k * 1e-3))
     assert sent == [k * 10_000_000 for k in range(10)]
+    sent.clear()
+    b = TimeBroadcaster(SimpleNamespace(broadcast_time=sent.append))
+    for k in range(5):
+        b(make_rows(20, t=np.arange(20 * k, 20 * k + 20) * 1e-3))
+    assert sent == [10_000_000, 30_000_000, 50_000_000, 70_000_000, 90_000_000]
 
 
 # --- live: a WebSocket client on loopback ---------------------------------------------------

@@ -72,8 +72,8 @@ class Pacer:
 
 
 class TimeBroadcaster:
-    """An on_batch hook: ``server.broadcast_time(t_ns)`` of a batch's last step, at most every
-    ``period_s`` of simulation time [s]."""
+    """An on_batch hook: ``server.broadcast_time(t_ns)`` on a grid of ``period_s`` of simulation
+    time [s]: a batch that reaches the next grid point broadcasts the last one it reached."""
 
     def __init__(self, server: Any, period_s: float = BROADCAST_PERIOD_S) -> None:
         self._server = server
@@ -84,8 +84,9 @@ class TimeBroadcaster:
     def __call__(self, rows: np.ndarray) -> None:
         t_ns = round(float(rows["t"][-1]) * 1e9)
         if t_ns >= self._next_ns:
-            self._next_ns = (t_ns // self._period_ns + 1) * self._period_ns
-            self._server.broadcast_time(t_ns)
+            grid = t_ns // self._period_ns * self._period_ns
+            self._next_ns = grid + self._period_ns
+            self._server.broadcast_time(grid)
             self.count += 1
 
 
