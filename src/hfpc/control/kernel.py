@@ -254,6 +254,63 @@ def joint_errors(H: Array, dH: Array, dq: Array, T: Array, smin: float, big: flo
 
 
 @jit
+def bound(g: Array, S: Array, Z: Array, dq: Array, r: Array) -> tuple[float, float]:
+    """(beta^ [N m], the robust term's gain k [N m s/rad]: its torque is k r) of (28)-(29), and
+    the bound's rates (32) dphi = Gamma_phi (Q |r| - sigma_phi phi) into Z[N:N + 4]."""
+    N = Z.shape[0] - SCRATCH_EXTRA
+    ndq = nr = 0.0
+    for j in range(dq.shape[0]):
+        ndq += dq[j] * dq[j]
+        nr += r[j] * r[j]
+    ndq, nr = math.sqrt(ndq), math.sqrt(nr)
+    f0, f1, f2, f3 = S[S_PHI], S[S_PHI + 1], S[S_PHI + 2], S[S_PHI + 3]
+    beta = f0 + ndq * f1 + f2 + f3  # (28) beta^ = Q^T phi^, Q = [1, |dq|, 1, 1]
+    k_rob = 0.0
+    if g[G_BOUND] != 0.0:
+        den = nr + g[G_EPS]  # robust term of (29): -beta r / (|r| + eps), 0 at r = 0
+        if g[G_KROB] > 0.0 and beta > g[G_KROB] * den:  # its slope capped at k_rob
+            den = beta / g[G_KROB]
+        if den != 0.0:
+            k_rob = -beta / den
+        gp, lk = g[G_GPHI], g[G_LEAK]
+        Z[N], Z[N + 1] = gp * (nr - lk * f0), gp * (ndq * nr - lk * f1)
+        Z[N + 2], Z[N + 3] = gp * (nr - lk * f2), gp * (nr - lk * f3)
+    return beta, k_rob
+
+
+@jit
+def torque(g: Array, S: Array, W: Array, Z: Array, wk: Array, mats: tuple[Array, ...], network: bool,
+           k_rob: float, F_used: float, row: Array) -> float:
+    """(29) tau = tau_e + h^ - K_d r + W^T zeta - beta r / |r| into the row with its terms;
+    returns the Lyapunov candidate (33) with W* = 0, phi* = 0: r^T M^ r / 2 + |W^|^2 / (2 g_W)
+    + |phi^|^2 / (2 g_phi) [J]."""
+    M, C, G, H = mats[0], mats[1], mats[2], mats[4]
+    N, n = W.shape
+    rmr = 0.0
+    for j in range(n):
+        nn = 0.0
+        if network:
+            for i in range(N):
+                nn += Z[i] * W[i, j]
+        m_dd = c_d = mr = 0.0  # (23) h^ = M^ ddq_r + C^ dq_r + G^
+        for i in range(n):
+            m_dd += M[j, i] * wk[2, i]
+            c_d += C[j, i] * wk[0, i]
+            mr += M[j, i] * wk[1, i]
+        hh = m_dd + c_d + G[j]
+        rmr += wk[1, j] * mr
+        te = H[0, j] * F_used  # tau_e = H^T [F, 0]^T
+        rob = k_rob * wk[1, j]
+        row[C_TAU + j] = te + hh - g[G_KD] * wk[1, j] + nn + rob
+        row[C_R + j], row[C_HHAT + j], row[C_NN + j], row[C_ROB + j], row[C_TAUE + j] = (
+            wk[1, j], hh, nn, rob, te)
+    f0, f1, f2, f3 = S[S_PHI], S[S_PHI + 1], S[S_PHI + 2], S[S_PHI + 3]
+    lyap = 0.5 * rmr
+    lyap += 0.5 * S[S_WSQ] / g[G_GW]
+    return lyap + 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / g[G_GPHI]
+
+
+@jit
 def law_command(g: Array, ref: Array, arm: Array, rbf: Array, info: Array, S: Array, W: Array, Z: Array,
                 wk: Array, mats: tuple[Array, ...], t: float, q: Array, dq: Array, F: float,
                 row: Array) -> bool:
@@ -279,47 +336,9 @@ def law_command(g: Array, ref: Array, arm: Array, rbf: Array, info: Array, S: Ar
     N = W.shape[0]
     top = rbf_activations(rbf, info, y, Z)
     present = top > 0.0 or top != top  # all exactly 0 (or skipped): W^T zeta = 0, dW = 0
-    on = present and g[G_NET] != 0.0
     Z[N + 4] = 1.0 if present else 0.0
-    ndq = nr = 0.0
-    for j in range(n):
-        ndq += dq[j] * dq[j]
-        nr += wk[1, j] * wk[1, j]
-    ndq, nr = math.sqrt(ndq), math.sqrt(nr)
-    f0, f1, f2, f3 = S[S_PHI], S[S_PHI + 1], S[S_PHI + 2], S[S_PHI + 3]
-    beta = f0 + ndq * f1 + f2 + f3  # (28) beta^ = Q^T phi^, Q = [1, |dq|, 1, 1]
-    k_rob = 0.0
-    if g[G_BOUND] != 0.0:
-        den = nr + g[G_EPS]  # robust term of (29): -beta r / (|r| + eps), 0 at r = 0
-        if g[G_KROB] > 0.0 and beta > g[G_KROB] * den:  # its slope capped at k_rob
-            den = beta / g[G_KROB]
-        if den != 0.0:
-            k_rob = -beta / den
-        gp, lk = g[G_GPHI], g[G_LEAK]  # (32) dphi = Gamma_phi (Q |r| - sigma_phi phi)
-        Z[N], Z[N + 1] = gp * (nr - lk * f0), gp * (ndq * nr - lk * f1)
-        Z[N + 2], Z[N + 3] = gp * (nr - lk * f2), gp * (nr - lk * f3)
-    rmr = 0.0
-    for j in range(n):
-        nn = 0.0
-        if on:
-            for i in range(N):
-                nn += Z[i] * W[i, j]
-        m_dd = c_d = mr = 0.0  # (23) h^ = M^ ddq_r + C^ dq_r + G^
-        for i in range(n):
-            m_dd += M[j, i] * wk[2, i]
-            c_d += C[j, i] * wk[0, i]
-            mr += M[j, i] * wk[1, i]
-        hh = m_dd + c_d + G[j]
-        rmr += wk[1, j] * mr
-        te = H[0, j] * F_used  # tau_e = H^T [F, 0]^T
-        rob = k_rob * wk[1, j]
-        row[C_TAU + j] = te + hh - g[G_KD] * wk[1, j] + nn + rob  # (29)
-        row[C_R + j], row[C_HHAT + j], row[C_NN + j], row[C_ROB + j], row[C_TAUE + j] = (
-            wk[1, j], hh, nn, rob, te)
-    # (33) with W* = 0, phi* = 0: r^T M^ r / 2 + |W^|^2 / (2 g_W) + |phi^|^2 / (2 g_phi)
-    lyap = 0.5 * rmr
-    lyap += 0.5 * S[S_WSQ] / g[G_GW]
-    lyap += 0.5 * (f0 * f0 + f1 * f1 + f2 * f2 + f3 * f3) / g[G_GPHI]
+    beta, k_rob = bound(g, S, Z, dq, wk[1])
+    lyap = torque(g, S, W, Z, wk, mats, present and g[G_NET] != 0.0, k_rob, F_used, row)
     row[C_XDES], row[C_XDES + 1], row[C_FDES] = T[10], T[11], T[12]
     row[C_BETA], row[C_WNORM], row[C_LYAP] = beta, math.sqrt(S[S_WSQ]), lyap
     row[C_ZMAX] = 0.0 if top < 0.0 else top

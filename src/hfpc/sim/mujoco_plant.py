@@ -178,6 +178,23 @@ def finish(tab: Ints) -> None:
 
 
 @jit
+def _apply(tab: Ints, P: Array, t: float, tau: Array) -> None:
+    """The torque tau [N m] into ctrl, and -T_d(t) into qfrc_applied."""
+    ctrl, qfrc = carray(_f64(tab[T_CTRL]), (2,)), carray(_f64(tab[T_QFRC]), (2,))
+    ctrl[0], ctrl[1] = tau[C_TAU], tau[C_TAU + 1]
+    td1, td2 = disturbance(P, t)
+    qfrc[0], qfrc[1] = -td1, -td2
+
+
+@jit
+def _halt(tab: Ints, PS: Array, t: float, status: int) -> None:
+    """Stop writing rows: why and when into PS, no torque."""
+    PS[PS_STATUS], PS[PS_T] = status, t
+    ctrl = carray(_f64(tab[T_CTRL]), (2,))
+    ctrl[0] = ctrl[1] = 0.0
+
+
+@jit
 def control(tab: Ints, d_address: int) -> None:
     """One callback call (see the module docstring) on the episode of ``tab``."""
     if d_address != tab[T_MJDATA]:
@@ -185,58 +202,42 @@ def control(tab: Ints, d_address: int) -> None:
     data, lay = carray(_f64(tab[T_DATA]), (tab[T_NDATA],)), carray(_i64(tab[T_LAYOUT]), (tab[T_NBLOCKS], 4))
     (g, ref, arm, true_arm, rbf, info, S, W, Z, Zs, wk, mats, P, PS, scratch, q, dq) = unpack(data, lay)
     qpos, qvel = carray(_f64(tab[T_QPOS]), (2,)), carray(_f64(tab[T_QVEL]), (2,))
-    ctrl, qfrc = carray(_f64(tab[T_CTRL]), (2,)), carray(_f64(tab[T_QFRC]), (2,))
     t = carray(_f64(tab[T_TIME]), (1,))[0]
-    kind = int(P[P_KIND])
+    kind, K = int(P[P_KIND]), int(PS[PS_K])
     first = PS[PS_ARMED] != 0.0 if P[P_ARMING] != 0.0 else t != PS[PS_T_LAST]
-    if PS[PS_K] >= tab[T_KMAX]:  # outside a batch (a user's mj_forward): the torque only
-        first = False
     for j in range(2):
         q[j], dq[j] = qpos[j], qvel[j]
-    if not first:
+    rows = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))
+    if not first or K >= tab[T_KMAX]:  # a later call, or one outside a batch: the torque only
         if PS[PS_STATUS] == OK:
             command(kind, g, ref, arm, rbf, info, S, W, Zs, wk, mats, t, q, dq, PS[PS_MEAS], scratch)
             clip(P, scratch, 2)
-            for j in range(2):
-                ctrl[j] = scratch[C_TAU + j]
+            _apply(tab, P, t, scratch)
             if PS[PS_PENDING] != 0.0:  # the step's torque is its last call's
-                last = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[int(PS[PS_K]) - 1]
-                for j in range(2):
-                    last[C_TAU + j] = scratch[C_TAU + j]
-            td1, td2 = disturbance(P, t)
-            qfrc[0], qfrc[1] = -td1, -td2
+                rows[K - 1, C_TAU:C_TAU + 2] = scratch[C_TAU:C_TAU + 2]
         return
     PS[PS_ARMED], PS[PS_T_LAST] = 0.0, t
     finish(tab)
     if PS[PS_STATUS] != OK:
         return
-    K = int(PS[PS_K])
-    status = OK
     if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(dq[0]) and math.isfinite(dq[1])):
-        status = NON_FINITE
-    elif _warnings(tab) != PS[PS_WARN0]:
-        status = MUJOCO_WARNING
-    if status == OK:
-        row = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))[K]
-        # inside a batch nothing runs between two steps; across batches, the value saved then
-        reading = carray(_f64(tab[T_SENSOR]), (1,))[0] if K > 0 else PS[PS_READING]
-        measured, sbits = sense(P, PS, t, reading, carray(_f64(tab[T_ERRORS]), (tab[T_KMAX],))[K])
-        if not command(kind, g, ref, arm, rbf, info, S, W, Z, wk, mats, t, q, dq, measured, row):
-            status = SINGULAR_H
-    if status != OK:
-        PS[PS_STATUS], PS[PS_T] = status, t
-        ctrl[0] = ctrl[1] = 0.0
-        return
+        return _halt(tab, PS, t, NON_FINITE)
+    if _warnings(tab) != PS[PS_WARN0]:
+        return _halt(tab, PS, t, MUJOCO_WARNING)
+    row = rows[K]
+    # inside a batch nothing runs between two steps; across batches, the value saved then
+    reading = carray(_f64(tab[T_SENSOR]), (1,))[0] if K > 0 else PS[PS_READING]
+    measured, sbits = sense(P, PS, t, reading, carray(_f64(tab[T_ERRORS]), (tab[T_KMAX],))[K])
+    if not command(kind, g, ref, arm, rbf, info, S, W, Z, wk, mats, t, q, dq, measured, row):
+        return _halt(tab, PS, t, SINGULAR_H)
     clip(P, row, 2)
-    ctrl[0], ctrl[1] = row[C_TAU], row[C_TAU + 1]
-    td1, td2 = disturbance(P, t)
-    qfrc[0], qfrc[1] = -td1, -td2
+    _apply(tab, P, t, row)
     site = carray(_f64(tab[T_SITE]), (3,))
     row[C_T], row[C_Q], row[C_Q + 1], row[C_QD], row[C_QD + 1] = t, q[0], q[1], dq[0], dq[1]
     row[C_X], row[C_X + 1] = site[0], site[2]
+    td1, td2 = disturbance(P, t)
     unknown_torque(true_arm, mats, P, wk, q, dq, td1, td2, row)
-    _offset, _stiff, wbits = wall_state(P, t)
-    carray(_f64(tab[T_FLAGS]), (tab[T_KMAX],))[K] = wbits | sbits
+    carray(_f64(tab[T_FLAGS]), (tab[T_KMAX],))[K] = wall_state(P, t)[2] | sbits
     _wall(tab, P, t + P[1])
     PS[PS_MEAS], PS[PS_K], PS[PS_PENDING] = measured, K + 1, 1.0
 
