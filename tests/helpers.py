@@ -118,6 +118,18 @@ def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Any:
     )  # fmt: skip
 
 
+def record_series(states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The series an episode keeps (:func:`hfpc.sim.record.series` of its rows) holding the
+    values of ``states`` (a log read back; NaN where it has no such field)."""
+    from hfpc.sim import record
+
+    rows = record.rows(record.empty(len(states["t"])))
+    for name in record.NAMES:
+        if name in states:
+            rows[name] = states[name]
+    return record.series(rows)
+
+
 def enospc() -> OSError:
     """The error a write to a full disk raises."""
     return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import GEOM, synthetic_steps
+from helpers import GEOM, record_series, synthetic_steps
 from hfpc.log.reader import read_states
 from hfpc.log.writer import EpisodeLog
-from hfpc.view.plots import FIGURES, draw_figures, plot_paper_figures
+from hfpc.view.plots import FIGURES, draw_figures, plot_paper_figures, plot_states
 
 
 @pytest.fixture(scope="module")
@@ -71,3 +71,12 @@ def test_plot_writes_the_pngs(log: Path, tmp_path: Path) -> None:
     assert [p.name for p in paths] == [name for name, _t, _d in FIGURES]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_figures_from_the_kept_rows_equal_those_from_the_log(log: Path, tmp_path: Path) -> None:
+    """``hfpc run`` draws from the rows the episode kept, ``hfpc plot`` from its log: the same
+    values give the same PNGs, byte for byte."""
+    from_log = plot_paper_figures(log, tmp_path / "log")
+    from_rows = plot_states(record_series(read_states(log)), tmp_path / "rows")
+    for a, b in zip(from_rows, from_log, strict=True):
+        assert a.name == b.name and a.read_bytes() == b.read_bytes(), a.name

@@ -7,11 +7,13 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 import hfpc
+from helpers import record_series
 from hfpc.cli import main
 from hfpc.cli.common import flag
 from hfpc.log.reader import read_attachments, read_events, read_metadata, read_states
@@ -58,7 +60,61 @@ def test_run_writes_log_and_figures(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "<mujoco" in xml and "tip_wall" in xml
     # hfpc plot regenerates the figures from the log alone
     code = main(["plot", str(log), "--out", str(tmp_path / "again")])
-    assert code == 0 and len(list((tmp_path / "again").glob("fig*.png"))) == 6
+    again = sorted((tmp_path / "again").glob("fig*.png"))
+    assert code == 0 and [f.read_bytes() for f in again] == [f.read_bytes() for f in figs]
+
+
+def test_run_draws_its_figures_from_the_rows_it_kept(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``hfpc run`` keeps the episode's rows and draws them, never reading its log back; the
+    PNGs equal those ``hfpc plot`` draws from that log."""
+    import hfpc.log.reader as reader
+    import hfpc.sim.episode as episode
+
+    real, read = episode.run_episode, reader.read_states
+
+    def kept(*args: Any, **kw: Any) -> episode.EpisodeResult:
+        assert kw["record"] is True
+        res = real(*args, **kw)
+        res.series = record_series(read(res.log_path))  # the rows by the step record's names
+        return res
+
+    def unread(*args: Any, **kw: Any) -> Any:
+        raise AssertionError("hfpc run read its log back")
+
+    monkeypatch.setattr(episode, "run_episode", kept)
+    monkeypatch.setattr(reader, "read_states", unread)
+    assert main(["run", "paper", "--plant", "ideal", "--duration", "0.2", "--out", str(tmp_path),
+                 "--name", "k"]) == 0
+    monkeypatch.setattr(reader, "read_states", read)
+    assert main(["plot", str(tmp_path / "k.mcap"), "--out", str(tmp_path / "p")]) == 0
+    drawn, plotted = sorted((tmp_path / "k").glob("*.png")), sorted((tmp_path / "p").glob("*.png"))
+    assert len(drawn) == 6 and [f.read_bytes() for f in drawn] == [f.read_bytes() for f in plotted]
+
+
+def test_run_draws_from_the_log_above_the_memory_bound(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Rows over MAX_RECORD_BYTES are not kept: the figures come from the log, and one line
+    on stderr says so; with --no-plot no rows are kept either, silently."""
+    import hfpc.sim.episode as episode
+
+    real, kept = episode.run_episode, []
+
+    def noted(*args: Any, **kw: Any) -> episode.EpisodeResult:
+        kept.append(kw["record"])
+        return real(*args, **kw)
+
+    monkeypatch.setattr(episode, "run_episode", noted)
+    run = ["run", "paper", "--plant", "ideal", "--duration", "0.1", "--out", str(tmp_path)]
+    assert main([*run, "--name", "n", "--no-plot"]) == 0
+    assert "figures" not in capsys.readouterr().err
+    monkeypatch.setattr(episode, "MAX_RECORD_BYTES", 1000)
+    assert main([*run, "--name", "b"]) == 0
+    line = "hfpc: 100 steps take more than 1e-06 GB in memory; the figures are drawn from the log"
+    assert line in capsys.readouterr().err.splitlines() and kept == [False, False]
+    assert len(list((tmp_path / "b").glob("fig*.png"))) == 6
 
 
 def test_log_equals_episode(tmp_path: Path) -> None:
@@ -88,7 +144,8 @@ def test_log_equals_episode(tmp_path: Path) -> None:
 
 
 def test_episode_recorded_and_streamed_metrics_match() -> None:
-    """The CLI runs with record=False (memory flat); its metrics must equal the recorded run's."""
+    """``hfpc run --no-plot`` runs with record=False (memory flat); its metrics must equal the
+    recorded run's."""
     a = run_episode(Scenario(duration=0.5, plant="ideal"), record=True).metrics
     b = run_episode(Scenario(duration=0.5, plant="ideal"), record=False).metrics
     assert a == b

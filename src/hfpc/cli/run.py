@@ -7,7 +7,7 @@ import os
 import sys
 from datetime import datetime
 from pathlib import Path
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
 from hfpc.cli.common import (
     add_scenario_flags,
@@ -23,6 +23,9 @@ from hfpc.presets import PRESETS
 from hfpc.scenario import Scenario
 from hfpc.view import LAYOUT
 from hfpc.view.live import DEFAULT_PORT, HOST, EpisodeOutputs, OutputOptions, check_port
+
+if TYPE_CHECKING:
+    from hfpc.sim.episode import EpisodeResult
 
 
 def add_run_parser(sub: Any) -> None:
@@ -151,13 +154,16 @@ def open_outputs(options: OutputOptions, scenario: Any, overwrite: bool) -> Epis
 
 
 
-def check_outputs(log_path: Path, figures: Path | None) -> None:
-    """Refuse, before the episode, names its outputs cannot take: a folder (or a FIFO, a
-    device) where the log or its ``.part`` goes (``--force`` replaces only a file), and a
-    link or a file where the figures' folder goes (hfpc does not write through links)."""
+def check_outputs(log_path: Path, figures: Path | None, force: bool) -> None:
+    """Refuse, before the episode, names its outputs cannot take: a running episode's log
+    (whatever the flags), a folder (or a FIFO, a device) where the log or its ``.part`` goes
+    (``--force`` replaces only a file), a log or ``.part`` that exists unless ``force``, and
+    a link or a file where the figures' folder goes (hfpc does not write through links)."""
+    from hfpc.log.lock import check_not_in_use
     from hfpc.log.writer import part_path
     from hfpc.safe_files import check_replaceable, kind_at, link_refused
 
+    check_not_in_use(log_path)
     for p in (log_path, part_path(log_path)):
         check_replaceable("--name", p)
     kind = kind_at(figures) if figures is not None else None
@@ -166,6 +172,57 @@ def check_outputs(log_path: Path, figures: Path | None) -> None:
     if figures is not None and kind not in (None, "folder"):
         raise ConfigError(f"the figures folder must be a folder, got {str(figures)!r} (a file); "
                           "remove it, choose another --name or pass --no-plot")
+    if os.path.lexists(log_path) and not force:
+        raise ConfigError(f"log {log_path} already exists; pass --force to overwrite it")
+    if os.path.lexists(part_path(log_path)) and not force:
+        raise ConfigError(f"{part_path(log_path)} is left by an unfinished run (hfpc plot reads it); "
+                          "pass --force to overwrite it")
+
+
+def check_buildable(scenario: Scenario) -> None:
+    """Build the scenario's simulation once, before any output: the model compiles and the
+    controller builds, or a one-line ConfigError says why not."""
+    from hfpc.sim.build import make_sim
+
+    try:
+        make_sim(scenario)
+    except HfpcError:
+        raise
+    except Exception as exc:  # numbers the bounds let through but the controller cannot use
+        first = (str(exc).strip().splitlines() or [""])[0]
+        raise ConfigError(f"the scenario cannot be built: {type(exc).__name__}: {first}") from None
+
+
+def keeps_rows(scenario: Scenario) -> bool:
+    """Whether the episode keeps its rows for the figures: when they fit under the bound
+    run_episode(record=True) holds to (MAX_RECORD_BYTES). Else the figures are drawn from
+    the log, and one line on stderr says so."""
+    from hfpc.sim.episode import MAX_RECORD_BYTES, check_record_memory
+
+    try:
+        check_record_memory(scenario)
+    except ConfigError:
+        print(f"hfpc: {scenario.n_steps} steps take more than {MAX_RECORD_BYTES / 1e9:.3g} GB in memory; "
+              "the figures are drawn from the log", file=sys.stderr, flush=True)
+        return False
+    return True
+
+
+def write_figures(result: EpisodeResult, log: Path, folder: Path) -> None:
+    """Figures 1-6 into ``folder``, then a line on stdout naming it: from the rows the episode
+    kept when it kept them (its series has the step record's names, the log's), else from
+    its log ``log``; either way the same figures."""
+    from hfpc.sim import record
+    from hfpc.view.plots import plot_paper_figures, plot_states
+
+    try:
+        if set(record.NAMES) <= result.series.keys():
+            figs = plot_states(result.series, folder)
+        else:
+            figs = plot_paper_figures(log, folder)
+    except OSError as exc:  # a full disk after the log was closed
+        raise StorageError(f"cannot write the figures to {str(folder)!r}: {exc.strerror or exc}") from None
+    print(f"figures: {folder}/ ({len(figs)} PNG)")
 
 
 def _default_name(s: Scenario) -> str:
@@ -175,10 +232,7 @@ def _default_name(s: Scenario) -> str:
 def cmd_run(args: argparse.Namespace) -> int:
     import signal
 
-    from hfpc.log.lock import check_not_in_use
-    from hfpc.log.writer import part_path
     from hfpc.presets import preset
-    from hfpc.sim.build import make_sim
     from hfpc.sim.episode import run_episode
     from hfpc.sim.estimate import long_work_note
 
@@ -190,22 +244,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     name = check_name(args.name) if args.name is not None else _default_name(scenario)
     log_path = out / f"{name}.mcap"
     check_out_dir(out)
-    check_not_in_use(log_path)  # a running episode's name is refused, whatever the flags
-    check_outputs(log_path, None if args.no_plot else out / name)
-    if os.path.lexists(log_path) and not args.force:
-        raise ConfigError(f"log {log_path} already exists; pass --force to overwrite it")
-    if os.path.lexists(part_path(log_path)) and not args.force:
-        raise ConfigError(
-            f"{part_path(log_path)} is left by an unfinished run (hfpc plot reads it); "
-            "pass --force to overwrite it"
-        )
-    try:
-        make_sim(scenario)  # the model compiles and the controller builds, before any output
-    except HfpcError:
-        raise
-    except Exception as exc:  # numbers the bounds let through but the controller cannot use
-        first = (str(exc).strip().splitlines() or [""])[0]
-        raise ConfigError(f"the scenario cannot be built: {type(exc).__name__}: {first}") from None
+    check_outputs(log_path, None if args.no_plot else out / name, args.force)
+    check_buildable(scenario)
     options = options_from_args(args)
     outputs = open_outputs(options, scenario, args.force)  # --live / --viewer / --video: refused here
     try:
@@ -215,9 +255,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                               f"{scenario.dt:g} s)", [scenario], 1, options.pace)
         if note:
             print(note, file=sys.stderr, flush=True)
+        keep = not args.no_plot and keeps_rows(scenario)
         with made_dirs(out):  # a refused run leaves no empty folder
             kw = outputs.episode_kwargs()
-            result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=False, **kw)
+            result = run_episode(scenario, log_path=log_path, overwrite=args.force, record=keep, **kw)
     finally:
         outputs.close()  # the live server stops when the episode ends, on error too
     verdict = result.verdict
@@ -235,14 +276,7 @@ def cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 128 + result.stop_signal  # the shell's code for a signal: 130 SIGINT, 143 SIGTERM
     if not args.no_plot and complete and result.log_path is not None:
-        from hfpc.view.plots import plot_paper_figures
-
-        try:
-            figs = plot_paper_figures(result.log_path, out / name)
-        except OSError as exc:  # a full disk after the log was closed
-            raise StorageError(f"cannot write the figures to {str(out / name)!r}: {exc.strerror or exc}") \
-                from None
-        print(f"figures: {out / name}/ ({len(figs)} PNG)")
+        write_figures(result, result.log_path, out / name)
     if not result.ok:
         print(f"hfpc: episode {result.metrics.status}: {result.metrics.reason}", file=sys.stderr)
         if result.metrics.status == "interrupted":

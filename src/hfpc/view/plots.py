@@ -1,5 +1,6 @@
-"""The paper's Figures 1-5, regenerated from an episode log alone, and Fig. 6 (the network's
-output against the unknown torque it must cancel, and |W^|; not in the paper).
+"""The paper's Figures 1-5 and Fig. 6 (the network's output against the unknown torque it
+must cancel, and |W^|; not in the paper), from an episode's series: its log read back, or
+the rows the episode kept (the same names, :mod:`hfpc.sim.record`; the same figures).
 
 Uses matplotlib's object API with the Agg canvas (no pyplot, no display, no
 global figure registry: each figure is freed once saved).
@@ -17,12 +18,22 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from hfpc.errors import HfpcError
-from hfpc.log.reader import read_states
 from hfpc.safe_files import Folder
 
 States = dict[str, np.ndarray]
+"""Series by name (:mod:`hfpc.sim.record`): t (N,) [s], x (N, 2) [m], force (N,) [N]..."""
 DPI = 120
 """Resolution of the saved PNGs [dots per inch]."""
+SIZE = (7.0, 4.5)
+"""Figure width and height [inches]."""
+MARGINS = {"left": 0.14, "right": 0.975, "bottom": 0.11, "top": 0.91, "hspace": 0.25}
+"""Axes edges as fractions of the figure, and the gap between stacked axes as a fraction of
+their height, the same for every figure: room for seven-character tick labels beside a y
+label, the time axis' two lines below, the title above, an offset text ("1e-12") between
+stacked axes."""
+PNG = {"compress_level": 1}
+"""PIL's PNG options: zlib level 1 (lossless, as every level; the files are about 12 % larger
+than at PIL's default, 6)."""
 
 
 def _fig1(fig: Figure, s: States) -> None:
@@ -96,9 +107,10 @@ FIGURES: tuple[tuple[str, str, Callable[[Figure, States], None]], ...] = (
 
 def draw_figure(states: States, title: str, draw: Callable[[Figure, States], None]) -> Figure:
     """One figure of FIGURES drawn from ``states`` (as :func:`hfpc.log.reader.read_states`
-    returns them), titled ``title``."""
-    fig = Figure(figsize=(7.0, 4.5), layout="constrained")
+    or :func:`hfpc.sim.record.series` returns them), titled ``title``."""
+    fig = Figure(figsize=SIZE)
     FigureCanvasAgg(fig)
+    fig.subplots_adjust(**MARGINS)
     draw(fig, states)
     fig.suptitle(title)
     for ax in fig.axes:
@@ -119,6 +131,8 @@ def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False,
     recover=True reads an unclosed ``.part`` log up to its last complete chunk.
     follow_link: see :func:`plot_states`.
     """
+    from hfpc.log.reader import read_states  # drawing an episode's kept rows needs no reader
+
     states = read_states(Path(log_path), recover=recover)
     if len(states["t"]) == 0:
         raise HfpcError(f"log '{log_path}' has no /hfpc/state messages to plot")
@@ -126,7 +140,7 @@ def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False,
 
 
 def plot_states(states: States, out_dir: Path, *, follow_link: bool = False) -> list[Path]:
-    """Figures 1-6 of the series ``states`` (what :func:`read_states` returns) into ``out_dir``.
+    """Figures 1-6 of the series ``states`` (:data:`States`) into ``out_dir``.
 
     All or nothing: each PNG is written under a temporary name and the six are renamed into
     place once all are written (:class:`hfpc.safe_files.Folder`), so a full disk leaves the
@@ -137,7 +151,7 @@ def plot_states(states: States, out_dir: Path, *, follow_link: bool = False) -> 
     def save(title: str, draw: Callable[[Figure, States], None]) -> Callable[[BinaryIO], None]:
         def write(f: BinaryIO) -> None:
             fig = draw_figure(states, title, draw)
-            fig.savefig(f, format="png", dpi=DPI)
+            fig.savefig(f, format="png", dpi=DPI, pil_kwargs=PNG)
             fig.clear()
         return write
 
