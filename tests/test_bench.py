@@ -23,7 +23,8 @@ def test_bench_quick_reports_every_case(
     monkeypatch.setitem(sys.modules, spec.name, bench)  # its dataclasses look themselves up there
     spec.loader.exec_module(bench)
     out = tmp_path / "bench.json"
-    argv = ["--quick", "--repeat", "1", "--no-sweep", "--no-rss", "--no-video", "--no-cli", "--json", str(out)]
+    argv = ["--quick", "--repeat", "1", "--no-sweep", "--no-rss", "--no-video", "--no-cli",
+            "--json", str(out)]
     assert bench.main(argv) == 0
     res = json.loads(out.read_text())
     cases = [r["case"][:4] for r in res["rows"]]
