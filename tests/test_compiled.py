@@ -125,6 +125,7 @@ def test_first_compilation_is_said_and_an_uncachable_one_too(monkeypatch: pytest
     monkeypatch.setattr(compiled, "_warm", warm)
     for writable in (True, False):
         monkeypatch.setattr(compiled, "_CHECKED", [])
+        monkeypatch.setattr(compiled.os, "access", lambda path, mode, w=writable: w)
         state.update(cached=False, writable=writable)
         compiled.ensure()
         err = capsys.readouterr().err

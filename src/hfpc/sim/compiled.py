@@ -10,6 +10,7 @@ A sweep calls it before it starts its workers, so they load rather than each com
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -64,11 +65,12 @@ def ensure(*, quiet: bool = False) -> None:
     if quiet:
         return
     took = time.monotonic() - start
-    if all(cached(d) for d in entries):
+    folder = cache_folder()
+    if all(cached(d) for d in entries) or os.access(folder, os.W_OK):
         print(f"hfpc: compiled in {took:.0f} s", file=sys.stderr, flush=True)
     else:
-        print(f"hfpc: compiled in {took:.0f} s, but {cache_folder()} is not writable: every process "
-              "compiles again; set NUMBA_CACHE_DIR to a writable folder", file=sys.stderr, flush=True)
+        print(f"hfpc: compiled in {took:.0f} s, but {folder} is not writable: every process compiles "
+              "again; set NUMBA_CACHE_DIR to a writable folder", file=sys.stderr, flush=True)
 
 
 def _warm() -> None:
