@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 
 class HfpcError(Exception):
     """Root of every error hfpc raises on purpose."""
@@ -71,3 +73,14 @@ def _as_float(name: str, value: object, unit: str = "") -> float:
 
 class StorageError(HfpcError):
     """Writing an output failed (a full disk, an I/O error): exit code 1, not bad input."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt (hfpc.cli installs the handler)."""
+
+    signum = signal.SIGTERM
+
+
+def raise_terminated(signum: int, frame: object) -> None:
+    """A SIGTERM handler that raises :class:`Terminated` (as SIGINT raises KeyboardInterrupt)."""
+    raise Terminated()

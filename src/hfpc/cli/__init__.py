@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     held = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS) if on_main else None
     previous = None
     try:
-        from hfpc.sim.episode import raise_terminated
+        from hfpc.errors import raise_terminated
 
         parser = build_parser()
         if on_main:

@@ -15,7 +15,7 @@ import numpy as np
 
 from hfpc.control.command import Array
 from hfpc.control.table import NETWORK_CONTROLLERS
-from hfpc.errors import ConfigError, DivergedError, HfpcError, StorageError
+from hfpc.errors import ConfigError, DivergedError, HfpcError, StorageError, raise_terminated
 from hfpc.scenario import Scenario
 from hfpc.sim import compiled
 from hfpc.sim import record as step_record
@@ -56,12 +56,6 @@ MAX_RECORD_BYTES: Final = 2 * 1024**3
 
 OnBatch = Callable[[np.ndarray], None]
 """A hook called with each batch of step rows (:data:`hfpc.sim.record.ROW`), in time order."""
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt (hfpc.cli installs the handler)."""
-
-    signum = signal.SIGTERM
 
 
 def check_record_memory(scenario: Scenario) -> None:
@@ -314,11 +308,6 @@ class _Transitions:
             if log is not None:
                 log.wall_moved(t, offset)
         return out
-
-
-def raise_terminated(signum: int, frame: object) -> None:
-    """A SIGTERM handler that raises :class:`Terminated` (as SIGINT raises KeyboardInterrupt)."""
-    raise Terminated()
 
 
 class _StopFlag:

@@ -35,7 +35,8 @@ def step_cost(scenario: Scenario, log: bool) -> float:
     """Wall time of one physics step of ``scenario`` on this machine [s], logged to MCAP as
     the real episode is when ``log``. A signal during the measurement stops it and is raised
     (KeyboardInterrupt, or Terminated for SIGTERM), so the work it measures never starts."""
-    from hfpc.sim.episode import Terminated, run_episode
+    from hfpc.errors import Terminated
+    from hfpc.sim.episode import run_episode
 
     wall = []
     with tempfile.TemporaryDirectory(prefix="hfpc-estimate-") as tmp:

@@ -90,7 +90,7 @@ def stop_code(returncode: int) -> int | None:
 
 def stop_exception(sig: int) -> KeyboardInterrupt:
     """What this process raises for a sweep stopped by ``sig``."""
-    from hfpc.sim.episode import Terminated
+    from hfpc.errors import Terminated
 
     return Terminated() if sig == signal.SIGTERM else KeyboardInterrupt()
 

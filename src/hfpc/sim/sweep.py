@@ -230,7 +230,7 @@ def run_serial(episodes: Sequence[EpisodeSpec], quiet: bool = False) -> list[dic
     SIGINT / SIGTERM stops the sweep (KeyboardInterrupt / Terminated)."""
     import signal
 
-    from hfpc.sim.episode import Terminated
+    from hfpc.errors import Terminated
 
     out = []
     _STOPPED.clear()

@@ -61,7 +61,7 @@ def main(parent: int) -> NoReturn:
     inbox, outbox = _pipes()
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a signal of the start-up ends it here
 
-    from hfpc.sim.episode import raise_terminated
+    from hfpc.errors import raise_terminated
     from hfpc.sim.sweep import EpisodeSpec, run_spec
 
     # from here a signal between episodes raises (KeyboardInterrupt, Terminated) and ends
