@@ -182,3 +182,36 @@ def require_module(name: str, why: str) -> None:
     import importlib.util
 
     require(None if importlib.util.find_spec(name) is not None else f"{why}: {name} is not installed")
+
+
+def capture_sims(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
+    """The sims run_episode builds, in order (episode.make_sim patched to keep them)."""
+    from hfpc.sim import episode
+    from hfpc.sim.build import make_sim
+
+    built: list[Any] = []
+
+    def capture(s: Any) -> Any:
+        built.append(make_sim(s))
+        return built[-1]
+
+    monkeypatch.setattr(episode, "make_sim", capture)
+    return built
+
+
+def poison_reading(monkeypatch: pytest.MonkeyPatch, t_from: float, value: float) -> None:
+    """The force reading the controller gets at the first step with t >= t_from [s] is
+    ``value`` (NaN, inf), so the compiled controller's torque is non-finite there (either
+    controller, either plant): the episode's sim gets a one-off spike of that amplitude in
+    its plant block (P)."""
+    from hfpc.sim import episode
+    from hfpc.sim.build import make_sim
+    from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PS_NEXT_SPIKE
+
+    def poisoned(s: Any) -> Any:
+        sim = make_sim(s)
+        P, PS = sim.blob["P"], sim.blob["PS"]
+        P[P_FAULTS], P[P_SPIKE], P[P_PERIOD], PS[PS_NEXT_SPIKE] = 1.0, value, 1e9, t_from
+        return sim
+
+    monkeypatch.setattr(episode, "make_sim", poisoned)

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import capture_sims, poison_reading
 from hfpc.control.controller import Controller
 from hfpc.errors import HfpcError
 from hfpc.log.reader import iter_records
@@ -20,7 +21,7 @@ from hfpc.sim.episode import BATCH, HOOK_BATCH, EpisodeResult, run_episode
 from hfpc.sim.metrics import ACTIVE_ZETA
 from hfpc.sim.mujoco_plant import MujocoSim
 from hfpc.sim.step import Sim, halted
-from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PS_NEXT_SPIKE, PS_STATUS, PS_T, SINGULAR_H
+from hfpc.sim.stepper import PS_STATUS, PS_T, SINGULAR_H
 
 PLANT_FIELDS = ("t", "q", "qd", "x", "force", "force_error", "contact", "unknown_torque")
 """The row's fields the plant writes (NaN in a command evaluated from Python)."""
@@ -192,18 +193,6 @@ def test_step_refuses_outside_running_and_identical_sims_step_alike() -> None:
     assert a.blob.data.tobytes() == b.blob.data.tobytes()
 
 
-def _capture_sims(monkeypatch: pytest.MonkeyPatch) -> list[Sim]:
-    """The sims run_episode builds, in order."""
-    built: list[Sim] = []
-
-    def capture(s: Scenario) -> Sim:
-        built.append(make_sim(s))
-        return built[-1]
-
-    monkeypatch.setattr(episode, "make_sim", capture)
-    return built
-
-
 @pytest.mark.parametrize("plant", ["mujoco", "ideal"])
 def test_stepping_by_hand_equals_the_episode_loop(plant: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """The same scenario (network active, boundary layer on), stepped by hand through the Sim
@@ -222,7 +211,7 @@ def test_stepping_by_hand_equals_the_episode_loop(plant: str, monkeypatch: pytes
             done += n
     steps = np.concatenate(parts)
     kept: list[np.ndarray] = []
-    built = _capture_sims(monkeypatch)
+    built = capture_sims(monkeypatch)
     res = run_episode(s, on_batch=kept.append)
     assert res.ok and res.metrics.steps == s.n_steps
     assert len(kept) > 1 and steps.tobytes() == np.concatenate(kept).tobytes()
@@ -332,19 +321,6 @@ def test_loop_paths_agree(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyP
         assert base.metrics.status == "diverged" and "torque" in base.metrics.reason
     expected = {"singular": b"near-singular H", "faults": b"fault: wall stiffness"}.get(case)
     assert expected is None or any(expected in m[2] for m in events)
-
-
-def poison_reading(monkeypatch: pytest.MonkeyPatch, t_from: float, value: float) -> None:
-    """The force reading the controller gets at the first step with t >= t_from [s] is
-    ``value`` (NaN, inf), so the compiled controller's torque is non-finite there: the
-    episode's sim gets a one-off spike of that amplitude in its plant block (P)."""
-    def poisoned(s: Scenario) -> Sim:
-        sim = make_sim(s)
-        P, PS = sim.blob["P"], sim.blob["PS"]
-        P[P_FAULTS], P[P_SPIKE], P[P_PERIOD], PS[PS_NEXT_SPIKE] = 1.0, value, 1e9, t_from
-        return sim
-
-    monkeypatch.setattr(episode, "make_sim", poisoned)
 
 
 def halt_at(monkeypatch: pytest.MonkeyPatch, k_halt: int) -> None:

@@ -21,29 +21,24 @@ import pytest
 from mcap.records import Channel, Message
 
 import hfpc.log.writer as writer
-from helpers import enospc, fill_disk_at_close, make_rows
-from hfpc.errors import ConfigError
+from helpers import capture_sims, enospc, fill_disk_at_close, make_rows
+from hfpc.errors import ConfigError, Terminated, raise_terminated
 from hfpc.log.reader import iter_records, read_attachments, read_events, read_metadata, read_states
 from hfpc.scenario import Scenario
-from hfpc.sim import episode
-from hfpc.sim.build import make_sim
 from hfpc.sim.episode import (
     BATCH,
     HOOK_BATCH,
     MAX_RECORD_BYTES,
     EpisodeResult,
-    Terminated,
     _StopFlag,
     check_record_memory,
     inert_warning,
-    raise_terminated,
     run_episode,
     singular_event,
 )
 from hfpc.sim.ideal_plant import IdealSim
 from hfpc.sim.metrics import Metrics, MetricsAccumulator
 from hfpc.sim.record import BYTES_PER_STEP, FIELDS, NAMES, series
-from hfpc.sim.step import Sim
 from hfpc.sim.stepper import PS_Q1, PS_T
 
 SHORT = Scenario(plant="ideal", duration=0.2)
@@ -332,24 +327,12 @@ def test_a_failing_hook_ends_the_episode_with_an_error(tmp_path: Path, message: 
     assert (result["status"], result["reason"]) == ("error", reason.strip())
 
 
-def _capture_sims(monkeypatch: pytest.MonkeyPatch) -> list[Sim]:
-    """The sims run_episode builds, in order."""
-    built: list[Sim] = []
-
-    def capture(s: Scenario) -> Sim:
-        built.append(make_sim(s))
-        return built[-1]
-
-    monkeypatch.setattr(episode, "make_sim", capture)
-    return built
-
-
 def test_a_non_finite_state_ends_the_episode_as_diverged(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The state turns NaN between two steps (every row so far finite: torque and force
     too; here the hook writes NaN into the ideal plant's state, its blob's PS block): the
     compiled step finds it non-finite at the next step and writes no row."""
-    built = _capture_sims(monkeypatch)
+    built = capture_sims(monkeypatch)
     done: list[float] = []
 
     def blow_up() -> None:

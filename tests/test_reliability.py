@@ -13,17 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import poison_reading
 from hfpc.cli import main
 from hfpc.control.controller import Controller
 from hfpc.log.reader import iter_records, read_events, read_metadata, read_states
 from hfpc.log.writer import part_path
 from hfpc.model.arm import TwoLinkArm
 from hfpc.scenario import Scenario
-from hfpc.sim import episode
-from hfpc.sim.build import make_sim, paper_law
+from hfpc.sim.build import paper_law
 from hfpc.sim.episode import run_episode
-from hfpc.sim.step import Sim
-from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PS_NEXT_SPIKE
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
@@ -50,25 +48,12 @@ def test_gain_that_really_diverges(plant: str, tmp_path: Path) -> None:
     assert len(read_states(tmp_path / "d.mcap")["t"]) == m.steps
 
 
-def _nan_after(monkeypatch: pytest.MonkeyPatch, t_nan: float, value: float) -> None:
-    """At the first step with t >= t_nan [s] the force reading the compiled controller gets
-    is ``value`` (NaN, inf), so its torque is non-finite there (either controller): the
-    episode's sim gets a one-off spike of that amplitude in its plant block (P)."""
-    def poisoned(s: Scenario) -> Sim:
-        sim = make_sim(s)
-        P, PS = sim.blob["P"], sim.blob["PS"]
-        P[P_FAULTS], P[P_SPIKE], P[P_PERIOD], PS[PS_NEXT_SPIKE] = 1.0, value, 1e9, t_nan
-        return sim
-
-    monkeypatch.setattr(episode, "make_sim", poisoned)
-
-
 @pytest.mark.parametrize("controller", ["paper", "raibert-craig"])
 @pytest.mark.parametrize("plant", ["mujoco", "ideal"])
 def test_forced_nan_torque_stops_at_that_step(
     plant: str, controller: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    _nan_after(monkeypatch, 0.1, np.nan)
+    poison_reading(monkeypatch, 0.1, np.nan)
     r = run_episode(Scenario(plant=plant, controller=controller, duration=0.5), log_path=tmp_path / "n.mcap")
     assert r.metrics.status == "diverged"
     assert r.metrics.reason == "non-finite tau at t = 0.1000 s"
@@ -80,7 +65,7 @@ def test_forced_nan_torque_stops_at_that_step(
 
 def test_cli_forced_nan_exits_1(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                 capsys: pytest.CaptureFixture[str]) -> None:
-    _nan_after(monkeypatch, 0.0, np.inf)
+    poison_reading(monkeypatch, 0.0, np.inf)
     code = main(["run", "paper", "--out", str(tmp_path), "--name", "n", "--no-plot", "--duration", "0.1"])
     err = capsys.readouterr().err
     assert code == 1

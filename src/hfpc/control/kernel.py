@@ -88,14 +88,21 @@ def reference(ref: Array, t: float) -> tuple[float, float, float, float, float, 
 
 
 @jit
-def sigma_min(H: Array) -> tuple[float, float]:
-    """(sigma_min(H) [m/rad], the larger eigenvalue of H H^T [m^2/rad^2]) of a 2 x n H."""
-    n = H.shape[1]
+def gram(H: Array) -> tuple[float, float, float]:
+    """(a, b, c) of H H^T = [[a, b], [b, c]] for a 2 x n H [m^2/rad^2]."""
     a_ = b_ = c_ = 0.0
-    for j in range(n):
+    for j in range(H.shape[1]):
         a_ += H[0, j] * H[0, j]
         b_ += H[0, j] * H[1, j]
         c_ += H[1, j] * H[1, j]
+    return a_, b_, c_
+
+
+@jit
+def sigma_min(H: Array) -> tuple[float, float]:
+    """(sigma_min(H) [m/rad], the larger eigenvalue of H H^T [m^2/rad^2]) of a 2 x n H."""
+    n = H.shape[1]
+    a_, b_, c_ = gram(H)
     big = 0.5 * (a_ + c_) + math.sqrt(0.25 * (a_ - c_) * (a_ - c_) + b_ * b_)
     if big <= 0.0:
         return 0.0, big
@@ -116,11 +123,7 @@ def pseudo_inverse(H: Array, dH: Array, smin: float, big: float, threshold: floa
     mu = 0 (the exact pseudo-inverse). d(H+) = dH^T A^-1 - H+ (dH H^T + H dH^T + d(mu^2) I)
     A^-1, d(mu^2)/dt from d(sigma)/dt = u^T dH v of the smallest singular triplet."""
     n = H.shape[1]
-    a_ = b_ = c_ = 0.0
-    for j in range(n):
-        a_ += H[0, j] * H[0, j]
-        b_ += H[0, j] * H[1, j]
-        c_ += H[1, j] * H[1, j]
+    a_, b_, c_ = gram(H)
     mu2 = dmu2 = 0.0
     if smin < threshold:
         x = smin / threshold

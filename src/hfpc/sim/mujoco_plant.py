@@ -88,43 +88,23 @@ TABLE: Final = np.zeros(20, dtype=np.int64)
 batch's rows, flags and sensor errors, MjData's arrays, the model's wall entries."""
 
 
-def _f64_(typingctx: Any, addr: Any) -> Any:
-    """A float64 pointer from an address (int64)."""
-    sig = types.CPointer(types.float64)(types.int64)
+def _pointer(dtype: Any, name: str) -> Any:
+    """An intrinsic: a pointer to ``dtype`` values from an address (int64)."""
 
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+    def typer(typingctx: Any, addr: Any) -> Any:
+        sig = types.CPointer(dtype)(types.int64)
 
-    return sig, codegen
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
 
+        return sig, codegen
 
-_f64: Any = intrinsic(_f64_)
-
-
-def _i64_(typingctx: Any, addr: Any) -> Any:
-    """An int64 pointer from an address."""
-    sig = types.CPointer(types.int64)(types.int64)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
+    typer.__name__ = typer.__qualname__ = name
+    return intrinsic(typer)
 
 
-_i64: Any = intrinsic(_i64_)
-
-
-def _i32_(typingctx: Any, addr: Any) -> Any:
-    """An int32 pointer from an address."""
-    sig = types.CPointer(types.int32)(types.int64)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-    return sig, codegen
-
-
-_i32: Any = intrinsic(_i32_)
+_f64, _i64, _i32 = (_pointer(t, n) for t, n in ((types.float64, "f64_pointer"), (types.int64, "i64_pointer"),
+                                                (types.int32, "i32_pointer")))
 
 
 def _address_(typingctx: Any, ptr: Any) -> Any:
@@ -339,6 +319,7 @@ class MujocoSim:
                        d.site_xpos[plant.tip_site], self._warn_count, self.model.geom_pos[plant.wall_geom],
                        self.model.pair_solref[plant.pair])  # kept alive: TABLE holds their addresses
         self._time = time_address(d)
+        self._idle = (np.zeros((0, WIDTH)), np.zeros(0), np.zeros(0))  # no batch: the torque only
 
     def _bind(self, rows: Array, flags: Array, errors: Array) -> None:
         """Point :data:`TABLE` at this episode and this batch's buffers."""
@@ -358,6 +339,10 @@ class MujocoSim:
         previous = mujoco.get_mjcb_control()
         previous_warning = mujoco.get_mju_user_warning()
         cb = callback()
+        # bound to this episode with no batch open before the callback can run: a call before
+        # the first batch recomputes the torque only, and never reads another episode's
+        # arrays (a new MjData can sit at the address of one freed since)
+        self._bind(*self._idle)
         mujoco.set_mjcb_control(cb)
         mujoco.set_mju_user_warning(self._on_warning)
         if self._warn_count.tobytes() != self._no_warning:  # raised before the printer was ours
@@ -368,6 +353,7 @@ class MujocoSim:
         finally:
             mujoco.set_mjcb_control(previous)
             mujoco.set_mju_user_warning(previous_warning)
+            TABLE[T_MJDATA] = 0  # no MjData is this episode's any more
             self._installed = False
 
     def _on_warning(self, text: str) -> None:
@@ -392,6 +378,7 @@ class MujocoSim:
         else:
             mujoco.mj_step(m, d, k)
         finish(TABLE)
+        self._bind(*self._idle)  # this batch's buffers may go; a call until the next is the torque only
         return int(PS[PS_K])
 
     def warnings(self) -> list[str]:
