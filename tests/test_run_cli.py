@@ -19,6 +19,7 @@ from hfpc.cli.common import flag
 from hfpc.log.reader import read_attachments, read_events, read_metadata, read_states
 from hfpc.scenario import PARAMS, Scenario
 from hfpc.sim.episode import run_episode
+from hfpc.sim.record import NAMES
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
@@ -123,22 +124,12 @@ def test_log_equals_episode(tmp_path: Path) -> None:
     assert res.log_path == tmp_path / "e.mcap"
     logged = read_states(res.log_path)
     s = res.series
-    for key, lkey in (
-        ("t", "t"),
-        ("q", "q"),
-        ("dq", "qd"),
-        ("x", "x"),
-        ("x_des", "x_des"),
-        ("force", "force"),
-        ("force_des", "force_des"),
-        ("tau", "tau"),
-        ("r", "r"),
-        ("beta_hat", "beta_hat"),
-        ("w_norm", "w_norm"),
-        ("zeta_max", "zeta_max"),
-    ):
-        np.testing.assert_array_equal(logged[lkey], s[key], err_msg=key)
-    np.testing.assert_array_equal(logged["contact"].astype(bool), s["contact"].astype(bool))
+    assert set(s) == set(NAMES)  # the series and the log have one name per signal
+    for name in NAMES:
+        if name in ("contact", "singular"):
+            np.testing.assert_array_equal(logged[name], s[name].astype(bool), err_msg=name)
+        else:
+            np.testing.assert_array_equal(logged[name], s[name], err_msg=name)
     events = read_events(res.log_path)
     assert "completed" in events[-1].message
 
