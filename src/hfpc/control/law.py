@@ -74,13 +74,9 @@ def law_blocks(s: Scenario, arm: TwoLinkArm) -> dict[str, Array]:
     """The controller's blocks of the episode buffer (:mod:`hfpc.sim.blob`) for scenario ``s``
     on the nominal ``arm``: gains, reference, arm constants, RBF rows and [c_max, underflow
     gap^2, input divisors], the adaptive state (W^ = 0, phi^ = 0) and its scratch."""
-    return blocks_of(make_law(s, arm))
-
-
-def blocks_of(law: Law) -> dict[str, Array]:
-    """The blocks of :func:`law_blocks` from a :class:`Law`."""
     from hfpc.control.kernel import SCRATCH_EXTRA, initial_state
 
+    law = make_law(s, arm)
     rbf = law.rbf
     scale = rbf.scale if rbf.scale is not None else (1.0,) * INPUTS
     n_centres = rbf.exponent_rows.shape[0]

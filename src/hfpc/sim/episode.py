@@ -23,7 +23,6 @@ from hfpc.sim.build import make_sim
 from hfpc.sim.faults import fault_events
 from hfpc.sim.metrics import ACTIVE_ZETA, Metrics, MetricsAccumulator
 from hfpc.sim.step import Sim, halted
-from hfpc.sim.stepper import NON_FINITE, PS_STATUS
 from hfpc.sim.verdict import Verdict, judge
 
 if TYPE_CHECKING:
@@ -237,13 +236,16 @@ def _loop(sim: Sim, scenario: Scenario, acc: MetricsAccumulator, kept: list[np.n
         if stop.requested:
             raise KeyboardInterrupt
         n = sim.steps(buf, flags, min(size, n_steps - done))
-        rows = step_record.rows(buf[:n]).copy()
+        rows = step_record.rows(buf[:n])
+        if kept is not None or on_batch is not None:  # they keep the rows past this batch
+            rows = rows.copy()
         diverged = divergence(rows)
         if diverged is not None:
             rows = rows[:diverged[0] + 1]
         acc.add(rows)
-        events = [(t, *e) for t, e in state.events(rows, flags[:len(rows)], acc.pop_chatter_notes(), log)]
-        chatter.extend(m for _t, level, m in events if m.startswith("torque chatter"))
+        noted = acc.pop_chatter_notes()
+        chatter.extend(note for _t, note in noted)
+        events = [(t, "warning", note) for t, note in noted] + state.events(rows, flags[:len(rows)], log)
         warnings = sim.warnings()
         end_t = float(rows["t"][-1]) if len(rows) else acc.t_end
         events += [(end_t, "warning", w) for w in warnings]
@@ -257,11 +259,9 @@ def _loop(sim: Sim, scenario: Scenario, acc: MetricsAccumulator, kept: list[np.n
             return diverged[1]
         if warnings:
             return warnings[0]
-        why = halted(sim.blob)
-        if why is not None:
-            if int(sim.blob["PS"][PS_STATUS]) == NON_FINITE:
-                raise DivergedError(why)
-            raise HfpcError(why)
+        stopped = halted(sim.blob)
+        if stopped is not None:
+            raise stopped
         if n == 0:
             raise HfpcError("the plant wrote no step")
     return None
@@ -293,17 +293,17 @@ class _Transitions:
         self.amounts = {"retract": s.retract_distance, "spike": s.spike_amplitude,
                         "stiffness": s.stiffness_step}
 
-    def events(self, rows: np.ndarray, flags: np.ndarray, chatter: list[tuple[float, str]],
-               log: EpisodeLog | None) -> list[tuple[float, tuple[str, str]]]:
-        out = [(t, ("warning", note)) for t, note in chatter]
+    def events(self, rows: np.ndarray, flags: np.ndarray,
+               log: EpisodeLog | None) -> list[tuple[float, str, str]]:
+        """(t [s], level, message) of the batch's transitions; the wall's moves go to the log."""
         if not len(rows):
-            return out
+            return []
         sing = rows["singular"]
-        for k in np.flatnonzero(np.diff(np.concatenate([[self.singular], sing]))).tolist():
-            out.append((float(rows["t"][k]), singular_event(rows[k])))
+        out = [(float(rows["t"][k]), *singular_event(rows[k]))
+               for k in np.flatnonzero(np.diff(np.concatenate([[self.singular], sing]))).tolist()]
         self.singular = float(sing[-1])
         notes, moves, self.flags = fault_events(rows["t"], flags, self.flags, **self.amounts)
-        out += [(t, ("warning", note)) for t, note in notes]
+        out += [(t, "warning", note) for t, note in notes]
         for t, offset in moves:
             if log is not None:
                 log.wall_moved(t, offset)

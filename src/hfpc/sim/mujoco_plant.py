@@ -158,12 +158,13 @@ def finish(tab: Ints) -> None:
 
 
 @jit
-def _apply(tab: Ints, P: Array, t: float, tau: Array) -> None:
-    """The torque tau [N m] into ctrl, and -T_d(t) into qfrc_applied."""
+def _apply(tab: Ints, P: Array, t: float, tau: Array) -> tuple[float, float]:
+    """The row's torque [N m] into ctrl, and -T_d(t) into qfrc_applied; returns T_d [N m]."""
     ctrl, qfrc = carray(_f64(tab[T_CTRL]), (2,)), carray(_f64(tab[T_QFRC]), (2,))
     ctrl[0], ctrl[1] = tau[C_TAU], tau[C_TAU + 1]
     td1, td2 = disturbance(P, t)
     qfrc[0], qfrc[1] = -td1, -td2
+    return td1, td2
 
 
 @jit
@@ -211,11 +212,10 @@ def control(tab: Ints, d_address: int) -> None:
     if not command(kind, g, ref, arm, rbf, info, S, W, Z, wk, mats, t, q, dq, measured, row):
         return _halt(tab, PS, t, SINGULAR_H)
     clip(P, row, 2)
-    _apply(tab, P, t, row)
+    td1, td2 = _apply(tab, P, t, row)
     site = carray(_f64(tab[T_SITE]), (3,))
     row[C_T], row[C_Q], row[C_Q + 1], row[C_QD], row[C_QD + 1] = t, q[0], q[1], dq[0], dq[1]
     row[C_X], row[C_X + 1] = site[0], site[2]
-    td1, td2 = disturbance(P, t)
     unknown_torque(true_arm, mats, P, wk, q, dq, td1, td2, row)
     carray(_f64(tab[T_FLAGS]), (tab[T_KMAX],))[K] = wall_state(P, t)[2] | sbits
     _wall(tab, P, t + P[1])

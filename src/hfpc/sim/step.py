@@ -8,6 +8,7 @@ from typing import Protocol
 import numpy as np
 
 from hfpc.control.command import Array
+from hfpc.errors import DivergedError, HfpcError
 from hfpc.scenario import Scenario
 from hfpc.sim.blob import Blob
 from hfpc.sim.stepper import MUJOCO_WARNING, NON_FINITE, PS_STATUS, PS_T, SINGULAR_H
@@ -49,13 +50,14 @@ class SensorErrors:
         return np.full(k, self.bias + 0.0)
 
 
-def halted(blob: Blob) -> str | None:
-    """Why the compiled step stopped writing rows (a diverged or failed episode), or None."""
+def halted(blob: Blob) -> HfpcError | None:
+    """Why the compiled step stopped writing rows, as the error that ends the episode (a
+    DivergedError for a non-finite state: status "diverged"; else status "error"), or None."""
     status, t = int(blob["PS"][PS_STATUS]), float(blob["PS"][PS_T])
     if status == NON_FINITE:
-        return f"non-finite state at t = {t:.4f} s"
+        return DivergedError(f"non-finite state at t = {t:.4f} s")
     if status == SINGULAR_H:
-        return f"H is exactly singular at t = {t:.4f} s (no inverse)"
+        return HfpcError(f"H is exactly singular at t = {t:.4f} s (no inverse)")
     if status == MUJOCO_WARNING:
-        return f"MuJoCo raised a warning before t = {t:.4f} s"
+        return HfpcError(f"MuJoCo raised a warning before t = {t:.4f} s")
     return None
