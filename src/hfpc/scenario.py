@@ -24,6 +24,7 @@ from hfpc.model.files import SCENE
 PLANTS: Final = ("mujoco", "ideal")
 RBF_CENTRES: Final = ("random", "reference", "reference-random")
 INTEGRATORS: Final = ("Euler", "RK4", "implicit", "implicitfast")
+REDUNDANCY: Final = ("hold", "centre")
 LIGHTEST_TIP_MASS: Final = 11.36
 """The arm's lightest effective mass along the wall normal [kg], for the contact's stability bound."""
 ARM_REACH: Final = 0.864
@@ -110,7 +111,10 @@ class Scenario:
     payload: float = _p(0.0, "point mass at the tip, plant only", "kg", 0.0, 1000.0)
     friction1: float = _p(5.3, "viscous friction of joint 1 (paper 5.3)", "N m s/rad", 0.0, 1e4)
     friction2: float = _p(2.4, "viscous friction of joint 2 (paper 2.4)", "N m s/rad", 0.0, 1e4)
-    disturbance: float = _p(80.0, "amplitude A of T_d = A [cos wt, sin wt] (paper 80)", "N m", 0.0, 1e5)
+    friction3: float = _p(1.2, "viscous friction of joint 3 of a three-link model (models/arm3.xml: 1.2; "
+                          "unused by a two-link one)", "N m s/rad", 0.0, 1e4)
+    disturbance: float = _p(80.0, "amplitude A of T_d = A [cos wt, sin wt] (paper 80; a third joint gets "
+                            "A cos wt)", "N m", 0.0, 1e5)
     disturbance_freq: float = _p(2.0, "w of T_d (paper 2)", "rad/s", 0.0, 1e4)
     sensor_noise: float = _p(0.0, "std of additive force-sensor noise (seeded)", "N", 0.0, 1e4)
     sensor_bias: float = _p(0.0, "force-sensor bias", "N", -1e4, 1e4)
@@ -210,6 +214,12 @@ class Scenario:
     x2_tau: float = _p(1.0, "x2s time constant (paper 1)", "s", MIN_DT, 1e4)  # ddx2s divides by tau^2
     x2_start: float = _p(0.0, "initial tip height on the wall, at rest, touching with zero force", "m",
                          -1.0, 1.0)
+    redundancy: str = _p("hold", "the redundant velocity reference dq_s of (19) on an arm with more joints "
+                         "than task coordinates: hold (dq_s = 0, the self-motion held still) or centre "
+                         "(dq_s = -centring_gain (q - q_c), descending |q - q_c|^2 / 2 about the starting "
+                         "posture q_c); no effect on a two-link arm (H- = 0)", choices=REDUNDANCY)
+    centring_gain: float = _p(1.0, "k_c of redundancy = centre's dq_s = -k_c (q - q_c)", "1/s", 0.0, 1e3,
+                              gt=True)
     singular_sigma: float = _p(0.02, "below this sigma_min(H) use the damped least-squares inverse "
                                "(0 = off)", "m/rad", 0.0, 1.0)
     # injected faults (hfpc.sim.faults; all off by default)

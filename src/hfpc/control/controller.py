@@ -13,12 +13,12 @@ import numpy as np
 
 from hfpc.control.command import Array
 from hfpc.control.table import CONTROLLERS, ControllerSpec
-from hfpc.model.arm import TwoLinkArm
+from hfpc.model.arm import Arm
 from hfpc.scenario import Scenario
-from hfpc.sim.record import ROW, WIDTH
+from hfpc.sim.record import ROW, WIDTH, empty
 
 
-def controller_blocks(s: Scenario, arm: TwoLinkArm) -> dict[str, Array]:
+def controller_blocks(s: Scenario, arm: Arm) -> dict[str, Array]:
     """The blocks of scenario ``s``'s controller (its table row's factory) on the nominal ``arm``."""
     module, name = CONTROLLERS[s.controller].factory.split(":")
     blocks: dict[str, Array] = getattr(importlib.import_module(module), name)(s, arm)
@@ -36,22 +36,24 @@ def work_blocks(n: int = 2) -> dict[str, Array]:
 class Controller:
     """Scenario ``s``'s controller on the nominal ``arm``, stepped from Python."""
 
-    def __init__(self, s: Scenario, arm: TwoLinkArm) -> None:
+    def __init__(self, s: Scenario, arm: Arm) -> None:
         from hfpc.sim.blob import Blob
-        from hfpc.sim.stepper import PLANT_SIZE, PLANT_STATE_SIZE
+        from hfpc.sim.stepper import plant_size, plant_state_size
 
         self.spec: ControllerSpec = CONTROLLERS[s.controller]
-        self.blob = Blob({**controller_blocks(s, arm), **work_blocks(), "true_arm": arm.consts,
-                          "P": np.zeros(PLANT_SIZE), "PS": np.zeros(PLANT_STATE_SIZE)})
+        self.n = arm.n
+        self.blob = Blob({**controller_blocks(s, arm), **work_blocks(arm.n), "true_arm": arm.consts,
+                          "P": np.zeros(plant_size(arm.n)), "PS": np.zeros(plant_state_size(arm.n))})
         self._initial = self.blob.data.copy()
 
     def command(self, t: float, q: Array, dq: Array, force: float) -> np.void:
         """The command at t [s], joint angles q [rad], rates dq [rad/s] and the measured force
-        [N]: one ROW record (tau and the law's diagnostics; the plant's fields NaN). Pure:
+        [N]: one ROW record (tau and the law's diagnostics; the plant's fields NaN, the joint
+        values an arm of fewer than JOINTS joints lacks 0). Pure:
         the adaptive state does not change. ValueError if H is exactly singular."""
         from hfpc.sim.stepper import py_command
 
-        row = np.full(WIDTH, np.nan)
+        row = empty(1, self.n)[0]
         if not py_command(self.blob.data, self.blob.layout, self.spec.kind, t, np.asarray(q, float),
                           np.asarray(dq, float), force, row):
             raise ValueError(f"H is singular at q = {tuple(float(v) for v in q)}")
@@ -76,7 +78,7 @@ class Controller:
 
     @property
     def W(self) -> Array:
-        """Copy of the RBF weights W^ (N, 2)."""
+        """Copy of the RBF weights W^ (N, n)."""
         return self.blob["W"].copy()
 
     @property

@@ -32,7 +32,7 @@ from hfpc.control.rbf import RbfLayer, activations, reference_inputs
 from hfpc.control.reference import PaperReference
 from hfpc.control.table import CONTROLLERS
 from hfpc.errors import ConfigError
-from hfpc.model.arm import TwoLinkArm
+from hfpc.model.arm import Arm
 from hfpc.scenario import Scenario
 
 ACTIVE_PATH = 1e-12
@@ -52,7 +52,8 @@ class Gains(NamedTuple):
     the force observer's correction per step, 1 - exp(-dt / force_filter) (0: the law
     uses the reading); stiffness_estimate_share: the estimate's forgetting per step, 1 -
     exp(-dt / stiffness_estimate) (0: kappa fixed); wall_x: where the law believes the
-    wall is [m]; robust_gain: the robust term's largest slope [N m s/rad] (0: no limit).
+    wall is [m]; robust_gain: the robust term's largest slope [N m s/rad] (0: no limit);
+    centring_gain: k_c of dq_s = -k_c (q - q_c) [1/s] (0: dq_s = 0, redundancy hold).
     """
 
     lam: float
@@ -73,14 +74,22 @@ class Gains(NamedTuple):
     stiffness_estimate_share: float = 0.0
     wall_x: float = 0.61
     robust_gain: float = 0.0
+    centring_gain: float = 0.0
 
 
-def reference_path(s: Scenario, arm: TwoLinkArm) -> tuple[Array, Array]:
-    """(times [s], y (len, 7) unscaled): the RBF input of the nominal arm tracking the reference
-    exactly (r = 0) on a 10 ms grid over [0, rbf_span] (0: the duration)."""
+def reference_path(s: Scenario, arm: Arm) -> tuple[Array, Array]:
+    """(times [s], y (len, 3n + 1) unscaled): the RBF input of the nominal arm tracking the
+    reference exactly (r = 0) on a 10 ms grid over [0, rbf_span] (0: the duration)."""
     span = s.rbf_span if s.rbf_span > 0.0 else s.duration
     fine = np.linspace(0.0, span, max(2, int(round(span / 0.01)) + 1))
-    return fine, reference_inputs(fine, PaperReference.of(s), arm, s.nominal_stiffness)
+    qc, kc = redundancy_of(s, arm)
+    return fine, reference_inputs(fine, PaperReference.of(s), arm, s.nominal_stiffness, qc, kc)
+
+
+def redundancy_of(s: Scenario, arm: Arm) -> tuple[Array, float]:
+    """(q_c [rad], k_c [1/s]) of dq_s = -k_c (q - q_c): the starting posture (the tip at rest
+    on the wall at x2_start) and the centring gain (0 for redundancy hold)."""
+    return arm.posture(s.wall_x, s.x2_start), (s.centring_gain if s.redundancy == "centre" else 0.0)
 
 
 def path_activation(path: Array, rbf: RbfLayer) -> float:
@@ -89,16 +98,20 @@ def path_activation(path: Array, rbf: RbfLayer) -> float:
     return float(np.mean(np.einsum("ij,ij->i", zeta, zeta)))
 
 
-def lightest_inertia(path: Array, arm: TwoLinkArm) -> float:
+def lightest_inertia(path: Array, arm: Arm) -> float:
     """The smallest eigenvalue of M^ [kg m^2] over the configurations of ``path``."""
     out = math.inf
-    for q1, q2 in path[:, 3:5].tolist():
-        e = arm.terms(q1, q2, 0.0, 0.0)
-        out = min(out, 0.5 * (e.m11 + e.m22) - math.hypot(0.5 * (e.m11 - e.m22), e.m12))
+    n = arm.n
+    for q in path[:, n + 1:2 * n + 1]:
+        M = arm.matrices(q, np.zeros(n))[0]
+        if n == 2:  # the 2 x 2 eigenvalue in closed form
+            out = min(out, 0.5 * (M[0, 0] + M[1, 1]) - math.hypot(0.5 * (M[0, 0] - M[1, 1]), M[0, 1]))
+        else:
+            out = min(out, float(np.linalg.eigvalsh(M)[0]))
     return out
 
 
-def derived_kd(s: Scenario, path: Array, arm: TwoLinkArm) -> float:
+def derived_kd(s: Scenario, path: Array, arm: Arm) -> float:
     """K_d [N m s/rad]: kd, or kd_dt 2 lambda_min(M^) / dt along ``path``."""
     return s.kd_dt * 2.0 * lightest_inertia(path, arm) / s.dt if s.kd_dt > 0.0 else s.kd
 
@@ -121,7 +134,7 @@ def needs_path(s: Scenario) -> bool:
     return s.rbf_centres != "random" or s.kd_dt > 0.0 or s.gamma_w_dt > 0.0
 
 
-def gains_of(s: Scenario, arm: TwoLinkArm, rbf: RbfLayer, path: Array | None) -> Gains:
+def gains_of(s: Scenario, arm: Arm, rbf: RbfLayer, path: Array | None) -> Gains:
     """The constants of scenario ``s``'s law (a controller of kind LAW) on the nominal
     ``arm`` with the RBF layer ``rbf``; ``path``: :func:`reference_path`'s y, needed when
     kd_dt or gamma_w_dt derive a gain."""
@@ -143,4 +156,5 @@ def gains_of(s: Scenario, arm: TwoLinkArm, rbf: RbfLayer, path: Array | None) ->
         gamma_w, kappa, pp, s.singular_sigma, kd, s.force_damping,
         s.lam_force_dt / s.dt if s.lam_force_dt > 0.0 else math.inf, s.w_leakage,
         per_step(s.force_filter), per_step(s.stiffness_estimate), s.wall_x, s.robust_gain,
+        s.centring_gain if s.redundancy == "centre" else 0.0,
     )  # fmt: skip

@@ -10,12 +10,20 @@ square and ``H+ = H^-1``, ``H- = 0``; below ``singular_sigma``, and for n > 2, H
 dF: the paper does not say how dF in (19) and in dv_f is obtained; the law uses the
 model value ``dF = P dx = P H dq``. Then r of (19) equals ``dq - dq_r``, ``ddq_r`` is
 the exact time derivative of ``dq_r`` whenever the force obeys ``F = P (x - x_c)``, and
-``h_hat = M^ ddq_r + C^ dq_r + G^`` is the paper's h^ (its Z term is what d(H+)
-contributes to ddq_r). The redundant velocity dq_s is 0.
+``h_hat = M^ ddq_r + C^ dq_r + G^`` is the paper's h^ (its Z term is what d(H+) and
+d(H-) contribute to ddq_r).
+
+The redundant velocity reference of (19): ``dq_s = 0`` (redundancy ``hold``: the
+self-motion held still) or ``dq_s = -k_c (q - q_c)`` (``centre``: the negative gradient
+of the joint-centring measure ``|q - q_c|^2 / 2`` about the starting posture q_c, gain
+k_c [1/s]), with its exact derivative ``ddq_s = -k_c dq``. Then ``dq_r = H+ u + H- dq_s``,
+``r = H+ e + H- (dq - dq_s)`` and ``ddq_r = d(H+) u + H+ du + d(H-) dq_s + H- ddq_s``,
+``d(H-) = -(d(H+) H + H+ dH)``. On a square arm H- = 0 and dq_s has no effect.
 
 Everything here is a function of arrays: ``g`` the gains (:class:`~hfpc.control.gains.
 Gains` in field order), ``ref`` the references (:class:`~hfpc.control.reference.
-PaperReference`), ``arm`` the nominal arm's constants, ``rbf`` the layer's exponent
+PaperReference`) followed by the centring posture q_c (n) [rad], ``arm`` the nominal arm's
+constants, ``rbf`` the layer's exponent
 rows and ``info`` its [c_max, underflow gap^2, input divisors...]; the adaptive state
 ``S`` (the S_* slots), ``W`` (N, n) and the scratch ``Z`` (zeta, dphi, a flag) move in
 place. :func:`command` writes its diagnostics into one row of the step record
@@ -34,7 +42,7 @@ from hfpc.control.command import Array
 from hfpc.control.gains import Gains
 from hfpc.control.table import RAIBERT_CRAIG
 from hfpc.jit import jit
-from hfpc.model.arm_kernel import two_link_terms
+from hfpc.model.arm_kernel import arm_terms
 from hfpc.sim.record import COLUMN
 
 ESTIMATE_MIN_FORCE: Final = 1.0
@@ -44,10 +52,12 @@ off the wall or only grazing it, and sensor noise dominates the reading."""
 
 _G = {name: i for i, name in enumerate(Gains._fields)}
 (G_LAM, G_NET, G_BOUND, G_EPS, G_GPHI, G_LEAK, G_GW, G_KAPPA, G_PP, G_SING, G_KD, G_DAMPF, G_LAMFCAP,
- G_WLEAK, G_FALPHA, G_KALPHA, G_X1E, G_KROB) = (_G[f] for f in (
+ G_WLEAK, G_FALPHA, G_KALPHA, G_X1E, G_KROB, G_KC) = (_G[f] for f in (
     "lam", "use_network", "use_bound", "boundary_layer", "gamma_phi", "phi_leakage", "gamma_w",
     "nominal_stiffness", "pp", "singular_sigma", "kd", "force_damping", "lam_force_cap", "w_leakage",
-    "force_filter_share", "stiffness_estimate_share", "wall_x", "robust_gain"))  # fmt: skip
+    "force_filter_share", "stiffness_estimate_share", "wall_x", "robust_gain", "centring_gain"))  # fmt: skip
+REF_QC: Final = 6
+"""The centring posture q_c's first entry in the reference block (after the references' 6)."""
 
 # the adaptive state S: phi^ (4), |W^|^2, the filtered force (NaN before the first step),
 # the law's kappa, the estimate's forgetting sums, the nominal x1 of the last adapted step,
@@ -59,11 +69,12 @@ SCRATCH_EXTRA: Final = 6
 that adapt needs besides the row (the law: its nominal x1 [m]; the baseline: F~ [N])."""
 
 (C_Q, C_QD, C_X, C_XDES, C_FORCE, C_FDES, C_FERR, C_TAU, C_R, C_BETA, C_WNORM, C_ZMAX, C_CONTACT, C_U,
- C_NN, C_ROB, C_MEAS, C_FUSED, C_KAPPA, C_HHAT, C_TAUE, C_LYAP, C_SMIN, C_DAMP, C_SING) = (
+ C_NN, C_ROB, C_MEAS, C_FUSED, C_KAPPA, C_HHAT, C_TAUE, C_LYAP, C_SMIN, C_DAMP, C_SING, C_NULL, C_DQS,
+ C_POSTURE) = (
     COLUMN[f] for f in ("q", "qd", "x", "x_des", "force", "force_des", "force_error", "tau", "r",
                         "beta_hat", "w_norm", "zeta_max", "contact", "unknown_torque", "nn_out",
                         "robust", "measured", "force_used", "kappa", "h_hat", "tau_e", "lyapunov",
-                        "sigma_min", "damping", "singular"))  # fmt: skip
+                        "sigma_min", "damping", "singular", "null_error", "dq_s", "posture"))  # fmt: skip
 C_T: Final = COLUMN["t"]
 
 
@@ -227,12 +238,21 @@ def observed_force(g: Array, S: Array, x1: float, F: float) -> float:
 
 
 @jit
-def joint_errors(H: Array, dH: Array, dq: Array, T: Array, smin: float, big: float, threshold: float,
-                 wk: Array, Hp: Array, dHp: Array, Hm: Array) -> float:
-    """dq_r = H+ u, r = H+ e + H- dq and ddq_r = d(H+) u + H+ du (dq_s = 0) into wk[0], wk[1],
-    wk[2] (n each) from the task terms T (:func:`task_errors`); returns the damping mu [m/rad]
-    (0 with the exact inverse), -1 when H is exactly singular (nothing written)."""
+def joint_errors(H: Array, dH: Array, q: Array, dq: Array, T: Array, qc: Array, kc: float, smin: float,
+                 big: float, threshold: float, wk: Array, Hp: Array, dHp: Array, Hm: Array,
+                 row: Array) -> float:
+    """dq_r = H+ u + H- dq_s, r = H+ e + H- (dq - dq_s) and ddq_r = d(H+) u + H+ du + d(H-) dq_s
+    + H- ddq_s into wk[0], wk[1], wk[2] (n each) from the task terms T (:func:`task_errors`),
+    dq_s = -kc (q - qc) [rad/s] (kc = 0: dq_s = 0), ddq_s = -kc dq; dq_s, H- (dq - dq_s) and
+    |q - qc|^2 / 2 into the row. Returns the damping mu [m/rad] (0 with the exact inverse), -1
+    when H is exactly singular (nothing written)."""
     n = dq.shape[0]
+    post = 0.0
+    for j in range(n):
+        e = q[j] - qc[j]
+        post += e * e
+        row[C_DQS + j] = -kc * e
+    row[C_POSTURE] = 0.5 * post
     if n == 2 and not smin < threshold:
         det = H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
         if det == 0.0:
@@ -244,15 +264,31 @@ def joint_errors(H: Array, dH: Array, dq: Array, T: Array, smin: float, big: flo
         w1 = T[4] - (dH[0, 0] * wk[0, 0] + dH[0, 1] * wk[0, 1])
         w2 = T[5] - (dH[1, 0] * wk[0, 0] + dH[1, 1] * wk[0, 1])
         wk[2, 0], wk[2, 1] = i11 * w1 + i12 * w2, i21 * w1 + i22 * w2
+        row[C_NULL], row[C_NULL + 1] = 0.0, 0.0  # H- = 0
         return 0.0
     mu = pseudo_inverse(H, dH, smin, big, threshold, Hp, dHp, Hm)
+    # d(H-) dq_s = -(d(H+) (H dq_s) + H+ (dH dq_s))
+    hs0 = hs1 = ds0 = ds1 = 0.0
+    for i in range(n):
+        hs0 += H[0, i] * row[C_DQS + i]
+        hs1 += H[1, i] * row[C_DQS + i]
+        ds0 += dH[0, i] * row[C_DQS + i]
+        ds1 += dH[1, i] * row[C_DQS + i]
     for j in range(n):
-        wk[0, j] = Hp[j, 0] * T[0] + Hp[j, 1] * T[1]
+        dqr = Hp[j, 0] * T[0] + Hp[j, 1] * T[1]
         r = Hp[j, 0] * T[2] + Hp[j, 1] * T[3]
+        ne = dd = 0.0
         for i in range(n):
-            r += Hm[j, i] * dq[i]
+            v = Hm[j, i] * (dq[i] - row[C_DQS + i])
+            r += v
+            ne += v
+            dqr += Hm[j, i] * row[C_DQS + i]
+            dd += Hm[j, i] * (-kc * dq[i])
+        wk[0, j] = dqr
         wk[1, j] = r
-        wk[2, j] = dHp[j, 0] * T[0] + dHp[j, 1] * T[1] + (Hp[j, 0] * T[4] + Hp[j, 1] * T[5])
+        row[C_NULL + j] = ne
+        dhm = -(dHp[j, 0] * hs0 + dHp[j, 1] * hs1 + Hp[j, 0] * ds0 + Hp[j, 1] * ds1)
+        wk[2, j] = dHp[j, 0] * T[0] + dHp[j, 1] * T[1] + (Hp[j, 0] * T[4] + Hp[j, 1] * T[5]) + dhm + dd
     return mu
 
 
@@ -321,7 +357,7 @@ def law_command(g: Array, ref: Array, arm: Array, rbf: Array, info: Array, S: Ar
     command's diagnostics and the reading; no state change. False when H is exactly singular."""
     M, C, G, x, H, dH, Hp, dHp, Hm, T, y = mats
     n = q.shape[0]
-    two_link_terms(arm, q, dq, M, C, G, x, H, dH)
+    arm_terms(arm, q, dq, M, C, G, x, H, dH)
     F_used = observed_force(g, S, x[0], F)
     dx0 = dx1 = 0.0
     for j in range(n):
@@ -330,7 +366,8 @@ def law_command(g: Array, ref: Array, arm: Array, rbf: Array, info: Array, S: Ar
     y[0], y[1] = dx0, dx1
     task_errors(g, ref, S, t, F_used, x, y, T)
     smin, big = sigma_min(H)
-    mu = joint_errors(H, dH, dq, T, smin, big, g[G_SING], wk, Hp, dHp, Hm)
+    mu = joint_errors(H, dH, q, dq, T, ref[REF_QC:REF_QC + n], g[G_KC], smin, big, g[G_SING], wk, Hp, dHp,
+                      Hm, row)
     if mu < 0.0:
         return False
     for j in range(n):  # y = [r, F, q, dq] of (24)
@@ -402,7 +439,7 @@ def rc_command(g: Array, ref: Array, arm: Array, S: Array, Z: Array, wk: Array, 
     integral_limit, kp_pos, kd_pos, nominal kappa. False when H is exactly singular."""
     M, C, G, x, H, dH, Hp, dHp, Hm, T, y = mats
     n = q.shape[0]
-    two_link_terms(arm, q, dq, M, C, G, x, H, dH)
+    arm_terms(arm, q, dq, M, C, G, x, H, dH)
     x1s, x2s, dx2s, _ddx2s, Fs, dFs, _ddFs = reference(ref, t)
     dx0 = dx1 = 0.0
     for j in range(n):
@@ -414,7 +451,8 @@ def rc_command(g: Array, ref: Array, arm: Array, S: Array, Z: Array, wk: Array, 
     T[0], T[1], T[2], T[3], T[4], T[5] = 0.0, 0.0, dx0 - dFs / g[6], dx1 - dx2s, 0.0, 0.0
     T[6], T[7], T[8], T[9], T[14] = f_err, x[0] - x1s, x[1] - x2s, g[6] * dx0, 0.0  # dF: kappa_nom dx1
     smin, big = sigma_min(H)
-    if joint_errors(H, dH, dq, T, smin, big, 0.0, wk, Hp, dHp, Hm) < 0.0:  # r = H^-1 (dx - dx_d)
+    # r = H+ (dx - dx_d) + H- dq, dq_s = 0
+    if joint_errors(H, dH, q, dq, T, ref[REF_QC:REF_QC + n], 0.0, smin, big, 0.0, wk, Hp, dHp, Hm, row) < 0.0:
         return False
     for j in range(n):
         tf, tp = H[0, j] * f_force, H[1, j] * f_pos  # H^T S f, H^T (I - S) f

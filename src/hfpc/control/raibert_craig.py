@@ -29,8 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hfpc.control.command import Array
-from hfpc.control.reference import PaperReference
-from hfpc.model.arm import TwoLinkArm
+from hfpc.model.arm import Arm
 from hfpc.scenario import Scenario
 
 
@@ -52,15 +51,18 @@ class RcGains(NamedTuple):
                    s.rc_kd_pos, s.nominal_stiffness)  # fmt: skip
 
 
-def rc_blocks(s: Scenario, arm: TwoLinkArm) -> dict[str, Array]:
+def rc_blocks(s: Scenario, arm: Arm) -> dict[str, Array]:
     """The baseline's blocks of the episode buffer (:mod:`hfpc.sim.blob`): its gains
     (:class:`RcGains` order), the reference, the nominal arm; its state is the force
     integral (compiled in :func:`hfpc.control.kernel.rc_command`)."""
     from hfpc.control.kernel import SCRATCH_EXTRA, initial_state
+    from hfpc.control.law import reference_block
+    from hfpc.control.rbf import inputs
 
+    y = inputs(arm.n)
     return {
-        "g": np.array(RcGains.of(s), dtype=float), "ref": np.array(PaperReference.of(s), dtype=float),
-        "arm": arm.consts, "rbf": np.zeros((0, 9)), "info": np.ones(2 + 7),
-        "S": initial_state(s.nominal_stiffness), "W": np.zeros((0, 2)), "Z": np.zeros(SCRATCH_EXTRA),
+        "g": np.array(RcGains.of(s), dtype=float), "ref": reference_block(s, arm),
+        "arm": arm.consts, "rbf": np.zeros((0, y + 2)), "info": np.ones(2 + y),
+        "S": initial_state(s.nominal_stiffness), "W": np.zeros((0, arm.n)), "Z": np.zeros(SCRATCH_EXTRA),
         "Zs": np.zeros(SCRATCH_EXTRA),
     }  # fmt: skip

@@ -1,4 +1,10 @@
-"""The planar two-link arm in closed form: the one model of the arm's rigid-body terms.
+"""The planar arms: the paper's two-link arm in closed form, and the n-link chain.
+
+:class:`TwoLinkArm` is the paper's arm (every two-link result is computed with its closed
+form below); :class:`PlanarArm` is a planar serial chain of any number of links (the
+redundant three-link arm), whose terms are a recursion over the links
+(:func:`hfpc.model.arm_kernel.planar_terms`). :func:`planar_arm` gives the right one for a
+link count; both expose ``n``, ``consts``, :meth:`matrices` and :meth:`tip`.
 
 Both the controller's nominal model (parameters read from Pinocchio, see
 :mod:`hfpc.model.nominal`) and the paper's ideal plant (point masses, see
@@ -27,6 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hfpc.control.command import Array
 from hfpc.errors import ConfigError
 
 
@@ -109,6 +116,15 @@ class TwoLinkArm:
         """(l1, lt): joint 1 -> joint 2 and joint 2 -> tip [m]."""
         return (self.l1, self.lt)
 
+    @property
+    def n(self) -> int:
+        """Joints: 2."""
+        return 2
+
+    def matrices(self, q: Array, dq: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
+        """(M, C, G, x, H, dH) at q [rad], dq [rad/s] as arrays (see :func:`matrices`)."""
+        return matrices(self, q, dq)
+
     def terms(self, q1: float, q2: float, dq1: float, dq2: float) -> ArmTerms:
         """All terms at q [rad], dq [rad/s], by name (the compiled closed form)."""
         from hfpc.model.arm_kernel import terms_arrays, two_link_terms
@@ -123,6 +139,10 @@ class TwoLinkArm:
         """Tip position (x1, x2) [m] at q [rad]."""
         e = self.terms(q1, q2, 0.0, 0.0)
         return e.x1, e.x2
+
+    def posture(self, x1: float, x2: float) -> Array:
+        """The starting posture: joint angles [rad] with the tip at (x1, x2) [m], elbow down."""
+        return np.array(self.inverse_kinematics(x1, x2))
 
     def inverse_kinematics(self, x1: float, x2: float) -> tuple[float, float]:
         """Joint angles [rad] placing the tip at (x1, x2) [m], elbow down (q2 > 0).
@@ -141,3 +161,98 @@ class TwoLinkArm:
         q2 = float(np.arccos(c2))
         q1 = float(np.arctan2(pz, px) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2)))
         return q1, q2
+
+
+@dataclass(frozen=True)
+class PlanarArm:
+    """A planar serial chain of n >= 2 revolute joints in the x1-x2 plane (x1 the wall normal,
+    x2 up), relative joint angles, gravity g [m/s^2] along -x2, joint 1 at x0 [m].
+
+    Per link i (tuples of n): masses m_i [kg] at the centre of mass lc_i [m] along the link
+    from joint i; lengths l_i [m] from joint i to joint i + 1 (the last: joint n to the tip);
+    inertias a_i [kg m^2] about the centre of mass and the hinge axis; armature r_i [kg m^2].
+    Its terms (M, Christoffel C, G, tip x, H, dH/dt) are :func:`hfpc.model.arm_kernel.planar_terms`.
+    """
+
+    masses: tuple[float, ...]
+    com: tuple[float, ...]
+    lengths: tuple[float, ...]
+    inertias: tuple[float, ...]
+    armature: tuple[float, ...]
+    g: float = 9.8
+    x0: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        n = len(self.masses)
+        sizes = {len(self.com), len(self.lengths), len(self.inertias), len(self.armature)}
+        # the compiled step tells the two models apart by the joint count: two joints are the
+        # closed form's (planar_arm() makes a TwoLinkArm of them)
+        if n < 3 or sizes != {n}:
+            raise ConfigError(f"a PlanarArm needs n >= 3 links (two are a TwoLinkArm) with a mass, centre "
+                              f"of mass, length, inertia and armature each, got {n} masses and sizes "
+                              f"{sorted(sizes)}")
+
+    @property
+    def n(self) -> int:
+        """Joints."""
+        return len(self.masses)
+
+    @property
+    def consts(self) -> np.ndarray:
+        """The compiled terms' constants (:func:`planar_consts`)."""
+        return planar_consts(self.masses, self.com, self.lengths, self.inertias, self.armature, self.g,
+                             self.x0)
+
+    def matrices(self, q: Array, dq: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
+        """(M, C, G, x, H, dH) at q [rad], dq [rad/s] as arrays (see :func:`matrices`)."""
+        return matrices(self, q, dq)
+
+    def posture(self, x1: float, x2: float) -> Array:
+        """The starting posture: joint angles [rad] with the tip at (x1, x2) [m], links 3..n
+        level (pointing along +x1, at the wall) and links 1-2 elbow down (q2 > 0), placing
+        joint 3 at (x1 - l3 - ... - ln, x2). ConfigError if that point is out of reach."""
+        wrist = TwoLinkArm(m1=1.0, m2=1.0, lc1=self.lengths[0], lc2=self.lengths[1], l1=self.lengths[0],
+                           lt=self.lengths[1], x0=self.x0)
+        rest = sum(self.lengths[2:])
+        try:
+            q1, q2 = wrist.inverse_kinematics(x1 - rest, x2)
+        except ConfigError:
+            raise ConfigError(
+                f"tip position ({x1:g}, {x2:g}) m must leave joint 3 ({rest:g} m behind the tip, links 3.. "
+                f"level) within reach of links 1-2 ({abs(self.lengths[0] - self.lengths[1]):g} to "
+                f"{self.lengths[0] + self.lengths[1]:g} m from joint 1)") from None
+        return np.array([q1, q2, -(q1 + q2), *([0.0] * (self.n - 3))])
+
+
+def planar_consts(masses: tuple[float, ...], com: tuple[float, ...], lengths: tuple[float, ...],
+                  inertias: tuple[float, ...], armature: tuple[float, ...], g: float,
+                  x0: tuple[float, float]) -> np.ndarray:
+    """[n, g, x0, then (m_i, lc_i, l_i, a_i, r_i) per link]: what
+    :func:`hfpc.model.arm_kernel.planar_terms` reads (any n >= 1)."""
+    links = zip(masses, com, lengths, inertias, armature, strict=True)
+    return np.array([float(len(masses)), g, x0[0], x0[1], *(float(v) for link in links for v in link)])
+
+
+def planar_arm(masses: tuple[float, ...], com: tuple[float, ...], lengths: tuple[float, ...],
+               inertias: tuple[float, ...], armature: tuple[float, ...], g: float,
+               x0: tuple[float, float]) -> TwoLinkArm | PlanarArm:
+    """The arm model of these links (:class:`PlanarArm`'s fields): the paper's closed form for
+    two, the n-link chain for more."""
+    if len(masses) == 2:
+        return TwoLinkArm(m1=masses[0], m2=masses[1], lc1=com[0], lc2=com[1], l1=lengths[0], lt=lengths[1],
+                          a1=inertias[0], a2=inertias[1], r1=armature[0], r2=armature[1], g=g, x0=x0)
+    return PlanarArm(tuple(masses), tuple(com), tuple(lengths), tuple(inertias), tuple(armature), g, x0)
+
+
+Arm = TwoLinkArm | PlanarArm
+"""An arm model: what the controller's nominal model and the plants' truth are."""
+
+
+def matrices(arm: Arm, q: Array, dq: Array) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """(M (n, n) [kg m^2], C (n, n) [kg m^2/s], G (n,) [N m], tip x (2,) [m], H (2, n) [m/rad],
+    dH/dt (2, n) [m/(rad s)]) of ``arm`` at q [rad], dq [rad/s]: the compiled terms."""
+    from hfpc.model.arm_kernel import arm_terms, terms_arrays
+
+    out = terms_arrays(arm.n)
+    arm_terms(arm.consts, np.asarray(q, dtype=float), np.asarray(dq, dtype=float), *out)
+    return out

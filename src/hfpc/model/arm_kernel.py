@@ -1,13 +1,17 @@
-"""The planar two-link arm's rigid-body terms, compiled: the one evaluation of
-:class:`hfpc.model.arm.TwoLinkArm`'s closed form (its docstring has the formulas).
+"""A planar arm's rigid-body terms, compiled: the one evaluation of each arm model of
+:mod:`hfpc.model.arm` (its docstrings have the formulas).
 
-``k`` is the arm's constant products (:attr:`TwoLinkArm.consts`); the terms are
-written into the caller's arrays, so one set of arrays serves every step.
+``k`` is the arm's constants (:attr:`TwoLinkArm.consts` for two joints, :attr:`PlanarArm.consts`
+for more); the terms are written into the caller's arrays, so one set of arrays serves every
+step. :func:`arm_terms` is what the step calls: the paper's closed form for two joints, the
+n-link recursion for more (the two agree to rounding on a two-link arm, tested; every
+two-link result was computed with the closed form, which stays its arithmetic).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Final
 
 import numpy as np
 
@@ -47,3 +51,76 @@ def terms_arrays(n: int = 2) -> tuple[Array, Array, Array, Array, Array, Array]:
     """Fresh (M, C, G, x, H, dH) arrays for an n-joint arm with a 2-D task."""
     return (np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(2), np.zeros((2, n)),
             np.zeros((2, n)))  # fmt: skip
+
+
+PLANAR_HEADER: Final = 4
+"""PlanarArm constants before the links: n, g [m/s^2], x0 (x1, x2) [m]; then per link i:
+m_i [kg], lc_i [m], l_i [m], a_i [kg m^2], r_i [kg m^2] (:attr:`PlanarArm.consts`)."""
+PLANAR_LINK: Final = 5
+
+
+@jit
+def planar_terms(k: Array, q: Array, dq: Array, M: Array, C: Array, G: Array, x: Array, H: Array,
+                 dH: Array) -> None:
+    """M (n, n), C (n, n), G (n,), tip x (2,), H (2, n) and dH/dt (2, n) of the planar n-link arm
+    of constants k (:class:`hfpc.model.arm.PlanarArm`) at q [rad], dq [rad/s].
+
+    With theta_l = q_0 + ... + q_l, e_l = (cos theta_l, sin theta_l), e_l' = (-sin, cos) and
+    omega_l = dq_0 + ... + dq_l, the centre of mass of link b has the Jacobian J_b[:, j] =
+    sum_{l=j..b} lev_l e_l' (lev_l = l_l for l < b, lc_b for l = b) and dJ_b/dt[:, j] =
+    -sum_{l=j..b} lev_l omega_l e_l. Then M = sum_b m_b J_b^T J_b + a_b w_b w_b^T + diag(r)
+    (w_b[j] = 1 for j <= b), C = sum_b m_b J_b^T dJ_b/dt (dM/dt - 2 C skew: it is the
+    Christoffel-symbol matrix of a planar chain, tested against it), G_j = g sum_b m_b J_b[1, j];
+    the tip is link n's end (lev = l_l for every l)."""
+    n = q.shape[0]
+    g = k[1]
+    tmp = np.empty(7 * n)
+    cs, sn, om = tmp[0:n], tmp[n:2 * n], tmp[2 * n:3 * n]
+    jx, jy, djx, djy = tmp[3 * n:4 * n], tmp[4 * n:5 * n], tmp[5 * n:6 * n], tmp[6 * n:7 * n]
+    th = w = 0.0
+    for i in range(n):
+        th += q[i]
+        w += dq[i]
+        cs[i], sn[i], om[i] = math.cos(th), math.sin(th), w
+    for i in range(n):
+        G[i] = 0.0
+        for j in range(n):
+            M[i, j] = k[PLANAR_HEADER + PLANAR_LINK * i + 4] if i == j else 0.0
+            C[i, j] = 0.0
+    for b in range(n + 1):  # the links' centres of mass, then the tip (b = n)
+        last = b if b < n else n - 1
+        ax = ay = dax = day = 0.0
+        for li in range(last, -1, -1):  # suffix sums: column j holds links j..last
+            o = PLANAR_HEADER + PLANAR_LINK * li
+            lev = k[o + 1] if (li == b) else k[o + 2]
+            ax -= lev * sn[li]
+            ay += lev * cs[li]
+            dax -= lev * om[li] * cs[li]
+            day -= lev * om[li] * sn[li]
+            jx[li], jy[li], djx[li], djy[li] = ax, ay, dax, day
+        if b == n:
+            px, pz = k[2], k[3]
+            for li in range(n):
+                o = PLANAR_HEADER + PLANAR_LINK * li
+                px += k[o + 2] * cs[li]
+                pz += k[o + 2] * sn[li]
+                H[0, li], H[1, li], dH[0, li], dH[1, li] = jx[li], jy[li], djx[li], djy[li]
+            x[0], x[1] = px, pz
+            break
+        o = PLANAR_HEADER + PLANAR_LINK * b
+        m, a = k[o], k[o + 3]
+        for i in range(b + 1):
+            G[i] += g * m * jy[i]
+            for j in range(b + 1):
+                M[i, j] += m * (jx[i] * jx[j] + jy[i] * jy[j]) + a
+                C[i, j] += m * (jx[i] * djx[j] + jy[i] * djy[j])
+
+
+@jit
+def arm_terms(k: Array, q: Array, dq: Array, M: Array, C: Array, G: Array, x: Array, H: Array,
+              dH: Array) -> None:
+    """The terms of the arm of constants k at q [rad], dq [rad/s] (see the module docstring)."""
+    if q.shape[0] == 2:
+        two_link_terms(k, q, dq, M, C, G, x, H, dH)
+    else:
+        planar_terms(k, q, dq, M, C, G, x, H, dH)

@@ -7,15 +7,16 @@ Pinocchio but is no part of M, V_m or G: the controller does not know it.
 ``mass_scale`` s scales every link's mass and rotational inertia: the
 controller believes the arm is s times as heavy; the plant is unchanged.
 
-The parameters of :class:`~hfpc.model.arm.TwoLinkArm` are read from the
-Pinocchio model, which must be the planar two-link arm that closed form
-describes (anything else is refused with ModelError, naming what differs):
+The parameters of the arm model (:class:`~hfpc.model.arm.TwoLinkArm` for two
+joints, :class:`~hfpc.model.arm.PlanarArm` for more) are read from the Pinocchio
+model, which must be the planar serial arm those describe (anything else is
+refused with ModelError, naming what differs):
 
-- two revolute joints in a serial chain, both axes (0, -1, 0) in their
-  unrotated joint frames (a positive angle lifts the arm in the x-z plane);
-- joint 2 and each link's centre of mass on the x axis of their parent frame;
-  joint 1 anywhere in the x-z plane;
-- the tip frame on joint 2's x axis; gravity (0, 0, -g).
+- n >= 2 revolute joints in a serial chain, every axis (0, -1, 0) in its
+  unrotated joint frame (a positive angle lifts the arm in the x-z plane);
+- joints 2..n and each link's centre of mass on the x axis of their parent
+  frame; joint 1 anywhere in the x-z plane;
+- the tip frame on joint n's x axis; gravity (0, 0, -g).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from hfpc.errors import ModelError
-from hfpc.model.arm import TwoLinkArm
+from hfpc.model.arm import Arm, planar_arm
 
 TIP_FRAME = "tip"
 """The task point: a site of the arm's MJCF, a frame of its Pinocchio model."""
@@ -57,22 +58,24 @@ def load_pinocchio(arm_path: Path, mass_scale: float, gravity: tuple[float, floa
     return model
 
 
-def nominal_arm(arm_path: Path, mass_scale: float, gravity: tuple[float, float, float]) -> TwoLinkArm:
+def nominal_arm(arm_path: Path, mass_scale: float, gravity: tuple[float, float, float]) -> Arm:
     """The closed-form arm the controller believes in (see the module docstring)."""
     return arm_from_pinocchio(load_pinocchio(arm_path, mass_scale, gravity))
 
 
-def arm_from_pinocchio(model: pin.Model, tip_frame: str = TIP_FRAME) -> TwoLinkArm:
-    """The :class:`TwoLinkArm` parameters of a Pinocchio model; ModelError if it is not one."""
+def arm_from_pinocchio(model: pin.Model, tip_frame: str = TIP_FRAME) -> Arm:
+    """The planar arm (:func:`~hfpc.model.arm.planar_arm`: the closed form for two joints, the
+    n-link chain for more) of a Pinocchio model; ModelError if it is not one."""
 
     def refuse(why: str) -> ModelError:
-        return ModelError(f"not a planar two-link arm for the closed-form model: {why}")
+        return ModelError(f"not a planar serial arm for the closed-form model: {why}")
 
-    if model.nq != 2 or model.nv != 2 or model.njoints != 3:
-        raise refuse(f"nq={model.nq}, nv={model.nv}, njoints={model.njoints} (want 2, 2, 3)")
-    if list(model.parents) != [0, 0, 1]:
-        raise refuse(f"joint parents {list(model.parents)} (want a serial chain [0, 0, 1])")
-    for i in (1, 2):
+    n = model.nv
+    if n < 2 or model.nq != n or model.njoints != n + 1:
+        raise refuse(f"nq={model.nq}, nv={model.nv}, njoints={model.njoints} (want n, n, n + 1 with n >= 2)")
+    if list(model.parents) != [0, *range(n)]:
+        raise refuse(f"joint parents {list(model.parents)} (want a serial chain {[0, *range(n)]})")
+    for i in range(1, n + 1):
         axis = _revolute_axis(model, i)
         if axis is None or not np.allclose(axis, _AXIS, rtol=0.0, atol=_TOL):
             raise refuse(f"joint {i} is {model.joints[i].shortname()} with axis {axis} "
@@ -85,27 +88,29 @@ def arm_from_pinocchio(model: pin.Model, tip_frame: str = TIP_FRAME) -> TwoLinkA
     p1 = model.jointPlacements[1].translation
     if abs(p1[1]) > _TOL:
         raise refuse(f"joint 1 at {p1.tolist()} is out of the x-z plane")
-    p2 = model.jointPlacements[2].translation
-    if abs(p2[1]) > _TOL or abs(p2[2]) > _TOL:
-        raise refuse(f"joint 2 at {p2.tolist()} is off link 1's x axis")
+    for i in range(2, n + 1):
+        p = model.jointPlacements[i].translation
+        if abs(p[1]) > _TOL or abs(p[2]) > _TOL:
+            raise refuse(f"joint {i} at {p.tolist()} is off link {i - 1}'s x axis")
     if not model.existFrame(tip_frame):
         raise refuse(f"no frame '{tip_frame}'")
     frame = model.frames[model.getFrameId(tip_frame)]
     tip = frame.placement.translation
-    if frame.parentJoint != 2 or abs(tip[1]) > _TOL or abs(tip[2]) > _TOL:
+    if frame.parentJoint != n or abs(tip[1]) > _TOL or abs(tip[2]) > _TOL:
         raise refuse(f"tip frame on joint {frame.parentJoint} at {tip.tolist()} "
-                     "(want joint 2, on its x axis)")
+                     f"(want joint {n}, on its x axis)")
     grav = np.asarray(model.gravity.linear, dtype=float)
     if abs(grav[0]) > _TOL or abs(grav[1]) > _TOL:
         raise refuse(f"gravity {grav.tolist()} is not along -z")
-    arm = np.asarray(model.armature, dtype=float)
-    in1, in2 = model.inertias[1], model.inertias[2]
-    return TwoLinkArm(
-        m1=float(in1.mass), m2=float(in2.mass), lc1=float(in1.lever[0]), lc2=float(in2.lever[0]),
-        l1=float(p2[0]), lt=float(tip[0]),
+    links = [model.inertias[i] for i in range(1, n + 1)]
+    lengths = [float(model.jointPlacements[i].translation[0]) for i in range(2, n + 1)] + [float(tip[0])]
+    return planar_arm(
+        masses=tuple(float(li.mass) for li in links), com=tuple(float(li.lever[0]) for li in links),
+        lengths=tuple(lengths),
         # rotational inertia about the centre of mass and the hinge (y) axis
-        a1=float(in1.inertia[1, 1]), a2=float(in2.inertia[1, 1]),
-        r1=float(arm[0]), r2=float(arm[1]), g=float(-grav[2]), x0=(float(p1[0]), float(p1[2])),
+        inertias=tuple(float(li.inertia[1, 1]) for li in links),
+        armature=tuple(float(v) for v in np.asarray(model.armature, dtype=float)),
+        g=float(-grav[2]), x0=(float(p1[0]), float(p1[2])),
     )  # fmt: skip
 
 

@@ -20,12 +20,13 @@ from hfpc.model.contact import solref_solimp
 from hfpc.model.inputs import check_model_files
 
 if TYPE_CHECKING:
-    from hfpc.model.arm import TwoLinkArm
+    from hfpc.model.arm import Arm
     from hfpc.scenario import Scenario
 
-TIP_BODY = "link2"
-LINK2_BODY = "link2"
 TIP_SITE = "tip"
+MAX_JOINTS = 3
+"""Hinge joints a model may have: the scenario sets the friction of joints 1-3, and the step
+record holds three values per joint signal (:data:`hfpc.sim.record.JOINTS`)."""
 TOUCH_SENSOR = "tip_force"
 CONTACT_PAIR = "tip_wall"
 WALL_GEOM = "wall"
@@ -46,7 +47,8 @@ class Plant:
     xml: the exact MJCF of this plant (after the stiffness, friction and payload
     edits), enough to re-run or inspect an episode on its own. inv_weight: A,
     the tip body's translational inverse weight [1/kg] (see hfpc.model.contact).
-    lengths: (l1, l2) [m] read from the compiled model.
+    lengths: per link, joint i -> joint i + 1 and the last joint -> tip [m], read from
+    the compiled model (n = len(lengths) joints). tip_body: the body holding the tip site.
     """
 
     model: mujoco.MjModel
@@ -57,7 +59,12 @@ class Plant:
     wall_geom: int
     pair: int
     inv_weight: float
-    lengths: tuple[float, float]
+    lengths: tuple[float, ...]
+
+    @property
+    def n(self) -> int:
+        """Joints."""
+        return len(self.lengths)
 
     @property
     def gravity(self) -> tuple[float, float, float]:
@@ -113,7 +120,7 @@ def load_spec(path: Path) -> mujoco.MjSpec:
         raise ModelError(f"cannot parse model file {path}: {first}") from None
 
 
-_REQUIRED = (("body", TIP_BODY), ("site", TIP_SITE), ("geom", TIP_GEOM), ("geom", WALL_GEOM),
+_REQUIRED = (("site", TIP_SITE), ("geom", TIP_GEOM), ("geom", WALL_GEOM),
              ("sensor", TOUCH_SENSOR), ("pair", CONTACT_PAIR))  # fmt: skip
 
 
@@ -133,15 +140,16 @@ def _build(s: Scenario) -> Plant:
     spec.option.timestep = s.dt
     spec.option.integrator = INTEGRATORS[s.integrator]
     joints = [j for j in spec.joints if j.type == mujoco.mjtJoint.mjJNT_HINGE]
-    if len(joints) != 2:
-        raise ModelError(f"model file {path} must have 2 hinge joints, got {len(joints)}")
-    for joint, c in zip(joints, (s.friction1, s.friction2), strict=True):
+    if not 2 <= len(joints) <= MAX_JOINTS:
+        raise ModelError(f"model file {path} must have 2 to {MAX_JOINTS} hinge joints, got {len(joints)}")
+    for joint, c in zip(joints, (s.friction1, s.friction2, s.friction3)[:len(joints)], strict=True):
         joint.damping = [float(c), 0.0, 0.0]  # MuJoCo 4: (linear, 0, 0)
+    tip_body_name = spec.site(TIP_SITE).parent.name
     wall = spec.geom(WALL_GEOM)
     wall.pos = [s.wall_x + spec.geom(TIP_GEOM).size[0] + wall.size[0], wall.pos[1], wall.pos[2]]
     if s.payload > 0.0:
         tip = spec.site(TIP_SITE)
-        body = spec.body(TIP_BODY).add_body(name="payload", pos=list(tip.pos))
+        body = spec.body(tip_body_name).add_body(name="payload", pos=list(tip.pos))
         body.mass = s.payload
         body.ipos = [0.0, 0.0, 0.0]  # at the tip (MjSpec's add_body does not reset it)
         body.inertia = [1e-6, 1e-6, 1e-6]
@@ -150,7 +158,7 @@ def _build(s: Scenario) -> Plant:
         model = spec.compile()
     except Exception as exc:
         raise ModelError(f"cannot compile model {path}: {str(exc).strip()}") from None
-    tip_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TIP_BODY)
+    tip_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, tip_body_name)
     # A depends on the payload (the tip body's inverse weight with all its children),
     # so it is read from this compiled model and the spec recompiled with the contact set
     inv_weight = float(model.body_invweight0[tip_body, 0])
@@ -164,9 +172,11 @@ def _build(s: Scenario) -> Plant:
     if not np.isclose(model.body_invweight0[tip_body, 0], inv_weight, rtol=1e-12):
         raise ModelError("tip inverse weight changed on recompilation")
     sensor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, TOUCH_SENSOR)
-    link2 = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, LINK2_BODY)
     tip_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, TIP_SITE)
-    lengths = (float(np.linalg.norm(model.body_pos[link2])), float(np.linalg.norm(model.site_pos[tip_site])))
+    bodies = [int(model.jnt_bodyid[j]) for j in range(model.njnt)
+              if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    lengths = (*(float(np.linalg.norm(model.body_pos[b])) for b in bodies[1:]),
+               float(np.linalg.norm(model.site_pos[tip_site])))
     return Plant(
         model=model, xml=spec.to_xml(), tip_site=tip_site, tip_body=tip_body,
         touch_adr=int(model.sensor_adr[sensor]),
@@ -176,22 +186,23 @@ def _build(s: Scenario) -> Plant:
     )  # fmt: skip
 
 
-def compiled_arm(plant: Plant) -> TwoLinkArm:
-    """The closed-form arm of the COMPILED MuJoCo model, everything it simulates included
-    (a tip payload, body inertias, armature): each link's bodies lumped into one rigid
-    body (mass, centre of mass, rotational inertia about the hinge axis through it), read
-    at q = 0. The plant's truth for the unknown torque; ModelError if it is not the planar
-    two-link arm of :class:`~hfpc.model.arm.TwoLinkArm`."""
-    from hfpc.model.arm import TwoLinkArm
+def compiled_arm(plant: Plant) -> Arm:
+    """The arm model of the COMPILED MuJoCo model, everything it simulates included (a tip
+    payload, body inertias, armature): each link's bodies lumped into one rigid body (mass,
+    centre of mass, rotational inertia about the hinge axis through it), read at q = 0. The
+    plant's truth for the unknown torque; ModelError if it is not a planar serial arm of
+    :mod:`hfpc.model.arm` (the closed form for two joints, the n-link chain for more)."""
+    from hfpc.model.arm import planar_arm
 
     m = plant.model
     d = mujoco.MjData(m)
     with no_control_callback():
         mujoco.mj_kinematics(m, d)
     hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
-    if len(hinges) != 2 or m.nv != 2:
-        raise ModelError(f"compiled model must have 2 hinge joints and nv = 2, got {len(hinges)}, {m.nv}")
-    b1, b2 = (int(m.jnt_bodyid[j]) for j in hinges)
+    if len(hinges) != m.nv or not 2 <= m.nv <= MAX_JOINTS:
+        raise ModelError(f"compiled model must have 2 to {MAX_JOINTS} hinge joints and nv equal to them, "
+                         f"got {len(hinges)}, {m.nv}")
+    bodies = [int(m.jnt_bodyid[j]) for j in hinges]
     for j in hinges:
         if np.abs(m.jnt_pos[j]).max() > 1e-12:
             raise ModelError("hinge joints must sit at their body's origin")
@@ -203,13 +214,13 @@ def compiled_arm(plant: Plant) -> TwoLinkArm:
                 out.add(b)
         return out
 
-    def lump(bodies: set[int], frame: int) -> tuple[float, float, float]:
+    def lump(group: set[int], frame: int) -> tuple[float, float, float]:
         R, p = d.xmat[frame].reshape(3, 3), d.xpos[frame]
-        mass = float(sum(m.body_mass[b] for b in bodies))
-        coms = {b: R.T @ (d.xipos[b] - p) for b in bodies}
-        c = sum(m.body_mass[b] * coms[b] for b in bodies) / mass
+        mass = float(sum(m.body_mass[b] for b in group))
+        coms = {b: R.T @ (d.xipos[b] - p) for b in group}
+        c = sum(m.body_mass[b] * coms[b] for b in group) / mass
         inertia = np.zeros((3, 3))
-        for b in bodies:
+        for b in group:
             Rb = R.T @ d.ximat[b].reshape(3, 3)
             dv = coms[b] - c
             inertia += Rb @ np.diag(m.body_inertia[b]) @ Rb.T
@@ -218,21 +229,21 @@ def compiled_arm(plant: Plant) -> TwoLinkArm:
             raise ModelError(f"link's centre of mass {c.tolist()} is off its x axis")
         return mass, float(c[0]), float(inertia[1, 1])
 
-    link2 = subtree(b2)
-    m1, lc1, a1 = lump(subtree(b1) - link2, b1)
-    m2, lc2, a2 = lump(link2, b2)
-    R1 = d.xmat[b1].reshape(3, 3)
-    l1 = float((R1.T @ (d.xpos[b2] - d.xpos[b1]))[0])
-    R2 = d.xmat[b2].reshape(3, 3)
-    lt = float((R2.T @ (d.site_xpos[plant.tip_site] - d.xpos[b2]))[0])
-    dof1, dof2 = (int(m.jnt_dofadr[j]) for j in hinges)
-    x0 = d.xpos[b1]
-    return TwoLinkArm(m1=m1, m2=m2, lc1=lc1, lc2=lc2, l1=l1, lt=lt, a1=a1, a2=a2,
-                      r1=float(m.dof_armature[dof1]), r2=float(m.dof_armature[dof2]),
-                      g=float(-m.opt.gravity[2]), x0=(float(x0[0]), float(x0[2])))  # fmt: skip
+    # link i: the bodies of joint i's subtree that joint i + 1 does not move
+    links = [lump(subtree(b) - (subtree(bodies[i + 1]) if i + 1 < len(bodies) else set()), b)
+             for i, b in enumerate(bodies)]
+    ends = [d.xpos[b] for b in bodies[1:]] + [d.site_xpos[plant.tip_site]]
+    lengths = tuple(float((d.xmat[b].reshape(3, 3).T @ (e - d.xpos[b]))[0])
+                    for b, e in zip(bodies, ends, strict=True))
+    x0 = d.xpos[bodies[0]]
+    return planar_arm(
+        masses=tuple(v[0] for v in links), com=tuple(v[1] for v in links), lengths=lengths,
+        inertias=tuple(v[2] for v in links),
+        armature=tuple(float(m.dof_armature[int(m.jnt_dofadr[j])]) for j in hinges),
+        g=float(-m.opt.gravity[2]), x0=(float(x0[0]), float(x0[2])),
+    )  # fmt: skip
 
 
-def joint_damping(plant: Plant) -> tuple[float, float]:
-    """The compiled model's viscous joint damping [N m s/rad] (the paper's friction F_e)."""
-    dmp = plant.model.dof_damping.tolist()
-    return (float(dmp[0]), float(dmp[1]))
+def joint_damping(plant: Plant) -> tuple[float, ...]:
+    """The compiled model's viscous joint damping [N m s/rad] per joint (the paper's friction F_e)."""
+    return tuple(float(v) for v in plant.model.dof_damping.tolist())

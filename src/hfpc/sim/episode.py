@@ -213,7 +213,7 @@ def run_episode(
         scenario=scenario,
         metrics=metrics,
         warnings=raised + notes,
-        series=step_record.series(np.concatenate(kept)) if kept else {},
+        series=step_record.series(np.concatenate(kept), sim.n) if kept else {},
         log_path=final,
         model_xml=sim.model_xml,
         stop_signal=stop.signum,
@@ -229,7 +229,7 @@ def _loop(sim: Sim, scenario: Scenario, acc: MetricsAccumulator, kept: list[np.n
     H entering or leaving the damped region, faults, MuJoCo's warnings). Returns why the
     episode diverged, or None."""
     size = HOOK_BATCH if on_batch is not None else BATCH
-    buf, flags = step_record.empty(size), np.zeros(size)
+    buf, flags = step_record.empty(size, sim.n), np.zeros(size)
     state = _Transitions(scenario)
     done, n_steps = 0, scenario.n_steps
     while done < n_steps:

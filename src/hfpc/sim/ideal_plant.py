@@ -3,7 +3,8 @@
     M(q) ddq + V_m(q, dq) dq + F_e dq + G(q) + T_d(t) = tau - H^T [F, 0]^T,
     F = kappa max(0, x1 - x1e) (+ c dx1 while in contact, never pulling),
 
-with point masses at the link ends (:class:`~hfpc.model.arm.TwoLinkArm`), integrated
+with point masses at the link ends (:class:`~hfpc.model.arm.TwoLinkArm`, or the n-link
+:class:`~hfpc.model.arm.PlanarArm` of a three-link scene), integrated
 by classical RK4 with the torque held over the step (fixed step dt): the whole step,
 controller included, is :func:`hfpc.sim.stepper.ideal_steps`. The controller reads F of
 the current state without delay (it is the paper's plant, not a sensor), plus the
@@ -20,7 +21,7 @@ import numpy as np
 
 from hfpc.control.command import Array
 from hfpc.sim.blob import Blob
-from hfpc.sim.stepper import PS_K, WORK_SIZE, ideal_steps
+from hfpc.sim.stepper import PS_K, ideal_steps, work_size
 
 
 class IdealSim:
@@ -31,7 +32,8 @@ class IdealSim:
         self.blob = blob
         self.errors = errors
         self.model_xml = model_xml
-        self._work = np.zeros(WORK_SIZE)
+        self.n = int(blob["q"].size)
+        self._work = np.zeros(work_size(self.n))
 
     def running(self) -> AbstractContextManager[object]:
         return nullcontext(self)

@@ -158,21 +158,21 @@ def finish(tab: Ints) -> None:
 
 
 @jit
-def _apply(tab: Ints, P: Array, t: float, tau: Array) -> tuple[float, float]:
-    """The row's torque [N m] into ctrl, and -T_d(t) into qfrc_applied; returns T_d [N m]."""
-    ctrl, qfrc = carray(_f64(tab[T_CTRL]), (2,)), carray(_f64(tab[T_QFRC]), (2,))
-    ctrl[0], ctrl[1] = tau[C_TAU], tau[C_TAU + 1]
-    td1, td2 = disturbance(P, t)
-    qfrc[0], qfrc[1] = -td1, -td2
-    return td1, td2
+def _apply(tab: Ints, P: Array, t: float, tau: Array, n: int) -> None:
+    """The row's torque [N m] into ctrl, and -T_d(t) into qfrc_applied (n joints)."""
+    ctrl, qfrc = carray(_f64(tab[T_CTRL]), (n,)), carray(_f64(tab[T_QFRC]), (n,))
+    for j in range(n):
+        ctrl[j] = tau[C_TAU + j]
+        qfrc[j] = -disturbance(P, t, j)
 
 
 @jit
-def _halt(tab: Ints, PS: Array, t: float, status: int) -> None:
+def _halt(tab: Ints, PS: Array, t: float, status: int, n: int) -> None:
     """Stop writing rows: why and when into PS, no torque."""
     PS[PS_STATUS], PS[PS_T] = status, t
-    ctrl = carray(_f64(tab[T_CTRL]), (2,))
-    ctrl[0] = ctrl[1] = 0.0
+    ctrl = carray(_f64(tab[T_CTRL]), (n,))
+    for j in range(n):
+        ctrl[j] = 0.0
 
 
 @jit
@@ -182,41 +182,46 @@ def control(tab: Ints, d_address: int) -> None:
         return
     data, lay = carray(_f64(tab[T_DATA]), (tab[T_NDATA],)), carray(_i64(tab[T_LAYOUT]), (tab[T_NBLOCKS], 4))
     (g, ref, arm, true_arm, rbf, info, S, W, Z, Zs, wk, mats, P, PS, scratch, q, dq) = unpack(data, lay)
-    qpos, qvel = carray(_f64(tab[T_QPOS]), (2,)), carray(_f64(tab[T_QVEL]), (2,))
+    n = q.shape[0]
+    qpos, qvel = carray(_f64(tab[T_QPOS]), (n,)), carray(_f64(tab[T_QVEL]), (n,))
     t = carray(_f64(tab[T_TIME]), (1,))[0]
     kind, K = int(P[P_KIND]), int(PS[PS_K])
     first = PS[PS_ARMED] != 0.0 if P[P_ARMING] != 0.0 else t != PS[PS_T_LAST]
-    for j in range(2):
+    finite = True
+    for j in range(n):
         q[j], dq[j] = qpos[j], qvel[j]
+        finite = finite and math.isfinite(q[j]) and math.isfinite(dq[j])
     rows = carray(_f64(tab[T_ROWS]), (tab[T_KMAX], WIDTH))
     if not first or K >= tab[T_KMAX]:  # a later call, or one outside a batch: the torque only
         if PS[PS_STATUS] == OK:
             command(kind, g, ref, arm, rbf, info, S, W, Zs, wk, mats, t, q, dq, PS[PS_MEAS], scratch)
-            clip(P, scratch, 2)
-            _apply(tab, P, t, scratch)
+            clip(P, scratch, n)
+            _apply(tab, P, t, scratch, n)
             if PS[PS_PENDING] != 0.0:  # the step's torque is its last call's
-                rows[K - 1, C_TAU:C_TAU + 2] = scratch[C_TAU:C_TAU + 2]
+                rows[K - 1, C_TAU:C_TAU + n] = scratch[C_TAU:C_TAU + n]
         return
     PS[PS_ARMED], PS[PS_T_LAST] = 0.0, t
     finish(tab)
     if PS[PS_STATUS] != OK:
         return
-    if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(dq[0]) and math.isfinite(dq[1])):
-        return _halt(tab, PS, t, NON_FINITE)
+    if not finite:
+        return _halt(tab, PS, t, NON_FINITE, n)
     if _warnings(tab) != PS[PS_WARN0]:
-        return _halt(tab, PS, t, MUJOCO_WARNING)
+        return _halt(tab, PS, t, MUJOCO_WARNING, n)
     row = rows[K]
     # inside a batch nothing runs between two steps; across batches, the value saved then
     reading = carray(_f64(tab[T_SENSOR]), (1,))[0] if K > 0 else PS[PS_READING]
     measured, sbits = sense(P, PS, t, reading, carray(_f64(tab[T_ERRORS]), (tab[T_KMAX],))[K])
     if not command(kind, g, ref, arm, rbf, info, S, W, Z, wk, mats, t, q, dq, measured, row):
-        return _halt(tab, PS, t, SINGULAR_H)
-    clip(P, row, 2)
-    td1, td2 = _apply(tab, P, t, row)
+        return _halt(tab, PS, t, SINGULAR_H, n)
+    clip(P, row, n)
+    _apply(tab, P, t, row, n)
     site = carray(_f64(tab[T_SITE]), (3,))
-    row[C_T], row[C_Q], row[C_Q + 1], row[C_QD], row[C_QD + 1] = t, q[0], q[1], dq[0], dq[1]
+    row[C_T] = t
+    for j in range(n):
+        row[C_Q + j], row[C_QD + j] = q[j], dq[j]
     row[C_X], row[C_X + 1] = site[0], site[2]
-    unknown_torque(true_arm, mats, P, wk, q, dq, td1, td2, row)
+    unknown_torque(true_arm, mats, P, wk, q, dq, t, row)
     carray(_f64(tab[T_FLAGS]), (tab[T_KMAX],))[K] = wall_state(P, t)[2] | sbits
     _wall(tab, P, t + P[1])
     PS[PS_MEAS], PS[PS_K], PS[PS_PENDING] = measured, K + 1, 1.0
@@ -295,8 +300,7 @@ class MujocoSim:
     blob: the episode's arrays (controller, plant constants and state); q0 [rad] the
     initial pose at rest; errors: the sensor's error stream."""
 
-    def __init__(self, plant: Plant, blob: Blob, q0: tuple[float, float],
-                 errors: Callable[[int], Array]) -> None:
+    def __init__(self, plant: Plant, blob: Blob, q0: Array, errors: Callable[[int], Array]) -> None:
         self.plant = plant
         self.model = plant.model
         self.model_xml = plant.xml
@@ -320,6 +324,7 @@ class MujocoSim:
                        self.model.pair_solref[plant.pair])  # kept alive: TABLE holds their addresses
         self._time = time_address(d)
         self._idle = (np.zeros((0, WIDTH)), np.zeros(0), np.zeros(0))  # no batch: the torque only
+        self.n = plant.n
 
     def _bind(self, rows: Array, flags: Array, errors: Array) -> None:
         """Point :data:`TABLE` at this episode and this batch's buffers."""

@@ -19,6 +19,8 @@ class Sim(Protocol):
 
     model_xml: str
     blob: Blob
+    n: int
+    """The arm's joints."""
 
     def running(self) -> AbstractContextManager[object]:
         """The block inside which :meth:`steps` may be called (MuJoCo's callback installed)."""
