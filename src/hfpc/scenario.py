@@ -24,7 +24,8 @@ from hfpc.model.files import SCENE
 PLANTS: Final = ("mujoco", "ideal")
 RBF_CENTRES: Final = ("random", "reference", "reference-random")
 INTEGRATORS: Final = ("Euler", "RK4", "implicit", "implicitfast")
-REDUNDANCY: Final = ("hold", "centre")
+REDUNDANCY: Final = ("hold", "centre", "orient")
+"""The redundancy references dq_s (:mod:`hfpc.control.kernel`), in the compiled law's kind order."""
 LIGHTEST_TIP_MASS: Final = 11.36
 """The arm's lightest effective mass along the wall normal [kg], for the contact's stability bound."""
 ARM_REACH: Final = 0.864
@@ -215,11 +216,11 @@ class Scenario:
     x2_start: float = _p(0.0, "initial tip height on the wall, at rest, touching with zero force", "m",
                          -1.0, 1.0)
     redundancy: str = _p("hold", "the redundant velocity reference dq_s of (19) on an arm with more joints "
-                         "than task coordinates: hold (dq_s = 0, the self-motion held still) or centre "
+                         "than task coordinates: hold (dq_s = 0, the self-motion held still), centre "
                          "(dq_s = -centring_gain (q - q_c), descending |q - q_c|^2 / 2 about the starting "
-                         "posture q_c); no effect on a two-link arm (H- = 0)", choices=REDUNDANCY)
-    centring_gain: float = _p(1.0, "k_c of redundancy = centre's dq_s = -k_c (q - q_c)", "1/s", 0.0, 1e3,
-                              gt=True)
+                         "posture q_c) or orient (dq_s = -centring_gain 1^T (q - q_c) 1, holding the last "
+                         "link's orientation); no effect on a two-link arm (H- = 0)", choices=REDUNDANCY)
+    centring_gain: float = _p(1.0, "k_c of redundancy centre's or orient's dq_s", "1/s", 0.0, 1e3, gt=True)
     singular_sigma: float = _p(0.02, "below this sigma_min(H) use the damped least-squares inverse "
                                "(0 = off)", "m/rad", 0.0, 1.0)
     # injected faults (hfpc.sim.faults; all off by default)

@@ -27,7 +27,7 @@ def controller_blocks(s: Scenario, arm: Arm) -> dict[str, Array]:
 
 def work_blocks(n: int = 2) -> dict[str, Array]:
     """The work arrays of the compiled step for n joints (contents do not matter)."""
-    return {"wk": np.zeros((3, n)), "M": np.zeros((n, n)), "C": np.zeros((n, n)), "G": np.zeros(n),
+    return {"wk": np.zeros((4, n)), "M": np.zeros((n, n)), "C": np.zeros((n, n)), "G": np.zeros(n),
             "x": np.zeros(2), "H": np.zeros((2, n)), "dH": np.zeros((2, n)), "Hp": np.zeros((n, 2)),
             "dHp": np.zeros((n, 2)), "Hm": np.zeros((n, n)), "T": np.zeros(16), "y": np.zeros(3 * n + 1),
             "scratch": np.zeros(WIDTH), "q": np.zeros(n), "dq": np.zeros(n)}  # fmt: skip

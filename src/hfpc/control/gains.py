@@ -33,7 +33,7 @@ from hfpc.control.reference import PaperReference
 from hfpc.control.table import CONTROLLERS
 from hfpc.errors import ConfigError
 from hfpc.model.arm import Arm
-from hfpc.scenario import Scenario
+from hfpc.scenario import REDUNDANCY, Scenario
 
 ACTIVE_PATH = 1e-12
 """Gamma_W cannot be derived from a network whose activations along the reference path are
@@ -53,7 +53,9 @@ class Gains(NamedTuple):
     uses the reading); stiffness_estimate_share: the estimate's forgetting per step, 1 -
     exp(-dt / stiffness_estimate) (0: kappa fixed); wall_x: where the law believes the
     wall is [m]; robust_gain: the robust term's largest slope [N m s/rad] (0: no limit);
-    centring_gain: k_c of dq_s = -k_c (q - q_c) [1/s] (0: dq_s = 0, redundancy hold).
+    redundancy: the redundancy reference (its index in :data:`hfpc.scenario.REDUNDANCY`: 0 hold,
+    1 centre, 2 orient, the compiled law's HOLD, CENTRE, ORIENT);
+    centring_gain: its gain k_c [1/s].
     """
 
     lam: float
@@ -74,6 +76,7 @@ class Gains(NamedTuple):
     stiffness_estimate_share: float = 0.0
     wall_x: float = 0.61
     robust_gain: float = 0.0
+    redundancy: float = 0.0
     centring_gain: float = 0.0
 
 
@@ -82,14 +85,13 @@ def reference_path(s: Scenario, arm: Arm) -> tuple[Array, Array]:
     reference exactly (r = 0) on a 10 ms grid over [0, rbf_span] (0: the duration)."""
     span = s.rbf_span if s.rbf_span > 0.0 else s.duration
     fine = np.linspace(0.0, span, max(2, int(round(span / 0.01)) + 1))
-    qc, kc = redundancy_of(s, arm)
-    return fine, reference_inputs(fine, PaperReference.of(s), arm, s.nominal_stiffness, qc, kc)
+    return fine, reference_inputs(fine, PaperReference.of(s), arm, s.nominal_stiffness, redundancy_of(s, arm))
 
 
-def redundancy_of(s: Scenario, arm: Arm) -> tuple[Array, float]:
-    """(q_c [rad], k_c [1/s]) of dq_s = -k_c (q - q_c): the starting posture (the tip at rest
-    on the wall at x2_start) and the centring gain (0 for redundancy hold)."""
-    return arm.posture(s.wall_x, s.x2_start), (s.centring_gain if s.redundancy == "centre" else 0.0)
+def redundancy_of(s: Scenario, arm: Arm) -> tuple[int, Array, float]:
+    """(the redundancy reference's kind, q_c [rad], k_c [1/s]) of the compiled law: the starting
+    posture is the tip at rest on the wall at x2_start."""
+    return REDUNDANCY.index(s.redundancy), arm.posture(s.wall_x, s.x2_start), s.centring_gain
 
 
 def path_activation(path: Array, rbf: RbfLayer) -> float:
@@ -156,5 +158,5 @@ def gains_of(s: Scenario, arm: Arm, rbf: RbfLayer, path: Array | None) -> Gains:
         gamma_w, kappa, pp, s.singular_sigma, kd, s.force_damping,
         s.lam_force_dt / s.dt if s.lam_force_dt > 0.0 else math.inf, s.w_leakage,
         per_step(s.force_filter), per_step(s.stiffness_estimate), s.wall_x, s.robust_gain,
-        s.centring_gain if s.redundancy == "centre" else 0.0,
+        float(REDUNDANCY.index(s.redundancy)), s.centring_gain,
     )  # fmt: skip

@@ -14,9 +14,11 @@ the exact time derivative of ``dq_r`` whenever the force obeys ``F = P (x - x_c)
 d(H-) contribute to ddq_r).
 
 The redundant velocity reference of (19): ``dq_s = 0`` (redundancy ``hold``: the
-self-motion held still) or ``dq_s = -k_c (q - q_c)`` (``centre``: the negative gradient
-of the joint-centring measure ``|q - q_c|^2 / 2`` about the starting posture q_c, gain
-k_c [1/s]), with its exact derivative ``ddq_s = -k_c dq``. Then ``dq_r = H+ u + H- dq_s``,
+self-motion held still), or ``dq_s = -k_c grad w(q)`` with gain k_c [1/s], the descent of
+a secondary measure about the starting posture q_c: ``centre``, the joint-centring measure
+``w = |q - q_c|^2 / 2`` (``dq_s = -k_c (q - q_c)``, ``ddq_s = -k_c dq``); ``orient``, the
+last link's orientation ``w = (1^T (q - q_c))^2 / 2`` (the planar tool angle held at its
+start: ``dq_s = -k_c 1^T (q - q_c) 1``, ``ddq_s = -k_c 1^T dq 1``). Then ``dq_r = H+ u + H- dq_s``,
 ``r = H+ e + H- (dq - dq_s)`` and ``ddq_r = d(H+) u + H+ du + d(H-) dq_s + H- ddq_s``,
 ``d(H-) = -(d(H+) H + H+ dH)``. On a square arm H- = 0 and dq_s has no effect.
 
@@ -52,10 +54,13 @@ off the wall or only grazing it, and sensor noise dominates the reading."""
 
 _G = {name: i for i, name in enumerate(Gains._fields)}
 (G_LAM, G_NET, G_BOUND, G_EPS, G_GPHI, G_LEAK, G_GW, G_KAPPA, G_PP, G_SING, G_KD, G_DAMPF, G_LAMFCAP,
- G_WLEAK, G_FALPHA, G_KALPHA, G_X1E, G_KROB, G_KC) = (_G[f] for f in (
+ G_WLEAK, G_FALPHA, G_KALPHA, G_X1E, G_KROB, G_RED, G_KC) = (_G[f] for f in (
     "lam", "use_network", "use_bound", "boundary_layer", "gamma_phi", "phi_leakage", "gamma_w",
     "nominal_stiffness", "pp", "singular_sigma", "kd", "force_damping", "lam_force_cap", "w_leakage",
-    "force_filter_share", "stiffness_estimate_share", "wall_x", "robust_gain", "centring_gain"))  # fmt: skip
+    "force_filter_share", "stiffness_estimate_share", "wall_x", "robust_gain", "redundancy",
+    "centring_gain"))  # fmt: skip
+HOLD, CENTRE, ORIENT = 0, 1, 2
+"""The redundancy references (g[G_RED])."""
 REF_QC: Final = 6
 """The centring posture q_c's first entry in the reference block (after the references' 6)."""
 
@@ -70,11 +75,12 @@ that adapt needs besides the row (the law: its nominal x1 [m]; the baseline: F~ 
 
 (C_Q, C_QD, C_X, C_XDES, C_FORCE, C_FDES, C_FERR, C_TAU, C_R, C_BETA, C_WNORM, C_ZMAX, C_CONTACT, C_U,
  C_NN, C_ROB, C_MEAS, C_FUSED, C_KAPPA, C_HHAT, C_TAUE, C_LYAP, C_SMIN, C_DAMP, C_SING, C_NULL, C_DQS,
- C_POSTURE) = (
+ C_CENTRING, C_TILT) = (
     COLUMN[f] for f in ("q", "qd", "x", "x_des", "force", "force_des", "force_error", "tau", "r",
                         "beta_hat", "w_norm", "zeta_max", "contact", "unknown_torque", "nn_out",
                         "robust", "measured", "force_used", "kappa", "h_hat", "tau_e", "lyapunov",
-                        "sigma_min", "damping", "singular", "null_error", "dq_s", "posture"))  # fmt: skip
+                        "sigma_min", "damping", "singular", "null_error", "dq_s", "centring",
+                        "tool_angle"))  # fmt: skip
 C_T: Final = COLUMN["t"]
 
 
@@ -238,21 +244,39 @@ def observed_force(g: Array, S: Array, x1: float, F: float) -> float:
 
 
 @jit
-def joint_errors(H: Array, dH: Array, q: Array, dq: Array, T: Array, qc: Array, kc: float, smin: float,
-                 big: float, threshold: float, wk: Array, Hp: Array, dHp: Array, Hm: Array,
-                 row: Array) -> float:
-    """dq_r = H+ u + H- dq_s, r = H+ e + H- (dq - dq_s) and ddq_r = d(H+) u + H+ du + d(H-) dq_s
-    + H- ddq_s into wk[0], wk[1], wk[2] (n each) from the task terms T (:func:`task_errors`),
-    dq_s = -kc (q - qc) [rad/s] (kc = 0: dq_s = 0), ddq_s = -kc dq; dq_s, H- (dq - dq_s) and
-    |q - qc|^2 / 2 into the row. Returns the damping mu [m/rad] (0 with the exact inverse), -1
-    when H is exactly singular (nothing written)."""
-    n = dq.shape[0]
-    post = 0.0
+def redundancy_reference(kind: float, kc: float, q: Array, dq: Array, qc: Array, dqs: Array,
+                         ddqs: Array) -> tuple[float, float]:
+    """dq_s [rad/s] and ddq_s [rad/s^2] of the redundancy reference ``kind`` (HOLD, CENTRE,
+    ORIENT; gain kc [1/s], starting posture qc [rad]; the module docstring) into dqs, ddqs at
+    q [rad], dq [rad/s]; returns (|q - qc|^2 / 2 [rad^2], 1^T (q - qc) [rad])."""
+    n = q.shape[0]
+    post = tilt = dtilt = 0.0
     for j in range(n):
         e = q[j] - qc[j]
         post += e * e
-        row[C_DQS + j] = -kc * e
-    row[C_POSTURE] = 0.5 * post
+        tilt += e
+        dtilt += dq[j]
+    for j in range(n):
+        if kind == CENTRE:
+            dqs[j], ddqs[j] = -kc * (q[j] - qc[j]), -kc * dq[j]
+        elif kind == ORIENT:
+            dqs[j], ddqs[j] = -kc * tilt, -kc * dtilt
+        else:
+            dqs[j], ddqs[j] = 0.0, 0.0
+    return 0.5 * post, tilt
+
+
+@jit
+def joint_errors(H: Array, dH: Array, q: Array, dq: Array, T: Array, qc: Array, kind: float, kc: float,
+                 smin: float, big: float, threshold: float, wk: Array, Hp: Array, dHp: Array, Hm: Array,
+                 row: Array) -> float:
+    """dq_r = H+ u + H- dq_s, r = H+ e + H- (dq - dq_s) and ddq_r = d(H+) u + H+ du + d(H-) dq_s
+    + H- ddq_s into wk[0], wk[1], wk[2] (n each) from the task terms T (:func:`task_errors`),
+    with :func:`redundancy_reference` (``kind``, kc [1/s], qc [rad]; ddq_s into wk[3]); dq_s,
+    H- (dq - dq_s), |q - qc|^2 / 2 and 1^T (q - qc) into the row. Returns the damping mu [m/rad] (0 with the
+    exact inverse), -1 when H is exactly singular (nothing written)."""
+    n = dq.shape[0]
+    row[C_CENTRING], row[C_TILT] = redundancy_reference(kind, kc, q, dq, qc, row[C_DQS:C_DQS + n], wk[3])
     if n == 2 and not smin < threshold:
         det = H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]
         if det == 0.0:
@@ -283,7 +307,7 @@ def joint_errors(H: Array, dH: Array, q: Array, dq: Array, T: Array, qc: Array, 
             r += v
             ne += v
             dqr += Hm[j, i] * row[C_DQS + i]
-            dd += Hm[j, i] * (-kc * dq[i])
+            dd += Hm[j, i] * wk[3, i]
         wk[0, j] = dqr
         wk[1, j] = r
         row[C_NULL + j] = ne
@@ -366,8 +390,8 @@ def law_command(g: Array, ref: Array, arm: Array, rbf: Array, info: Array, S: Ar
     y[0], y[1] = dx0, dx1
     task_errors(g, ref, S, t, F_used, x, y, T)
     smin, big = sigma_min(H)
-    mu = joint_errors(H, dH, q, dq, T, ref[REF_QC:REF_QC + n], g[G_KC], smin, big, g[G_SING], wk, Hp, dHp,
-                      Hm, row)
+    mu = joint_errors(H, dH, q, dq, T, ref[REF_QC:REF_QC + n], g[G_RED], g[G_KC], smin, big, g[G_SING], wk,
+                      Hp, dHp, Hm, row)
     if mu < 0.0:
         return False
     for j in range(n):  # y = [r, F, q, dq] of (24)
@@ -452,7 +476,8 @@ def rc_command(g: Array, ref: Array, arm: Array, S: Array, Z: Array, wk: Array, 
     T[6], T[7], T[8], T[9], T[14] = f_err, x[0] - x1s, x[1] - x2s, g[6] * dx0, 0.0  # dF: kappa_nom dx1
     smin, big = sigma_min(H)
     # r = H+ (dx - dx_d) + H- dq, dq_s = 0
-    if joint_errors(H, dH, q, dq, T, ref[REF_QC:REF_QC + n], 0.0, smin, big, 0.0, wk, Hp, dHp, Hm, row) < 0.0:
+    if joint_errors(H, dH, q, dq, T, ref[REF_QC:REF_QC + n], HOLD, 0.0, smin, big, 0.0, wk, Hp, dHp, Hm,
+                    row) < 0.0:
         return False
     for j in range(n):
         tf, tp = H[0, j] * f_force, H[1, j] * f_pos  # H^T S f, H^T (I - S) f

@@ -56,7 +56,7 @@ def rbf_of(s: Scenario, arm: Arm, path: tuple[Array, Array] | None = None) -> Rb
         else:  # reference-random: seeded uniform along the arc
             at = np.sort(np.random.default_rng(s.seed).uniform(0.0, arc[-1], s.n_centres))
         times = np.interp(at, arc, fine)
-        centres = reference_inputs(times, ref, arm, s.nominal_stiffness, *redundancy_of(s, arm)) / div
+        centres = reference_inputs(times, ref, arm, s.nominal_stiffness, redundancy_of(s, arm)) / div
     sigma = (s.rbf_width * centre_spacing(centres)) ** 2
     if not sigma > 0.0:  # rbf_width = 0 (use sigma), or centres that coincide
         sigma = s.sigma
@@ -93,4 +93,4 @@ def law_blocks(s: Scenario, arm: Arm) -> dict[str, Array]:
 def reference_block(s: Scenario, arm: Arm) -> Array:
     """The compiled law's reference block: the references' constants
     (:class:`~hfpc.control.reference.PaperReference`), then the centring posture q_c [rad]."""
-    return np.concatenate([np.array(PaperReference.of(s), dtype=float), redundancy_of(s, arm)[0]])
+    return np.concatenate([np.array(PaperReference.of(s), dtype=float), redundancy_of(s, arm)[1]])

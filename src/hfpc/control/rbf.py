@@ -53,16 +53,17 @@ def random_centres(n_centres: int, centre_range: float, seed: int, n: int = 2) -
 
 
 def reference_inputs(times: Array, reference: PaperReference, arm: Arm, kappa: float,
-                     qc: Array | None = None, kc: float = 0.0) -> Array:
+                     redundancy: tuple[int, Array, float] | None = None) -> Array:
     """y = [r, F, q, dq] (len(times), 3n + 1), unscaled, of the nominal arm tracking the reference
     exactly at those times [s]: r = 0, F = F_s, the tip at x = (x1e + F_s / kappa, x2s) moving
     at v = (dF_s / kappa, dx2s). Only what the controller knows (its nominal arm and stiffness,
     its references) enters.
 
     Two joints: q by the arm's inverse kinematics, dq = H^-1 v. More: the law's own resolution
-    of the redundancy, dq = H+ v + H- dq_s with dq_s = -kc (q - qc) (qc: the starting posture,
-    kc = 0: hold), integrated by RK4 in steps of at most 1 ms from the posture at t = 0, with
-    the tip's drift from x corrected at 100 1/s (it stays below 1e-9 m)."""
+    of the redundancy, dq = H+ v + H- dq_s with the compiled law's dq_s (``redundancy``: its
+    kind, posture q_c [rad] and gain [1/s]; None: dq_s = 0), integrated by RK4 on a grid of
+    at most REFERENCE_STEP from the starting posture at t = 0 (the tip's drift from x
+    corrected at 100 1/s), q between grid points by cubic Hermite interpolation."""
     times = np.asarray(times, dtype=float)
     out = np.zeros((len(times), inputs(arm.n)))
     if isinstance(arm, TwoLinkArm):
@@ -75,38 +76,51 @@ def reference_inputs(times: Array, reference: PaperReference, arm: Arm, kappa: f
             dq1, dq2 = (e.h22 * v1 - e.h12 * v2) / det, (e.h11 * v2 - e.h21 * v1) / det
             out[k] = (0.0, 0.0, Fs, q1, q2, dq1, dq2)
         return out
-    n = arm.n
-    zero = np.zeros(n)
+    from hfpc.control.kernel import HOLD, redundancy_reference
 
-    def task(t: float) -> tuple[Array, Array, float]:
-        x1s, x2s, dx2s, _dd, Fs, dFs, _ddF = reference.values(t)
-        return np.array([x1s + Fs / kappa, x2s]), np.array([dFs / kappa, dx2s]), Fs
+    n = arm.n
+    kind, qc, kc = redundancy if redundancy is not None else (HOLD, np.zeros(n), 0.0)
+    zero, dqs, ddqs = np.zeros(n), np.zeros(n), np.zeros(n)
 
     def rate(t: float, q: Array) -> Array:
-        x_ref, v, _F = task(t)
+        x1s, x2s, dx2s, _dd, Fs, dFs, _ddF = reference.values(t)
         _M, _C, _G, x, H, _dH = arm.matrices(q, zero)
         Hp = np.linalg.pinv(H)
-        dq_s = -kc * (q - qc) if qc is not None else zero
-        return np.asarray(Hp @ (v + 100.0 * (x_ref - x)) + (np.eye(n) - Hp @ H) @ dq_s)
+        redundancy_reference(float(kind), kc, q, zero, qc, dqs, ddqs)
+        drift = np.array([x1s + Fs / kappa, x2s]) - x
+        return np.asarray(Hp @ (np.array([dFs / kappa, dx2s]) + 100.0 * drift) + (np.eye(n) - Hp @ H) @ dqs)
 
-    x0, _v0, _F0 = task(0.0)
-    q, t = arm.posture(float(x0[0]), float(x0[1])), 0.0
-    order = np.argsort(times, kind="stable")
-    for k in order.tolist():
-        target = float(times[k])
-        steps = max(1, int(math.ceil((target - t) / 1e-3 - 1e-9))) if target > t else 0
-        h = (target - t) / steps if steps else 0.0
-        for _ in range(steps):
-            k1 = rate(t, q)
-            k2 = rate(t + h / 2, q + h / 2 * k1)
-            k3 = rate(t + h / 2, q + h / 2 * k2)
-            k4 = rate(t + h, q + h * k3)
-            q, t = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), t + h
-        _x, _v, Fs = task(target)
-        out[k, n] = Fs
-        out[k, n + 1:2 * n + 1] = q
-        out[k, 2 * n + 1:] = rate(target, q)
+    end = float(times.max()) if len(times) else 0.0
+    steps = max(1, int(math.ceil(end / min(REFERENCE_STEP, 0.5 / (100.0 + kc)) - 1e-9)))
+    grid = np.linspace(0.0, end, steps + 1)
+    x1s0, x2s0, _d, _dd, Fs0, _dF, _ddF = reference.values(0.0)
+    qs, dqs_grid = np.zeros((steps + 1, n)), np.zeros((steps + 1, n))
+    q = arm.posture(x1s0 + Fs0 / kappa, x2s0)
+    for i, t in enumerate(grid.tolist()):
+        qs[i], dqs_grid[i] = q, rate(t, q)
+        if i == steps:
+            break
+        h = float(grid[i + 1] - t)
+        k1 = dqs_grid[i]
+        k2 = rate(t + h / 2, q + h / 2 * k1)
+        k3 = rate(t + h / 2, q + h / 2 * k2)
+        k4 = rate(t + h, q + h * k3)
+        q = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    for k, t in enumerate(times.tolist()):
+        i = min(int(np.searchsorted(grid, t, side="right")) - 1, steps - 1)
+        h = float(grid[i + 1] - grid[i])
+        s_ = (t - float(grid[i])) / h
+        h00, h10, h01, h11 = (2 * s_**3 - 3 * s_**2 + 1, s_**3 - 2 * s_**2 + s_, -2 * s_**3 + 3 * s_**2,
+                              s_**3 - s_**2)  # fmt: skip
+        qk = h00 * qs[i] + h10 * h * dqs_grid[i] + h01 * qs[i + 1] + h11 * h * dqs_grid[i + 1]
+        out[k, n] = reference.values(t)[4]
+        out[k, n + 1:2 * n + 1] = qk
+        out[k, 2 * n + 1:] = rate(t, qk)
     return out
+
+
+REFERENCE_STEP: Final = 0.01
+"""The redundant reference path's RK4 step [s] (the references' time constants are 1 s)."""
 
 
 def centre_spacing(centres: Array) -> float:

@@ -29,6 +29,10 @@ SCENE: Final = MODELS / "scene.xml"
 """The experiment: the arm of arm.xml, the wall, floor, lights and side camera."""
 ARM: Final = MODELS / "arm.xml"
 """The arm alone, as Pinocchio reads it."""
+SCENE3: Final = MODELS / "scene3.xml"
+"""The redundant experiment: the three-link arm of arm3.xml in the same world as SCENE's."""
+ARM3: Final = MODELS / "arm3.xml"
+"""The three-link arm alone, as Pinocchio reads it."""
 
 
 def arm_file(scene: Path) -> Path:

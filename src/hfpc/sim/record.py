@@ -87,10 +87,12 @@ FIELDS: Final[tuple[Field, ...]] = (
     Field("singular", 26, 1, "-", "H+ was the damped least-squares inverse", "?"),
     Field("null_error", 27, J, "rad/s", "H- (dq - dq_s), the redundant velocity error of the theorem's third "
           "claim (0 on a square arm, where H- = 0)"),
-    Field("dq_s", 28, J, "rad/s", "the redundant velocity reference dq_s of (19): 0 (redundancy hold) or "
-          "-centring_gain (q - q_c) (centre)"),
-    Field("posture", 29, 1, "rad^2", "the joint-centring measure |q - q_c|^2 / 2 about the starting posture "
-          "q_c, which dq_s = centre descends"),
+    Field("dq_s", 28, J, "rad/s", "the redundant velocity reference dq_s of (19): 0 (redundancy hold), or "
+          "the descent of the centring or orientation measure (centre, orient)"),
+    Field("centring", 29, 1, "rad^2", "the joint-centring measure |q - q_c|^2 / 2 about the starting posture "
+          "q_c (redundancy centre descends it)"),
+    Field("tool_angle", 30, 1, "rad", "the last link's angle from its starting orientation, 1^T (q - q_c) "
+          "(redundancy orient descends its square / 2)"),
 )
 """The fields of the step record, in row order (also field-number order)."""
 
