@@ -98,7 +98,8 @@ REDUNDANT_REASONS: Final[dict[str, str]] = {
                       "sampled loop keeps the self-motion's velocity error at 9e-3 rad/s (no task error "
                       "filters it, as x~ filters the task's); 0.01 brings it to 4e-4",
     "kd_dt": "K_d at 0.9 of the sampled r-loop's limit (learning: 0.45): the light third link makes "
-             "lambda_min(M^) 5 times smaller than the two-link arm's (0.153 against 0.757 kg m^2 along the path), and K_d with it",
+             "lambda_min(M^) 5 times smaller than the two-link arm's (0.153 against 0.757 kg m^2 along "
+             "the path), and K_d with it",
     "gamma_w_dt": "Gamma_W at 0.9 of the adaptation loop's limit (learning: 0.7), with the larger K_d",
 }
 """Why each of REDUNDANT's deviations from ``learning``."""
