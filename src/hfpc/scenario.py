@@ -198,6 +198,10 @@ class Scenario:
                                          10.0, gt=True)
     verdict_chatter_failed: float = _p(1.0, "verdict: ... and failed beyond this share", "", 0.0, 10.0,
                                        gt=True)
+    verdict_null_degraded: float = _p(1e-3, "verdict: tracking is degraded when the RMS of the redundant "
+                                      "velocity error |H- (dq - dq_s)| exceeds this (arms with more joints "
+                                      "than task coordinates)", "rad/s", 0.0, 1e3, gt=True)
+    verdict_null_failed: float = _p(0.1, "verdict: ... and failed beyond this", "rad/s", 0.0, 1e3, gt=True)
     verdict_w_growth: float = _p(3.0, "verdict: tracking is degraded when |W^| ends more than this many "
                                  "times its value at t = 2 s", "", 1.0, 1e9)
     # Raibert-Craig baseline
@@ -274,7 +278,8 @@ class Scenario:
                 )
         for lo, hi in (("verdict_force_degraded", "verdict_force_failed"),
                        ("verdict_losses_degraded", "verdict_losses_failed"),
-                       ("verdict_chatter_degraded", "verdict_chatter_failed")):
+                       ("verdict_chatter_degraded", "verdict_chatter_failed"),
+                       ("verdict_null_degraded", "verdict_null_failed")):
             if getattr(self, hi) < getattr(self, lo):
                 raise ConfigError(f"{hi} must be >= {lo} = {getattr(self, lo):g}, got {getattr(self, hi)!r}")
         for a, b in (("dropout_start", "dropout_end"), ("retract_start", "retract_end")):

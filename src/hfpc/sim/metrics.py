@@ -45,7 +45,9 @@ class Metrics:
     contact_losses_late: times the tip left the wall after t = 2 s; chatter_late: RMS of
     the step-to-step change of tau against RMS tau over t >= 2 s (both joints; 1 or more:
     the torque is dominated by a sampled-loop oscillation); w_norm_late_start: |W^| at
-    the first step of t >= 2 s.
+    the first step of t >= 2 s. null_rms_late: RMS of |H- (dq - dq_s)|, the redundant
+    velocity error of the theorem's third claim, over t >= 2 s [rad/s] (0 on a square arm);
+    tool_angle_rms_late: RMS of the last link's angle from its start there [rad].
     status: completed | diverged | error | interrupted; reason: why it ended.
     """
 
@@ -74,6 +76,8 @@ class Metrics:
     contact_losses_late: int = 0
     chatter_late: float = math.nan
     w_norm_late_start: float = math.nan
+    null_rms_late: float = math.nan
+    tool_angle_rms_late: float = math.nan
 
     def to_dict(self) -> dict[str, float | int | str]:
         return asdict(self)
@@ -110,6 +114,9 @@ class Metrics:
                 else f"no window (the episode ended at t = {self.t_end:.3f} s < {LEARNED_START:g} s)",
             ),
         ]
+        if self.null_rms_late > 0.0:  # an arm with more joints than the task has coordinates
+            rows.append(("|H- (dq - dq_s)| RMS, tool angle RMS, t>=2 s",
+                         late(f"{self.null_rms_late:.3g} rad/s, {self.tool_angle_rms_late:.3g} rad")))
         rows.extend(extra)
         width = max(len(k) for k, _ in rows)
         return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
@@ -166,6 +173,7 @@ class MetricsAccumulator:
         self.sfs_late = 0.0
         self.losses_late = 0
         self.sdtau_late = self.stau_late = 0.0
+        self.snull_late = self.stool_late = 0.0
         self.w_late0 = math.nan
         self.last: np.ndarray | None = None
         """A copy of the last row added, (1,) ROW (the caller may reuse its buffer): the next
@@ -200,6 +208,8 @@ class MetricsAccumulator:
             self.w_late0 = float(rows["w_norm"][np.argmax(late)])
         self.n_late += int(np.count_nonzero(late))
         self.sfs_late = _sum(self.sfs_late, np.abs(rows["force_des"][late]))
+        self.snull_late = _squares(self.snull_late, rows["null_error"][late])
+        self.stool_late = _squares(self.stool_late, rows["tool_angle"][late])
         self.losses_late += int(np.count_nonzero(((contact[:-1] != 0.0) & (contact[1:] == 0.0))[late]))
         self.sdtau_late = _sum(self.sdtau_late, dsq[late])
         self.stau_late = _sum(self.stau_late, tsq[late])
@@ -301,4 +311,6 @@ class MetricsAccumulator:
             contact_losses_late=self.losses_late,
             chatter_late=math.sqrt(self.sdtau_late / self.stau_late) if self.stau_late > 0.0 else math.nan,
             w_norm_late_start=self.w_late0,
+            null_rms_late=rms(self.snull_late, self.n_late),
+            tool_angle_rms_late=rms(self.stool_late, self.n_late),
         )

@@ -12,7 +12,9 @@ the late window, t >= 2 s, after the approach:
 - the share of the unknown torque u the network cancels (controllers with a network,
   where RMS |u| >= SHARE_MIN_U): below 0 the network adds error;
 - torque chatter: the RMS of tau's step-to-step change against the RMS of tau;
-- the growth of |W^| over the late window.
+- the growth of |W^| over the late window;
+- on an arm with more joints than task coordinates, the RMS of the redundant velocity error
+  |H- (dq - dq_s)| (the theorem's third claim; 0 on a square arm, never judged there).
 
 The worst level of any check is the verdict; an episode that diverged or failed is
 ``failed``; one with no late window (shorter than 2 s) is ``unjudged``.
@@ -94,6 +96,11 @@ def judge(m: Metrics, s: Scenario) -> Verdict:
         if level != "ok":
             checks.append((level, f"torque chatters: its step-to-step change is {100 * m.chatter_late:.3g} "
                                   f"% of its RMS after t = {LATE_START:g} s (peak {m.tau_peak:.4g} N m)"))
+    if m.null_rms_late > 0.0:
+        level = grade(m.null_rms_late, s.verdict_null_degraded, s.verdict_null_failed)
+        if level != "ok":
+            checks.append((level, f"the self-motion does not follow dq_s: RMS |H- (dq - dq_s)| "
+                                  f"{m.null_rms_late:.3g} rad/s after t = {LATE_START:g} s"))
     w0 = m.w_norm_late_start
     if s.controller in NETWORK_CONTROLLERS and w0 > 0.0 and m.w_norm > s.verdict_w_growth * w0:
         checks.append(("degraded", f"|W^| grew from {w0:.3g} to {m.w_norm:.3g} after t = {LATE_START:g} s"))
