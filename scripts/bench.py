@@ -14,7 +14,8 @@ The single-process cases (a)-(d) take turns for ``--repeat`` rounds and each
 keeps its best run, so a slow spell of a shared machine hits the floor and the
 episodes alike; the 1- and 2-process sweeps take turns in the same way.
 Targets (checked here, never by timed tests): the logged paper episode <= 3x the bare loop
-(stretch 2x), unlogged <= 2x, the logged learning episode <= 4x; RSS(10x longer) <= 1.2
+(stretch 2x), unlogged <= 2x, the logged learning episode <= 4x, the logged redundant
+(three-link) episode <= 2x the logged learning one; RSS(10x longer) <= 1.2
 RSS(short); 2-process sweep >= 1.8x the 1-process throughput; ``hfpc run paper`` end to end
 (process start to the last figure) <= 2.5 s warm, a cold start (empty compile cache) <= 15 s;
 ``hfpc plot`` of a 15 s log <= 1.5 s.
@@ -334,7 +335,7 @@ def table(rows: list[Row], floor: float) -> str:
 def targets(named: dict[str, Row], floor: float, rss: dict[str, Any], sweep_info: dict[str, float],
             starts: dict[str, float]) -> str:
     """The performance targets of the module docstring against this run, as a Markdown table."""
-    b, c, g = named["(b)"], named["(c)"], named["(g)"]
+    b, c, g, h = named["(b)"], named["(c)"], named["(g)"], named["(h)"]
     rows = [
         ("logged paper episode <= 3x the bare loop (stretch 2x)", f"{c.us_per_step / floor:.2f}x",
          c.us_per_step / floor <= 3),
@@ -342,6 +343,9 @@ def targets(named: dict[str, Row], floor: float, rss: dict[str, Any], sweep_info
          b.us_per_step / floor <= 2),
         ("logged learning episode <= 4x the bare loop",
          f"{g.us_per_step / floor:.2f}x ({g.rtf:.0f}x real time)", g.us_per_step / floor <= 4),
+        ("logged redundant episode (three links) <= 2x the logged learning episode (two links)",
+         f"{h.us_per_step / g.us_per_step:.2f}x ({h.us_per_step:.1f} against {g.us_per_step:.1f} us a step)",
+         h.us_per_step / g.us_per_step <= 2),
     ]
     if rss:
         ratio = rss["full MCAP logging"]["ratio"]
@@ -432,6 +436,8 @@ def main(argv: list[str] | None = None) -> int:
             episode("(f) raibert-craig episode, no logging", replace(paper, controller="raibert-craig")),
             episode("(g) learning episode, full MCAP logging", replace(preset("learning"), duration=duration),
                     Path(tmp)),
+            episode("(h) redundant episode (three links), full MCAP logging",
+                    replace(preset("redundant"), duration=duration), Path(tmp)),
         ]
         if args.baseline is not None:
             cases += [

@@ -39,7 +39,7 @@ from hfpc.sim.episode import (
 from hfpc.sim.ideal_plant import IdealSim
 from hfpc.sim.metrics import Metrics, MetricsAccumulator
 from hfpc.sim.record import BYTES_PER_STEP, FIELDS, NAMES, series
-from hfpc.sim.stepper import PS_Q1, PS_T
+from hfpc.sim.stepper import PS_Q, PS_T
 
 SHORT = Scenario(plant="ideal", duration=0.2)
 """200 steps of the paper's law on the analytic arm: well under a second to build and run;
@@ -336,7 +336,7 @@ def test_a_non_finite_state_ends_the_episode_as_diverged(
     done: list[float] = []
 
     def blow_up() -> None:
-        built[0].blob["PS"][PS_Q1 + 1] = np.nan  # q2 after the batch of steps 20-39
+        built[0].blob["PS"][PS_Q + 1] = np.nan  # q2 after the batch of steps 20-39
 
     path = tmp_path / "d.mcap"
     r = run_episode(SHORT, log_path=path, on_batch=hook_at(30, blow_up, done))

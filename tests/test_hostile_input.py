@@ -16,7 +16,7 @@ from hfpc.errors import ConfigError
 from hfpc.presets import preset
 from hfpc.sim.build import make_sim
 from hfpc.sim.episode import run_episode
-from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PLANT_SIZE, PLANT_STATE_SIZE, PS_NEXT_SPIKE, sense
+from hfpc.sim.stepper import P_FAULTS, P_PERIOD, P_SPIKE, PS_NEXT_SPIKE, plant_size, plant_state_size, sense
 from rel_helpers import HANG_S, assert_refused, hfpc, inproc
 
 QUICK = ("--duration", "0.05", "--no-plot")
@@ -78,7 +78,7 @@ def test_spike_schedule_cannot_loop_for_ever() -> None:
     near t (which a loop adding the period would never pass) fires once per step, its next
     spike after t and no later than the next step. (The scenario refuses such a period: the
     schedule is set directly, as a caller of the compiled step could.)"""
-    P, PS = np.zeros(PLANT_SIZE), np.zeros(PLANT_STATE_SIZE)
+    P, PS = np.zeros(plant_size(2)), np.zeros(plant_state_size(2))
     P[P_FAULTS], P[P_SPIKE], P[P_PERIOD] = 1.0, 1.0, 1e-20
     PS[PS_NEXT_SPIKE] = 1e-20  # as the plant's blocks start it: one period
     read = _spike_reader(P, PS)

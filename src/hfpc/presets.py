@@ -84,8 +84,8 @@ REASONS: Final[dict[str, str]] = {
 REDUNDANT: Final[dict[str, Any]] = {
     "model": str(SCENE3),
     "boundary_layer": 0.01,
-    "kd_dt": 0.9,
     "gamma_w_dt": 0.9,
+    "robust_gain": 30.0,
 }
 """The ``redundant`` preset's deviations from ``learning``: the paper's wall, force and position
 references on the three-link arm (``models/arm3.xml``), redundancy hold (dq_s = 0);
@@ -94,13 +94,16 @@ REDUNDANT_REASONS says why each, docs/redundant.md measures them."""
 REDUNDANT_REASONS: Final[dict[str, str]] = {
     "model": "the redundant arm: the paper's two links and a light third (4 kg at 0.25 m), n = 3 joints for "
              "the m = 2 task, so H- = I - H+ H is not zero",
-    "boundary_layer": "the robust term -beta r / (|r| + 0.01 rad/s): with eps = 0 its sign switching in the "
-                      "sampled loop keeps the self-motion's velocity error at 9e-3 rad/s (no task error "
-                      "filters it, as x~ filters the task's); 0.01 brings it to 4e-4",
-    "kd_dt": "K_d at 0.9 of the sampled r-loop's limit (learning: 0.45): the light third link makes "
-             "lambda_min(M^) 5 times smaller than the two-link arm's (0.153 against 0.757 kg m^2 along "
-             "the path), and K_d with it",
-    "gamma_w_dt": "Gamma_W at 0.9 of the adaptation loop's limit (learning: 0.7), with the larger K_d",
+    "boundary_layer": "the robust term -beta r / (|r| + 0.01 rad/s): with eps = 0 its switching in the "
+                      "sampled loop keeps the self-motion's velocity error near 9e-3 rad/s (no task error filters it, "
+                      "as x~ filters the task's)",
+    "gamma_w_dt": "Gamma_W at 0.9 of the adaptation loop's limit (learning: 0.7): the light third link makes "
+                  "lambda_min(M^) 5 times smaller than the two-link arm's (0.153 against 0.757 kg m^2 along "
+                  "the path), and K_d with it; the faster adaptation takes the late force error from 0.1 "
+                  "to 0.08 N",
+    "robust_gain": "the robust term no steeper than 30 N m s/rad (learning: 300): with lambda_min(M^) = 0.153 "
+                   "kg m^2, 300 is 2 on its own in K dt / lambda_min, the sampled r-loop's limit, and beta^ "
+                   "reaches it after about 90 s",
 }
 """Why each of REDUNDANT's deviations from ``learning``."""
 

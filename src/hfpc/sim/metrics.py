@@ -47,7 +47,8 @@ class Metrics:
     the torque is dominated by a sampled-loop oscillation); w_norm_late_start: |W^| at
     the first step of t >= 2 s. null_rms_late: RMS of |H- (dq - dq_s)|, the redundant
     velocity error of the theorem's third claim, over t >= 2 s [rad/s] (0 on a square arm);
-    tool_angle_rms_late: RMS of the last link's angle from its start there [rad].
+    tool_angle_rms_late: RMS of the last link's angle from its start there [rad];
+    centring_late: the mean of the joint-centring measure |q - q_c|^2 / 2 there [rad^2].
     status: completed | diverged | error | interrupted; reason: why it ended.
     """
 
@@ -78,6 +79,7 @@ class Metrics:
     w_norm_late_start: float = math.nan
     null_rms_late: float = math.nan
     tool_angle_rms_late: float = math.nan
+    centring_late: float = math.nan
 
     def to_dict(self) -> dict[str, float | int | str]:
         return asdict(self)
@@ -173,7 +175,7 @@ class MetricsAccumulator:
         self.sfs_late = 0.0
         self.losses_late = 0
         self.sdtau_late = self.stau_late = 0.0
-        self.snull_late = self.stool_late = 0.0
+        self.snull_late = self.stool_late = self.scentring_late = 0.0
         self.w_late0 = math.nan
         self.last: np.ndarray | None = None
         """A copy of the last row added, (1,) ROW (the caller may reuse its buffer): the next
@@ -210,6 +212,7 @@ class MetricsAccumulator:
         self.sfs_late = _sum(self.sfs_late, np.abs(rows["force_des"][late]))
         self.snull_late = _squares(self.snull_late, rows["null_error"][late])
         self.stool_late = _squares(self.stool_late, rows["tool_angle"][late])
+        self.scentring_late = _sum(self.scentring_late, rows["centring"][late])
         self.losses_late += int(np.count_nonzero(((contact[:-1] != 0.0) & (contact[1:] == 0.0))[late]))
         self.sdtau_late = _sum(self.sdtau_late, dsq[late])
         self.stau_late = _sum(self.stau_late, tsq[late])
@@ -313,4 +316,5 @@ class MetricsAccumulator:
             w_norm_late_start=self.w_late0,
             null_rms_late=rms(self.snull_late, self.n_late),
             tool_angle_rms_late=rms(self.stool_late, self.n_late),
+            centring_late=self.scentring_late / self.n_late if late else math.nan,
         )
