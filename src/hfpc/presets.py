@@ -95,8 +95,8 @@ REDUNDANT_REASONS: Final[dict[str, str]] = {
     "model": "the redundant arm: the paper's two links and a light third (4 kg at 0.25 m), n = 3 joints for "
              "the m = 2 task, so H- = I - H+ H is not zero",
     "boundary_layer": "the robust term -beta r / (|r| + 0.01 rad/s): with eps = 0 its switching in the "
-                      "sampled loop keeps the self-motion's velocity error near 9e-3 rad/s (no task error filters it, "
-                      "as x~ filters the task's)",
+                      "sampled loop keeps the self-motion's velocity error near 9e-3 rad/s (no task error "
+                      "filters it, as x~ filters the task's)",
     "gamma_w_dt": "Gamma_W at 0.9 of the adaptation loop's limit (learning: 0.7): the light third link makes "
                   "lambda_min(M^) 5 times smaller than the two-link arm's (0.153 against 0.757 kg m^2 along "
                   "the path), and K_d with it; the faster adaptation takes the late force error from 0.1 "
