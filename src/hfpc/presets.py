@@ -101,9 +101,9 @@ REDUNDANT_REASONS: Final[dict[str, str]] = {
                   "lambda_min(M^) 5 times smaller than the two-link arm's (0.153 against 0.757 kg m^2 along "
                   "the path), and K_d with it; the faster adaptation takes the late force error from 0.1 "
                   "to 0.08 N",
-    "robust_gain": "the robust term no steeper than 30 N m s/rad (learning: 300): with lambda_min(M^) = 0.153 "
-                   "kg m^2, 300 is 2 on its own in K dt / lambda_min, the sampled r-loop's limit, and beta^ "
-                   "reaches it after about 90 s",
+    "robust_gain": "the robust term no steeper than 30 N m s/rad (learning: 300): with lambda_min(M^) = "
+                   "0.153 kg m^2, 300 is 2 on its own in K dt / lambda_min, the sampled r-loop's limit, and "
+                   "beta^ reaches it after about 90 s (the self-motion's error then grows to 1.7e-2 rad/s)",
 }
 """Why each of REDUNDANT's deviations from ``learning``."""
 
