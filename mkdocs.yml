@@ -48,6 +48,7 @@ nav:
   - Tutorial: tutorial.md
   - Reproducing the paper: paper.md
   - The learning preset: learning.md
+  - The redundant arm: redundant.md
   - The tracking verdict: verdict.md
   - Controllers: controllers.md
   - The model: model.md

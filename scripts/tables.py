@@ -128,6 +128,15 @@ def num(v: Any) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
 
+def shown(key: str, v: Any) -> str:
+    """A preset's value as the docs write it: a model file as the repository names it."""
+    if key == "model":
+        from hfpc.model.files import MODELS
+
+        return f"models/{Path(v).relative_to(MODELS)}"
+    return num(v)
+
+
 def share(m: Any) -> str:
     return f"{100 * m.nn_share:.1f} %" if hasattr(m, "nn_share") else f"{100 * m['nn_share']:.1f} %"
 
@@ -144,8 +153,8 @@ def params_table() -> str:
 def state_fields_table() -> str:
     from hfpc.sim.record import FIELDS
 
-    rows = [[str(f.number), f"`{f.name}`" + (f" ({f.size})" if f.size > 1 else ""), f.unit,
-             f.meaning.replace("|", "\\|")] for f in FIELDS]
+    rows = [[str(f.number), f"`{f.name}`" + (" (n)" if f.per_joint else f" ({f.size})" if f.size > 1 else ""),
+             f.unit, f.meaning.replace("|", "\\|")] for f in FIELDS]
     return md(["#", "field", "unit", "meaning"], rows)
 
 
@@ -157,6 +166,28 @@ def learning_deviations_table() -> str:
     rows = [[f"`{k}`", num(getattr(paper, k)), num(v), REASONS[k].replace("|", "\\|")]
             for k, v in LEARNING.items()]
     return md(["parameter", "`paper`", "`learning`", "why"], rows)
+
+
+def redundant_deviations_table() -> str:
+    from hfpc.presets import LEARNING, REDUNDANT, REDUNDANT_REASONS
+    from hfpc.scenario import Scenario
+
+    learning = Scenario(**LEARNING)
+    rows = [[f"`{k}`", shown(k, getattr(learning, k)), shown(k, v), REDUNDANT_REASONS[k].replace("|", "\\|")]
+            for k, v in REDUNDANT.items()]
+    return md(["parameter", "`learning`", "`redundant`", "why"], rows)
+
+
+def redundant_claims_table() -> str:
+    import redundant
+
+    return redundant.claims_table()
+
+
+def redundant_references_table() -> str:
+    import redundant
+
+    return redundant.references_table()
 
 
 def verdict_thresholds_table() -> str:
@@ -200,7 +231,7 @@ def presets_table() -> str:
     paper = PRESETS["paper"]
     rows = []
     for name, s in PRESETS.items():
-        changed = [f"{k} = {num(getattr(s, k))}" for k in type(s).__dataclass_fields__
+        changed = [f"{k} = {shown(k, getattr(s, k))}" for k in type(s).__dataclass_fields__
                    if k != "name" and getattr(s, k) != getattr(paper, k)]
         rows.append([f"`{name}`", ", ".join(changed) or "none: Section 5 literally",
                      f"{run(f'hfpc run {name}').force_rms_late:.4g}", f"`hfpc run {name}`"])
@@ -507,6 +538,7 @@ TABLES: tuple[Table, ...] = (
     Table("state-fields", "static", ("src/hfpc/sim/record.py",), state_fields_table),
     Table("learning-deviations", "static", ("src/hfpc/presets.py",), learning_deviations_table),
     Table("verdict-thresholds", "static", ("src/hfpc/scenario.py",), verdict_thresholds_table),
+    Table("redundant-deviations", "static", ("src/hfpc/presets.py",), redundant_deviations_table),
     Table("paper", "cheap", PAPER_RUNS, paper_table),
     Table("presets", "cheap", preset_runs(), presets_table),
     Table("controllers", "cheap", (CONTROLLER_SWEEP, "hfpc run learning"), controllers_table),
@@ -522,6 +554,9 @@ TABLES: tuple[Table, ...] = (
     *(Table(f"map-{n}", "full", map_runs(n), functools.partial(map_table, n))
       for n in ("wall", "noise", "disturbance")),
     Table("horizon", "full", ("python scripts/long_horizon.py",), horizon_table),
+    Table("redundant-claims", "full", ("python scripts/redundant.py --claims",), redundant_claims_table),
+    Table("redundant-references", "cheap", ("python scripts/redundant.py --references",),
+          redundant_references_table),
     Table("targets", "full", target_runs(), targets_table),
     Table("reference-random", "full", (RANDOM_SWEEP,), reference_random_table),
     Table("gain", "full", (GAIN_SWEEP,), gain_table),
