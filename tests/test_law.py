@@ -17,17 +17,19 @@ import pytest
 
 from helpers import closed_form_terms
 from hfpc.control.controller import Controller
+from hfpc.control.gains import redundancy_of
 from hfpc.control.law import Law, make_law, rbf_input_scale
 from hfpc.control.rbf import random_centres
 from hfpc.control.table import CONTROLLERS, LAW
 from hfpc.errors import ModelError
-from hfpc.model.files import ARM
+from hfpc.model.files import ARM, arm_file
 from hfpc.model.nominal import arm_from_pinocchio, load_pinocchio, nominal_arm
 from hfpc.model.plant import build_plant
 from hfpc.presets import IMPROVED
 from hfpc.presets import preset as hfpc_preset
 from hfpc.scenario import FIELDS, Scenario
 from hfpc.sim.episode import run_episode
+from hfpc.sim.record import FIELDS as RECORD_FIELDS
 from oracle import Command as OracleCommand
 from oracle import (
     HfpcParams,
@@ -36,9 +38,11 @@ from oracle import (
     PaperReference,
     PinocchioArm,
     Terms,
+    planar_chain,
     planar_two_link,
 )
 from oracle.rbf import RbfNetwork
+from oracle.redundancy import GradientReference
 
 RTOL = 1e-9
 DT = 1e-3
@@ -127,13 +131,14 @@ def _variant(edit: str) -> pin.Model:
 
 @pytest.mark.parametrize("edit", ["axis", "lever", "joint2", "rotated", "gravity"])
 def test_closed_form_refuses_other_shapes(edit: str) -> None:
-    with pytest.raises(ModelError, match="not a planar two-link arm"):
+    with pytest.raises(ModelError, match="not a planar serial arm"):
         arm_from_pinocchio(_variant(edit))
 
 
-def test_three_link_mjcf_is_refused_by_the_closed_form(tmp_path: Path) -> None:
-    """A different MJCF (a third link) is refused by the closed form; the oracle's general
-    Pinocchio arm still evaluates it (n = 3)."""
+def test_a_third_link_beside_the_tip_is_refused(tmp_path: Path) -> None:
+    """A third link that does not carry the tip (the tip site left on link 2) is no planar
+    serial arm of the model (its tip must be on joint n's x axis); the oracle's general
+    Pinocchio arm still evaluates it (n = 3). The three-link arm proper is tests/test_redundant.py's."""
     xml = ARM.read_text().replace(
         '<site name="tip" pos="0.432 0 0" size="0.005"/>',
         '<body name="link3" pos="0.432 0 0"><inertial pos="0.2 0 0" mass="1" diaginertia="1e-6 1e-6 1e-6"/>'
@@ -145,21 +150,21 @@ def test_three_link_mjcf_is_refused_by_the_closed_form(tmp_path: Path) -> None:
     model = load_pinocchio(path, 1.0, GRAVITY)
     general = PinocchioArm(model)
     assert general.n == 3 and general.terms(np.zeros(3), np.zeros(3)).H.shape == (2, 3)
-    with pytest.raises(ModelError, match="nq=3"):
+    with pytest.raises(ModelError, match="tip frame on joint 2"):
         arm_from_pinocchio(model)
-    with pytest.raises(ModelError, match="nq=3"):
+    with pytest.raises(ModelError, match="tip frame on joint 2"):
         nominal_arm(path, 1.0, GRAVITY)
 
 
 # -- the law ---------------------------------------------------------------------
 
 
-def oracle_params(s: Scenario, kd: float, gamma_w: float) -> HfpcParams:
-    """The oracle's parameters of scenario ``s`` (a controller of kind LAW), with the
-    K_d and Gamma_W the product derived (their derivation is tested on its own)."""
+def oracle_params(s: Scenario, kd: float, gamma_w: float, n: int = 2) -> HfpcParams:
+    """The oracle's parameters of scenario ``s`` (a controller of kind LAW) for n joints, with
+    the K_d and Gamma_W the product derived (their derivation is tested on its own)."""
     use_network, use_bound = CONTROLLERS[s.controller].network, CONTROLLERS[s.controller].bound
     use_model = True  # the product's h^ is in every ablation
-    scale = rbf_input_scale(s)
+    scale = rbf_input_scale(s, n)
     return HfpcParams(
         lam=s.lam, kd=kd, gamma_w=gamma_w, gamma_phi=s.gamma_phi, n_centres=s.n_centres,
         centre_range=s.centre_range, sigma=s.sigma, seed=s.seed, stiffness=s.nominal_stiffness,
@@ -172,10 +177,19 @@ def oracle_params(s: Scenario, kd: float, gamma_w: float) -> HfpcParams:
     )  # fmt: skip
 
 
-def oracle_reference(s: Scenario) -> PaperReference:
+def oracle_reference(s: Scenario, n: int = 2) -> PaperReference:
     return PaperReference(f0=s.force_mean, a=s.force_amp, w=s.force_freq, x2_final=s.x2_final, tau=s.x2_tau,
-                          x1e=s.wall_x)  # fmt: skip
+                          x1e=s.wall_x, n_joints=n)  # fmt: skip
 
+
+def oracle_joint_reference(s: Scenario, q_c: np.ndarray) -> GradientReference:
+    """The oracle's redundancy reference of ``s`` (:mod:`oracle.redundancy`): hold, centre or
+    orient about the starting posture q_c [rad] with the gain centring_gain."""
+    return GradientReference.of(s.redundancy, s.centring_gain, q_c)
+
+
+PER_JOINT = frozenset(f.name for f in RECORD_FIELDS if f.per_joint)
+"""The row's joint fields (JOINTS values each)."""
 
 SWITCHES = tuple(name for name, spec in CONTROLLERS.items() if spec.kind == LAW)
 
@@ -190,7 +204,9 @@ class Product:
     def command(self, t: float, q: Any, dq: Any, f: float) -> dict[str, Any]:
         """The row's fields and the internals of one command, by name."""
         row = self.ctrl.command(t, np.asarray(q, float), np.asarray(dq, float), f)
-        return {**{name: row[name] for name in row.dtype.names}, **self.ctrl.internals(), "row": row}
+        n = self.ctrl.n  # a joint field holds JOINTS values, the arm's n first
+        fields = {name: row[name][:n] if name in PER_JOINT else row[name] for name in row.dtype.names}
+        return {**fields, **self.ctrl.internals(), "row": row}
 
     def advance(self, b: dict[str, Any], dt: float) -> None:
         self.ctrl.advance(b["row"], dt)
@@ -211,19 +227,25 @@ class Product:
 
 
 def pair(s: Scenario, dynamics: str = "closed") -> tuple[HybridForcePositionController, Product]:
-    """(oracle, product) of scenario ``s`` on the same nominal arm (mass_scale applied): the
-    oracle's dynamics are the planar arm of the same parameters or Pinocchio's terms."""
-    arm = nominal_arm(ARM, s.mass_scale, GRAVITY)
+    """(oracle, product) of scenario ``s`` on the same nominal arm (the arm file of s.model,
+    mass_scale applied): the oracle's dynamics are the planar arm of the same parameters or
+    Pinocchio's terms; its joint reference s.redundancy's about the product's starting posture
+    (which tests/test_redundant.py checks on its own)."""
+    path = arm_file(Path(s.model))
+    arm = nominal_arm(path, s.mass_scale, GRAVITY)
     if dynamics == "closed":
-        dyn: Any = planar_two_link(arm)
+        dyn: Any = planar_two_link(arm) if arm.n == 2 else planar_chain(arm)
     else:
-        dyn = PinocchioArm(load_pinocchio(ARM, s.mass_scale, GRAVITY))
+        dyn = PinocchioArm(load_pinocchio(path, s.mass_scale, GRAVITY))
     product = Product(s, arm)
     g = product.law.gains
-    oracle = HybridForcePositionController(oracle_params(s, g.kd, g.gamma_w), dyn, oracle_reference(s))
+    q_c = redundancy_of(s, arm)[1]
+    oracle = HybridForcePositionController(oracle_params(s, g.kd, g.gamma_w, arm.n), dyn,
+                                           oracle_reference(s, arm.n),
+                                           joint_reference=oracle_joint_reference(s, q_c))
     if s.rbf_centres == "random":
         np.testing.assert_array_equal(product.law.rbf.centres, oracle.network.centres)
-        drawn = random_centres(s.n_centres, s.centre_range, s.seed)
+        drawn = random_centres(s.n_centres, s.centre_range, s.seed, arm.n)
         np.testing.assert_array_equal(drawn, oracle.network.centres)
     else:  # centres placed along the reference: the oracle takes the product's, and its width
         rbf = product.law.rbf
@@ -263,6 +285,10 @@ def compare(b: dict[str, Any], a: OracleCommand, oracle: HybridForcePositionCont
     else:
         _close(b["zeta"], zeta, f"zeta at t = {t}", floor=1e-300)
     assert bool(b["singular"]) == d.singular, t
+    _close(b["dq_s"], d.dq_s, f"dq_s at t = {t}")
+    # H- (dq - dq_s): a difference of dq's size where H- is 0 (round-off of I - H+ H on the square arm)
+    floor = max(1e-3, float(np.abs(obs.dq).max()))
+    _close(b["null_error"], d.null_error, f"null_error at t = {t}", floor=floor)
     # dphi_2 = gamma (|dq| |r| - sigma_phi phi_2) can be a small difference: norm-relative
     if oracle.params.use_bound:
         _close(b["dphi"], a.dphi, f"dphi at t = {t}", floor=float(np.abs(a.dphi).max()))

@@ -12,6 +12,7 @@ from hypothesis.extra.numpy import arrays
 
 from hfpc.control import kernel
 from hfpc.errors import ConfigError
+from hfpc.sim.record import COLUMN, WIDTH
 from oracle import (
     PlanarArm,
     PointMassArm,
@@ -305,10 +306,14 @@ def test_product_joint_errors_equal_the_projections(arm: PlanarArm) -> None:
         u, e, du = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
         task = np.zeros(16)
         task[0:2], task[2:4], task[4:6] = u, e, du
-        wk = np.full((3, n), np.nan)
+        wk = np.full((4, n), np.nan)
         mats = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, n))
-        got_mu = kernel.joint_errors(T.H, T.dH, dq, task, smin, big, 0.02, wk, *mats)
+        row = np.zeros(WIDTH)
+        got_mu = kernel.joint_errors(T.H, T.dH, q, dq, task, np.zeros(n), kernel.HOLD, 1.0, smin, big, 0.02,
+                                     wk, *mats, row)
         want = np.array([*(Hp @ u), *(Hp @ e + Hm @ dq), *(dHp @ u + Hp @ du)])
-        np.testing.assert_allclose(wk.ravel(), want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+        np.testing.assert_allclose(wk[:3].ravel(), want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+        null = row[COLUMN["null_error"]:COLUMN["null_error"] + n]
+        np.testing.assert_allclose(null, Hm @ dq, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(dq).max()))
         assert got_mu == pytest.approx(mu, rel=1e-12, abs=1e-15)
     assert 20 < damped < 100  # both regimes visited

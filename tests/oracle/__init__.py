@@ -11,7 +11,15 @@ accumulator state.
 """
 
 from oracle.bound import K_BOUND, AdaptiveBound
-from oracle.dynamics import Dynamics, PinocchioArm, PlanarArm, PointMassArm, Terms, planar_two_link
+from oracle.dynamics import (
+    Dynamics,
+    PinocchioArm,
+    PlanarArm,
+    PointMassArm,
+    Terms,
+    planar_chain,
+    planar_two_link,
+)
 from oracle.law import Command, Diagnostics, HybridForcePositionController, Observation
 from oracle.params import DFORCE_MODES, HfpcParams
 from oracle.projections import (
@@ -24,6 +32,7 @@ from oracle.projections import (
     singular_damping,
 )
 from oracle.rbf import RbfNetwork
+from oracle.redundancy import GradientReference
 from oracle.references import PaperReference, Reference, check_reference_sizes
 
 __all__ = [
@@ -33,6 +42,7 @@ __all__ = [
     "Command",
     "Diagnostics",
     "Dynamics",
+    "GradientReference",
     "HfpcParams",
     "HybridForcePositionController",
     "Observation",
@@ -48,6 +58,7 @@ __all__ = [
     "force_projections",
     "jacobian_projections",
     "pinv_rows",
+    "planar_chain",
     "planar_two_link",
     "sigma_min",
     "sigma_min_from_gram",

@@ -188,6 +188,15 @@ def planar_two_link(arm: Any) -> PlanarArm:
     )  # fmt: skip
 
 
+def planar_chain(arm: Any) -> PlanarArm:
+    """The :class:`PlanarArm` of an n-link chain's parameters (masses, com, lengths, inertias,
+    armature, g, x0, read as attributes): the same arm, other arithmetic."""
+    return PlanarArm(
+        masses=tuple(arm.masses), lengths=tuple(arm.lengths), com=tuple(arm.com),
+        inertias=tuple(arm.inertias), armature=tuple(arm.armature), gravity=arm.g, base=tuple(arm.x0),
+    )  # fmt: skip
+
+
 class PinocchioArm:
     """:class:`Dynamics` from a Pinocchio model: M, V_m, G, x, H and dH of ``tip_frame`` at (q, dq)."""
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -95,7 +95,8 @@ class Diagnostics:
     ``damping`` [m/rad] (see :func:`oracle.projections.singular_damping`).
     force_measured, force_used (s,) [N]: the reading and what the law used of it
     (the observer's); kappa [N/m]: the stiffness in P; lam_force [1/s]: the force
-    row's lambda.
+    row's lambda. dq_s (n,) [rad/s]: the joint reference used; null_error (n,) [rad/s]:
+    H- (dq - dq_s), r's part in the null space of H.
     """
 
     r: Array
@@ -120,6 +121,8 @@ class Diagnostics:
     force_used: Array = field(default_factory=lambda: np.zeros(1))
     kappa: float = 0.0
     lam_force: float = 0.0
+    dq_s: Array = field(default_factory=lambda: np.zeros(0))
+    null_error: Array = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         for name in _DIAG_ARRAYS:
@@ -151,6 +154,8 @@ class HybridForcePositionController:
     P: (s, m) force-selection/stiffness matrix with full row rank; default
     ``[[stiffness, 0, ..., 0]]`` (s = 1, force along x1). :meth:`command` is
     pure; :meth:`advance` is the only method that moves the adaptive state.
+    joint_reference: None, or ``(q, dq) -> (dq_s, ddq_s)`` (:mod:`oracle.redundancy`), whose
+    values replace the reference's dq_s and ddq_s (a state-dependent joint reference).
     """
 
     def __init__(
@@ -159,6 +164,7 @@ class HybridForcePositionController:
         dynamics: Dynamics,
         reference: Callable[[float], Reference],
         P: ArrayLike | None = None,
+        joint_reference: Callable[[Array, Array], tuple[Array, Array]] | None = None,
     ) -> None:
         n, m = int(dynamics.n), int(dynamics.m)
         if not 1 <= m <= n:
@@ -169,6 +175,7 @@ class HybridForcePositionController:
         self.params = params
         self.dynamics = dynamics
         self.reference = reference
+        self.joint_reference = joint_reference
         self.P = check_full_row_rank("P", P, cols=m)
         s = self.P.shape[0]
         self.n, self.m, self.s = n, m, s
@@ -258,6 +265,9 @@ class HybridForcePositionController:
                 f"({self.s},), got {q.shape} and {F.shape}"
             )
         ref = self.reference(obs.t)
+        if self.joint_reference is not None:
+            dq_s, ddq_s = self.joint_reference(q, dq)
+            ref = replace(ref, dq_s=dq_s, ddq_s=ddq_s)
         T = self.dynamics.terms(q, dq)
         H = T.H
         F_meas = F
@@ -309,6 +319,6 @@ class HybridForcePositionController:
             w_norm=math.sqrt(w_sq), lyapunov=lyap, force_error=F_err, x_error=x_err,
             x=T.x.copy(), dforce=dF, sigma_min=smin,
             singular=smin < p.singular_sigma, damping=mu, force_measured=F_meas, force_used=F,
-            kappa=kappa, lam_force=lam_f,
+            kappa=kappa, lam_force=lam_f, dq_s=ref.dq_s, null_error=Hm @ (dq - ref.dq_s),
         )
         return Command(tau=tau, diagnostics=diag, dW=dW, dphi=dphi)
