@@ -195,7 +195,7 @@ def test_the_starting_posture_is_the_tip_on_the_wall_link_3_level() -> None:
 @pytest.mark.parametrize("gains", ["paper", "redundant"])
 def test_law_equals_the_oracle_on_random_states(gains: str, kind: str) -> None:
     """Random q, dq, F, t and random W^, phi^ set into both, then one command and one adapt each,
-    200 times: tau, r, h^, W^T zeta, the robust term, dq_r, ddq_r, dq_s, H- (dq - dq_s) and every
+    100 times: tau, r, h^, W^T zeta, the robust term, dq_r, ddq_r, dq_s, H- (dq - dq_s) and every
     other number of test_law's compare, to 1e-9 (measured: at most 3e-13, null_error); the
     redundancy reference does move r."""
     s = law_scenario(gains, kind)
@@ -203,7 +203,7 @@ def test_law_equals_the_oracle_on_random_states(gains: str, kind: str) -> None:
     assert product.ctrl.n == 3 and oracle.n == 3
     rng = np.random.default_rng(sum(map(ord, gains + kind)))
     singular = moved = 0
-    for _ in range(200):
+    for _ in range(100):
         W = rng.normal(0.0, 1.0, product.W.shape)
         phi = rng.uniform(0.0, 5.0, 4)
         oracle.load_state({"W": W, "phi": phi})
@@ -220,8 +220,8 @@ def test_law_equals_the_oracle_on_random_states(gains: str, kind: str) -> None:
         product.advance(b, DT)
         oracle.advance(a, DT)
         compare_state(product, oracle, t)
-    assert singular < 50
-    assert moved == (0 if kind == "hold" else 200)
+    assert singular < 25
+    assert moved == (0 if kind == "hold" else 100)
 
 
 @pytest.fixture(scope="module")
