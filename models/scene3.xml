@@ -1,9 +1,8 @@
 <!--
   The world of the experiment around arm3.xml, the redundant three-link arm: the same
   world as scene.xml's (tests/test_redundant.py checks that the two differ only in the arm
-  they include and this comment), so that an episode on either meets the same wall.
-  The world of the experiment around arm3.xml: the compliant wall, the floor,
-  lights and the side camera. The tip-wall contact is the explicit pair
+  they include, their names and this comment), so that an episode on either meets the same
+  wall: the compliant wall, the floor, lights and the side camera. The tip-wall contact is the explicit pair
   "tip_wall"; its solref/solimp here are placeholders: hfpc.model.plant sets
   them from the wall stiffness [N/m] and damping [N s/m].
 -->

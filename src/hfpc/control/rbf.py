@@ -8,6 +8,8 @@ W (N x n) are the controller's adaptive state (:mod:`hfpc.control.law`).
 from __future__ import annotations
 
 import math
+import pickle
+from collections.abc import Callable
 from typing import Final, NamedTuple
 
 import numpy as np
@@ -63,7 +65,8 @@ def reference_inputs(times: Array, reference: PaperReference, arm: Arm, kappa: f
     of the redundancy, dq = H+ v + H- dq_s with the compiled law's dq_s (``redundancy``: its
     kind, posture q_c [rad] and gain [1/s]; None: dq_s = 0), integrated by RK4 on a grid of
     at most REFERENCE_STEP from the starting posture at t = 0 (the tip's drift from x
-    corrected at 100 1/s), q between grid points by cubic Hermite interpolation."""
+    corrected at 100 1/s), q between grid points by cubic Hermite interpolation; the path is
+    kept for the next call with the same inputs (:data:`_PATHS`)."""
     times = np.asarray(times, dtype=float)
     out = np.zeros((len(times), inputs(arm.n)))
     if isinstance(arm, TwoLinkArm):
@@ -76,6 +79,28 @@ def reference_inputs(times: Array, reference: PaperReference, arm: Arm, kappa: f
             dq1, dq2 = (e.h22 * v1 - e.h12 * v2) / det, (e.h11 * v2 - e.h21 * v1) / det
             out[k] = (0.0, 0.0, Fs, q1, q2, dq1, dq2)
         return out
+    n = arm.n
+    end = float(times.max()) if len(times) else 0.0
+    grid, qs, dq_grid = _redundant_path(arm, reference, kappa, redundancy, end)
+    rate = _resolved_rate(arm, reference, kappa, redundancy)
+    steps = len(grid) - 1
+    for k, t in enumerate(times.tolist()):
+        i = min(max(int(np.searchsorted(grid, t, side="right")) - 1, 0), steps - 1)
+        h = float(grid[i + 1] - grid[i])
+        s_ = (t - float(grid[i])) / h
+        h00, h10, h01, h11 = (2 * s_**3 - 3 * s_**2 + 1, s_**3 - 2 * s_**2 + s_, -2 * s_**3 + 3 * s_**2,
+                              s_**3 - s_**2)  # fmt: skip
+        qk = h00 * qs[i] + h10 * h * dq_grid[i] + h01 * qs[i + 1] + h11 * h * dq_grid[i + 1]
+        out[k, n] = reference.values(t)[4]
+        out[k, n + 1:2 * n + 1] = qk
+        out[k, 2 * n + 1:] = rate(t, qk)
+    return out
+
+
+def _resolved_rate(arm: Arm, reference: PaperReference, kappa: float,
+                   redundancy: tuple[int, Array, float] | None) -> Callable[[float, Array], Array]:
+    """dq(t, q) = H+ (v + 100 (x_ref - x)) + H- dq_s(q) [rad/s] of the nominal arm tracking the
+    reference (see :func:`reference_inputs`)."""
     from hfpc.control.kernel import HOLD, redundancy_reference
 
     n = arm.n
@@ -85,38 +110,49 @@ def reference_inputs(times: Array, reference: PaperReference, arm: Arm, kappa: f
     def rate(t: float, q: Array) -> Array:
         x1s, x2s, dx2s, _dd, Fs, dFs, _ddF = reference.values(t)
         _M, _C, _G, x, H, _dH = arm.matrices(q, zero)
-        Hp = np.linalg.pinv(H)
+        Hp = np.linalg.solve(H @ H.T, H).T
         redundancy_reference(float(kind), kc, q, zero, qc, dqs, ddqs)
         drift = np.array([x1s + Fs / kappa, x2s]) - x
-        return np.asarray(Hp @ (np.array([dFs / kappa, dx2s]) + 100.0 * drift) + (np.eye(n) - Hp @ H) @ dqs)
+        return np.asarray(Hp @ (np.array([dFs / kappa, dx2s]) + 100.0 * drift) + dqs - Hp @ (H @ dqs))
 
-    end = float(times.max()) if len(times) else 0.0
-    steps = max(1, int(math.ceil(end / min(REFERENCE_STEP, 0.5 / (100.0 + kc)) - 1e-9)))
-    grid = np.linspace(0.0, end, steps + 1)
+    return rate
+
+
+_PATHS: dict[bytes, tuple[Array, Array, Array]] = {}
+"""The redundant reference paths integrated so far, by their inputs (a law is built from one
+path twice: its gains and its centres)."""
+
+
+def _redundant_path(arm: Arm, reference: PaperReference, kappa: float,
+                    redundancy: tuple[int, Array, float] | None, end: float) -> tuple[Array, Array, Array]:
+    """(grid [s], q (len, n) [rad], dq (len, n) [rad/s]) of :func:`_resolved_rate` integrated by
+    RK4 from the starting posture over [0, end rounded up to a whole second]."""
+    span = max(1.0, float(math.ceil(end - 1e-9)))
+    kc = redundancy[2] if redundancy is not None else 0.0
+    key = pickle.dumps((arm, tuple(reference), kappa, None if redundancy is None else
+                        (redundancy[0], tuple(np.asarray(redundancy[1]).tolist()), redundancy[2]), span))
+    if key in _PATHS:
+        return _PATHS[key]
+    rate = _resolved_rate(arm, reference, kappa, redundancy)
+    steps = int(math.ceil(span / min(REFERENCE_STEP, 1.0 / (100.0 + kc)) - 1e-9))
+    grid = np.linspace(0.0, span, steps + 1)
     x1s0, x2s0, _d, _dd, Fs0, _dF, _ddF = reference.values(0.0)
-    qs, dqs_grid = np.zeros((steps + 1, n)), np.zeros((steps + 1, n))
+    qs, dq_grid = np.zeros((steps + 1, arm.n)), np.zeros((steps + 1, arm.n))
     q = arm.posture(x1s0 + Fs0 / kappa, x2s0)
     for i, t in enumerate(grid.tolist()):
-        qs[i], dqs_grid[i] = q, rate(t, q)
+        qs[i], dq_grid[i] = q, rate(t, q)
         if i == steps:
             break
         h = float(grid[i + 1] - t)
-        k1 = dqs_grid[i]
+        k1 = dq_grid[i]
         k2 = rate(t + h / 2, q + h / 2 * k1)
         k3 = rate(t + h / 2, q + h / 2 * k2)
         k4 = rate(t + h, q + h * k3)
         q = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    for k, t in enumerate(times.tolist()):
-        i = min(int(np.searchsorted(grid, t, side="right")) - 1, steps - 1)
-        h = float(grid[i + 1] - grid[i])
-        s_ = (t - float(grid[i])) / h
-        h00, h10, h01, h11 = (2 * s_**3 - 3 * s_**2 + 1, s_**3 - 2 * s_**2 + s_, -2 * s_**3 + 3 * s_**2,
-                              s_**3 - s_**2)  # fmt: skip
-        qk = h00 * qs[i] + h10 * h * dqs_grid[i] + h01 * qs[i + 1] + h11 * h * dqs_grid[i + 1]
-        out[k, n] = reference.values(t)[4]
-        out[k, n + 1:2 * n + 1] = qk
-        out[k, 2 * n + 1:] = rate(t, qk)
-    return out
+    if len(_PATHS) >= 16:
+        _PATHS.clear()
+    _PATHS[key] = (grid, qs, dq_grid)
+    return _PATHS[key]
 
 
 REFERENCE_STEP: Final = 0.01
