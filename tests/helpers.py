@@ -74,11 +74,18 @@ def fk(q: np.ndarray) -> np.ndarray:
 
 
 def make_rows(k: int, **fields: Any) -> np.ndarray:
-    """k rows of :data:`hfpc.sim.record.ROW`, every field 0 but the given ones (a value or a
-    pair for every row, or an array of k of them)."""
+    """k rows of :data:`hfpc.sim.record.ROW` of a two-link arm, every field 0 but the given ones
+    (a value or a pair for every row, or an array of k of them; a joint field's pair fills its
+    first two values)."""
+    from hfpc.sim.record import FIELDS
+
+    joint = {f.name for f in FIELDS if f.per_joint}
     out = rows(np.zeros((k, WIDTH)))
     for name, value in fields.items():
-        out[name] = value
+        if name in joint:
+            out[name][:, :2] = value
+        else:
+            out[name] = value
     return out
 
 
@@ -94,7 +101,7 @@ def message_class(schema: Any) -> Any:
 
 
 def synthetic_rows(n: int, seed: int = 0) -> np.ndarray:
-    """n ROW rows of a made-up episode: t = k ms, smooth q, tip x from q, contact but for
+    """n ROW rows of a made-up two-link episode: t = k ms, smooth q, tip x from q, contact but for
     rows 100-149 and 300-319 (force 0 there), force_error = force - force_des, random
     other fields (singular 0 or 1)."""
     from hfpc.sim.record import FIELDS, empty, rows
@@ -102,10 +109,14 @@ def synthetic_rows(n: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
     out = rows(empty(n))
     for f in FIELDS:
-        out[f.name] = rng.standard_normal(out[f.name].shape)
+        if f.per_joint:  # a two-link arm's: its third values are the padding 0.0
+            out[f.name][:, :2] = rng.standard_normal((n, 2))
+        else:
+            out[f.name] = rng.standard_normal(out[f.name].shape)
     k = np.arange(n)
     out["t"] = t = k * 1e-3
-    out["q"] = q = np.stack([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)], axis=1)
+    q = np.stack([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)], axis=1)
+    out["q"][:, :2] = q
     out["x"] = fk(q.T).T
     out["contact"] = contact = ~((100 <= k) & (k < 150) | (300 <= k) & (k < 320))
     out["force"] = np.where(contact, 20.0 + out["force"], 0.0)

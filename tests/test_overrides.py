@@ -20,8 +20,9 @@ from hfpc.control.table import CONTROLLERS, LAW, RAIBERT_CRAIG
 from hfpc.errors import ConfigError
 from hfpc.model.arm_kernel import terms_arrays, two_link_terms
 from hfpc.model.contact import solref_solimp
+from hfpc.model.files import SCENE3
 from hfpc.model.plant import build_plant
-from hfpc.presets import LEARNING, PRESETS, load_toml, preset
+from hfpc.presets import LEARNING, PRESETS, REDUNDANT, REDUNDANT_REASONS, load_toml, preset
 from hfpc.scenario import FIELDS, PARAMS, Scenario
 from hfpc.sim.blob import Blob
 from hfpc.sim.build import initial_q, make_sim
@@ -90,8 +91,9 @@ def test_plant_side_overrides_reach_the_plant() -> None:
     t = Scenario().with_overrides({"disturbance": 10.0, "disturbance_freq": 3.0, "sensor_bias": 0.5})
     sim = make_sim(t)
     assert isinstance(sim, MujocoSim)
-    assert disturbance(sim.blob["P"], 0.0) == pytest.approx((10.0, 0.0))
-    assert disturbance(sim.blob["P"], np.pi / 6) == pytest.approx((0.0, 10.0), abs=1e-12)  # 3 rad/s
+    at = [[disturbance(sim.blob["P"], t, j) for j in range(3)] for t in (0.0, np.pi / 6)]
+    assert at[0] == pytest.approx([10.0, 0.0, 10.0])  # a third joint gets the first's cos
+    assert at[1] == pytest.approx([0.0, 10.0, 0.0], abs=1e-12)  # 3 rad/s
     assert sim.errors(1).tolist() == pytest.approx([0.5])
 
 
@@ -164,7 +166,14 @@ def test_learning_preset_is_paper_plus_its_deviations() -> None:
     assert learning.controller == "paper" and learning.name == "learning"
     differing = {k for k, v in learning.to_dict().items() if v != paper.to_dict()[k]}
     assert differing == set(LEARNING) | {"name"}
-    assert set(PRESETS) == {"paper", "learning"}  # improved is retired: IMPROVED keeps its values
+    assert set(PRESETS) == {"paper", "learning", "redundant"}  # improved is retired: IMPROVED keeps its values
+
+
+def test_redundant_preset_is_learning_plus_its_deviations_on_the_three_link_arm() -> None:
+    redundant, learning = PRESETS["redundant"], PRESETS["learning"]
+    differing = {k for k, v in redundant.to_dict().items() if v != learning.to_dict()[k]}
+    assert differing == set(REDUNDANT) | {"name"} and set(REDUNDANT) == set(REDUNDANT_REASONS)
+    assert Path(redundant.model) == SCENE3 and redundant.redundancy == "hold"
 
 
 @pytest.mark.parametrize(
@@ -202,6 +211,8 @@ DECOUPLE: dict[str, dict[str, float]] = {
     "verdict_force_failed": {"verdict_force_degraded": 5e-324},
     "verdict_chatter_degraded": {"verdict_chatter_failed": 10.0},
     "verdict_chatter_failed": {"verdict_chatter_degraded": 5e-324},
+    "verdict_null_degraded": {"verdict_null_failed": 1e3},
+    "verdict_null_failed": {"verdict_null_degraded": 5e-324},
     # gamma_w_dt derives Gamma_W from activations on the reference path
     "gamma_w_dt": {"rbf_centres": "reference"},
 }
