@@ -166,7 +166,7 @@ def test_learning_preset_is_paper_plus_its_deviations() -> None:
     assert learning.controller == "paper" and learning.name == "learning"
     differing = {k for k, v in learning.to_dict().items() if v != paper.to_dict()[k]}
     assert differing == set(LEARNING) | {"name"}
-    assert set(PRESETS) == {"paper", "learning", "redundant"}  # improved is retired: IMPROVED keeps its values
+    assert set(PRESETS) == {"paper", "learning", "redundant"}  # improved is retired
 
 
 def test_redundant_preset_is_learning_plus_its_deviations_on_the_three_link_arm() -> None:
