@@ -7,8 +7,9 @@ The theorem of the paper says three errors converge under its law: the force err
 the position error along the wall P- x~ (here x2 - x2s), and the redundant velocity error
 H- (dq - dq_s). On a square arm H- = 0 and the third claim says nothing; on the three-link
 arm (models/arm3.xml) it is a claim about the self-motion. ``--claims`` measures the three
-over t >= 2 s on both plants, over 15 s and 150 s, with the paper's literal gains and the
-``redundant`` preset's, with the paper's T_d (80 N m at 2 rad/s) and without it, dq_s = 0;
+over t >= 2 s on both plants, over 15 s and 150 s, with the paper's literal gains, the
+``learning`` preset's as they are and as the ``redundant`` preset adapts them, with the
+paper's T_d (80 N m at 2 rad/s) and without it, dq_s = 0;
 each claim is said to hold when its RMS is within the ``redundant`` preset's targets
 (CLAIM_LIMITS). ``--references`` compares dq_s = 0 (hold) with the two secondary measures
 the law can descend (centre, orient) on the ``redundant`` preset, MuJoCo, 15 s.
@@ -34,6 +35,7 @@ CLAIM_RUNS: tuple[tuple[str, str], ...] = tuple(
     (label, f"hfpc run {preset}{model} --plant {plant}{td}{horizon}")
     for plant in ("mujoco", "ideal")
     for preset, model, label in (("paper", f" --model {SCENE3}", "paper (literal)"),
+                                 ("learning", f" --model {SCENE3}", "learning (two-link settings)"),
                                  ("redundant", "", "redundant"))
     for td in ("", " --disturbance 0")
     for horizon in ("", " --duration 150")
