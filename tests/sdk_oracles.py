@@ -8,6 +8,8 @@ arm_transforms the foxglove.FrameTransforms of the arm; both use the constants o
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from foxglove.messages import (
     ArrowPrimitive,
     Color,
@@ -42,7 +44,7 @@ from hfpc.log.scene import (
     Z_TO_X,
     ArmGeometry,
 )
-from hfpc.log.tf import LINK1, LINK2, TIP, WORLD, joint_quaternion
+from hfpc.log.tf import TIP, WORLD, joint_quaternion, link_frame
 
 
 def timestamp(t_ns: int) -> Timestamp:
@@ -60,24 +62,18 @@ _ORIGIN = Vector3(x=0.0, y=0.0, z=0.0)
 _IDENTITY_Q = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
 
 
-def arm_transforms(t_ns: int, q1: float, q2: float, lengths: tuple[float, float]) -> FrameTransforms:
-    """The three transforms of the arm at joint angles (q1, q2) [rad], each stamped t_ns [ns]."""
+def arm_transforms(t_ns: int, q: Sequence[float], lengths: Sequence[float]) -> FrameTransforms:
+    """The n + 1 transforms of an n-link arm at joint angles q [rad] (n of them, as many as
+    its link lengths [m]), each stamped t_ns [ns]: world -> link1, link_i -> link_(i+1), link_n -> tip."""
     ts = timestamp(t_ns)
-    l1, l2 = lengths
+    frames = [WORLD, *(link_frame(i) for i in range(len(lengths))), TIP]
+    offsets = [_ORIGIN, *(Vector3(x=length, y=0.0, z=0.0) for length in lengths)]
+    rotations = [*(_quat(a) for a in q), _IDENTITY_Q]
     return FrameTransforms(
         transforms=[
-            FrameTransform(
-                timestamp=ts, parent_frame_id=WORLD, child_frame_id=LINK1,
-                translation=_ORIGIN, rotation=_quat(q1),
-            ),
-            FrameTransform(
-                timestamp=ts, parent_frame_id=LINK1, child_frame_id=LINK2,
-                translation=Vector3(x=l1, y=0.0, z=0.0), rotation=_quat(q2),
-            ),
-            FrameTransform(
-                timestamp=ts, parent_frame_id=LINK2, child_frame_id=TIP,
-                translation=Vector3(x=l2, y=0.0, z=0.0), rotation=_IDENTITY_Q,
-            ),
+            FrameTransform(timestamp=ts, parent_frame_id=frames[i], child_frame_id=frames[i + 1],
+                           translation=offsets[i], rotation=rotations[i])
+            for i in range(len(lengths) + 1)
         ]
     )  # fmt: skip
 
@@ -118,16 +114,14 @@ class SceneBuilder:
 
     def __init__(self, geometry: ArmGeometry) -> None:
         self._g = geometry
-        l1, l2 = geometry.lengths
         d = LINK_DIAMETER
-        self._link1 = CylinderPrimitive(
-            pose=Pose(position=_v(0.5 * l1, 0.0, 0.0), orientation=_Z_TO_X),
-            size=_v(d, d, l1), bottom_scale=1.0, top_scale=1.0, color=_LINK_COLOR,
-        )  # fmt: skip
-        self._link2 = CylinderPrimitive(
-            pose=Pose(position=_v(0.5 * l2, 0.0, 0.0), orientation=_Z_TO_X),
-            size=_v(d, d, l2), bottom_scale=1.0, top_scale=1.0, color=_LINK_COLOR,
-        )  # fmt: skip
+        self._links = [
+            CylinderPrimitive(
+                pose=Pose(position=_v(0.5 * length, 0.0, 0.0), orientation=_Z_TO_X),
+                size=_v(d, d, length), bottom_scale=1.0, top_scale=1.0, color=_LINK_COLOR,
+            )
+            for length in geometry.lengths
+        ]  # fmt: skip
         dia = 2.0 * geometry.tip_radius
         self._tip = SpherePrimitive(
             pose=Pose(position=_v(0.0, 0.0, 0.0), orientation=_IDENTITY),
@@ -172,10 +166,8 @@ class SceneBuilder:
         )  # fmt: skip
         return SceneUpdate(
             entities=[
-                SceneEntity(timestamp=ts, frame_id=LINK1, id="link1", frame_locked=True,
-                            cylinders=[self._link1]),
-                SceneEntity(timestamp=ts, frame_id=LINK2, id="link2", frame_locked=True,
-                            cylinders=[self._link2]),
+                *(SceneEntity(timestamp=ts, frame_id=link_frame(i), id=link_frame(i), frame_locked=True,
+                              cylinders=[link]) for i, link in enumerate(self._links)),
                 SceneEntity(timestamp=ts, frame_id=TIP, id="tip", frame_locked=True,
                             spheres=[self._tip]),
                 SceneEntity(timestamp=ts, frame_id=WORLD, id="wall", cubes=[wall]),

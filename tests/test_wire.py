@@ -17,7 +17,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from helpers import message_class
-from hfpc.log.scene import ENTITY_IDS, ArmGeometry, SceneEncoder
+from hfpc.log.scene import ArmGeometry, SceneEncoder, entity_ids
 from hfpc.log.tf import TransformsEncoder
 from hfpc.log.wire import field_bytes, timestamp_field, varint
 from sdk_oracles import SceneBuilder, arm_transforms
@@ -27,6 +27,8 @@ TRANSFORMS = message_class(FrameTransforms.get_schema())
 GEOMETRIES = (
     ArmGeometry(),
     ArmGeometry(lengths=(0.3, 0.5), tip_radius=0.02, wall_x=0.4, wall_height=(-0.2, 1.1)),
+    ArmGeometry(lengths=(0.432, 0.432, 0.25)),
+    ArmGeometry(lengths=(0.3, 0.2, 0.1), tip_radius=0.02, wall_x=0.5),
 )
 
 
@@ -66,20 +68,23 @@ def test_scene_bytes_decode_to_the_sdk_message(
     sdk = SCENE.FromString(SceneBuilder(geometry).update(t_ns, tip, ref, force, wall).encode())
     ours = SCENE.FromString(SceneEncoder(geometry).encode(t_ns, tip, ref, force, wall))
     assert ours == sdk
-    cube = ours.entities[3].cubes[0]
+    cube = ours.entities[len(geometry.lengths) + 1].cubes[0]  # after the links and the tip
     assert cube.pose.position.x - 0.5 * cube.size.x == pytest.approx(geometry.wall_x + wall)  # face
-    assert [e.id for e in ours.entities] == list(ENTITY_IDS)
+    assert [e.id for e in ours.entities] == list(entity_ids(len(geometry.lengths)))
     assert len(ours.entities[-1].arrows) == (1 if force > 0.0 else 0)
 
 
 @given(
     t_ns=st.integers(0, 10**12),
-    q=st.tuples(finite | edge, finite | edge),
+    q=st.tuples(finite | edge, finite | edge, finite | edge),
     geometry=st.sampled_from(GEOMETRIES),
 )
-def test_tf_bytes_decode_to_the_sdk_message(t_ns: int, q: tuple[float, float], geometry: ArmGeometry) -> None:
-    sdk = TRANSFORMS.FromString(arm_transforms(t_ns, q[0], q[1], geometry.lengths).encode())
-    ours = TRANSFORMS.FromString(TransformsEncoder(geometry.lengths).encode(t_ns, q[0], q[1]))
+def test_tf_bytes_decode_to_the_sdk_message(
+    t_ns: int, q: tuple[float, float, float], geometry: ArmGeometry
+) -> None:
+    angles = q[: len(geometry.lengths)]
+    sdk = TRANSFORMS.FromString(arm_transforms(t_ns, angles, geometry.lengths).encode())
+    ours = TRANSFORMS.FromString(TransformsEncoder(geometry.lengths).encode(t_ns, angles))
     assert ours == sdk
 
 

@@ -1,6 +1,7 @@
 """The episode's four channels in one foxglove Context, and what a batch of step rows becomes on them.
 
-/hfpc/state: hfpc.State protobuf, every step. /tf: foxglove.FrameTransforms at
+/hfpc/state: hfpc.State protobuf, every step, with the arm's n joint values per joint field
+(n = the geometry's links). /tf: foxglove.FrameTransforms of the n links at
 tf_rate_hz. /scene: foxglove.SceneUpdate at scene_rate_hz. /events: foxglove
 Log (contact made or lost, runner warnings, the episode's end). log_time is
 simulation time [ns];
@@ -18,7 +19,7 @@ from foxglove.messages import FrameTransforms, Log, LogLevel, SceneUpdate, Times
 
 from hfpc.errors import HfpcError
 from hfpc.log.scene import ArmGeometry, SceneEncoder
-from hfpc.log.schema import SCHEMA_NAME, STATE_MESSAGE_SIZE, encode_rows, state_file_descriptor_set
+from hfpc.log.schema import SCHEMA_NAME, encode_rows, message_size, state_file_descriptor_set
 from hfpc.log.tf import TransformsEncoder
 
 STATE_TOPIC: Final = "/hfpc/state"
@@ -32,7 +33,8 @@ LEVELS: Final = {"info": LogLevel.Info, "warning": LogLevel.Warning, "error": Lo
 
 
 class EpisodeChannels:
-    """The channels of one episode, bound to ``context``; rates in simulation time [Hz]."""
+    """The channels of one episode, bound to ``context``; rates in simulation time [Hz]. The
+    arm's joints are the geometry's links."""
 
     def __init__(
         self, context: foxglove.Context, geometry: ArmGeometry, tf_rate_hz: float, scene_rate_hz: float
@@ -51,6 +53,8 @@ class EpisodeChannels:
         self._events = LogChannel(EVENTS_TOPIC, context=context)
         self._scene_bytes = SceneEncoder(geometry).encode
         self._tf_bytes = TransformsEncoder(geometry.lengths).encode
+        self.n = len(geometry.lengths)
+        """The arm's joints: the values of a joint field on /hfpc/state, the angles on /tf."""
         self._tf_period = max(1, round(1e9 / tf_rate_hz))
         self._scene_period = max(1, round(1e9 / scene_rate_hz))
         self._tf_cell = 0  # the first cell of the /tf grid not drawn yet
@@ -65,7 +69,7 @@ class EpisodeChannels:
         """Write a batch of ROW rows in time order: /hfpc/state each, contact made or lost where
         the contact column changes (the first row against the previous batch's last), /tf and
         /scene at the rows where they are due, every message after the state of its row."""
-        data = encode_rows(rows)
+        data = encode_rows(rows, self.n)
         k = len(rows)
         if not k:
             return
@@ -81,7 +85,7 @@ class EpisodeChannels:
         marks = sorted([(j, 0) for j in changed.tolist()] + [(j, 1) for j in tf.tolist()]
                        + [(j, 2) for j in scene.tolist()])
         # the raw channel: Channel.log only dispatches on the message type, and these are bytes
-        log_state, size, ns = self._state.base.log, STATE_MESSAGE_SIZE, t_ns.tolist()
+        log_state, size, ns = self._state.base.log, message_size(self.n), t_ns.tolist()
         done = 0
         for j, kind in [*marks, (k - 1, -1)]:
             for i in range(done, j + 1):
@@ -98,9 +102,8 @@ class EpisodeChannels:
         self.event(t_ns, "info", f"contact {word} at t={row['t']:.4f} s, F={row['force']:.4g} N")
 
     def _log_tf(self, row: np.void, t_ns: int) -> None:
-        """/tf of ``row``'s joint angles, at t_ns [ns]."""
-        q1, q2 = row["q"].tolist()
-        self._tf.base.log(self._tf_bytes(t_ns, q1, q2), t_ns)
+        """/tf of ``row``'s n joint angles, at t_ns [ns]."""
+        self._tf.base.log(self._tf_bytes(t_ns, row["q"][: self.n].tolist()), t_ns)
 
     def _log_scene(self, row: np.void, t_ns: int) -> None:
         """/scene of ``row`` (tip, reference, force) and the wall in place at t_ns [ns]."""

@@ -1,10 +1,9 @@
-"""The /scene SceneUpdate: links, tip, wall, reference point and contact-force arrow.
+"""The /scene SceneUpdate: links (2 or 3), tip, wall, reference point and contact-force arrow.
 
-Links are cylinders in their own frames (a CylinderPrimitive's axis is +z, so
-each is turned +90 deg about y onto the link's +x); the tip sphere is in frame
-``tip``; the wall (a cube whose -x face is at x = wall_x) and the reference
-point x_des are in ``world``. The force arrow shows the wall's force on the
-arm: tail at the tip point, pointing -x, FORCE_ARROW_SCALE long per newton.
+Links are cylinders in their own frames, link1 ... link_n of :mod:`hfpc.log.tf` (a
+CylinderPrimitive's axis is +z, so each is turned +90 deg about y onto the link's +x); the
+tip sphere is in frame ``tip``; the wall (a cube whose -x face is at x = wall_x) and the
+reference point x_des are in ``world``. The force arrow shows the wall's force on the arm: tail at the tip point, pointing -x, FORCE_ARROW_SCALE long per newton.
 """
 
 from __future__ import annotations
@@ -15,7 +14,7 @@ from dataclasses import dataclass
 from typing import Final
 
 from hfpc.errors import ConfigError, check_finite, check_positive
-from hfpc.log.tf import LINK1, LINK2, TIP, WORLD
+from hfpc.log.tf import TIP, WORLD, check_lengths, link_frame
 from hfpc.log.wire import (
     field_bool,
     field_bytes,
@@ -56,27 +55,36 @@ ARROW_HEAD_DIAMETER: Final = 0.04
 ARROW_HEAD_MAX: Final = 0.04
 """Longest arrow head [m]; a short arrow's head is half its length."""
 
-ENTITY_IDS: Final = ("link1", "link2", "tip", "wall", "reference", "contact_force")
-"""The SceneEntity ids of every /scene message, in order."""
+
+
+def entity_ids(n: int) -> tuple[str, ...]:
+    """The SceneEntity ids of every /scene message of an n-link arm, in order: each link's
+    (its frame's id), then the tip, the wall, the reference and the contact force."""
+    return (*(link_frame(i) for i in range(n)), "tip", "wall", "reference", "contact_force")
+
+
+ENTITY_IDS: Final = entity_ids(2)
+"""The SceneEntity ids of every /scene message of the two-link arm, in order."""
 
 
 @dataclass(frozen=True)
 class ArmGeometry:
     """What the 3-D scene needs to draw the arm and the wall.
 
-    lengths: link lengths (l1, l2) [m]. tip_radius: radius of the drawn tip sphere [m].
+    lengths: link lengths (l1, ..., l_n) [m], 2 or 3 links, joint i to joint i + 1 and the
+    last joint to the tip (:attr:`hfpc.model.plant.Plant.lengths`).
+    tip_radius: radius of the drawn tip sphere [m].
     wall_x: x1e, the face of the wall seen by the tip point [m].
     wall_height: (bottom, top) z range of the drawn wall [m].
     """
 
-    lengths: tuple[float, float] = (0.432, 0.432)
+    lengths: tuple[float, ...] = (0.432, 0.432)
     tip_radius: float = 0.025
     wall_x: float = 0.61
     wall_height: tuple[float, float] = (-0.9, 0.9)
 
     def __post_init__(self) -> None:
-        if len(self.lengths) != 2:
-            raise ConfigError(f"lengths must be 2 link lengths [m], got {self.lengths!r}")
+        check_lengths(self.lengths)
         for i, v in enumerate(self.lengths):
             check_positive(f"lengths[{i}]", v, "m")
         check_positive("tip_radius", self.tip_radius, "m")
@@ -87,7 +95,6 @@ class ArmGeometry:
         hi = check_finite("wall_height[1]", self.wall_height[1], "m")
         if not hi > lo:
             raise ConfigError(f"wall_height must have bottom < top [m], got {self.wall_height!r}")
-
 
 
 def arrow_lengths(force: float) -> tuple[float, float]:
@@ -125,7 +132,6 @@ class SceneEncoder:
     wall is encoded once."""
 
     def __init__(self, geometry: ArmGeometry) -> None:
-        l1, l2 = geometry.lengths
         d = LINK_DIAMETER
         dia = 2.0 * geometry.tip_radius
         lo, hi = geometry.wall_height
@@ -151,8 +157,8 @@ class SceneEncoder:
         )
         # SceneEntity bodies after the timestamp (field 1): arrows 7, cubes 8, spheres 9, cylinders 10
         self._static = (
-            _entity_head(LINK1, "link1", True) + field_bytes(10, cylinder(l1)),
-            _entity_head(LINK2, "link2", True) + field_bytes(10, cylinder(l2)),
+            *(_entity_head(link_frame(i), link_frame(i), True) + field_bytes(10, cylinder(length))
+              for i, length in enumerate(geometry.lengths)),
             _entity_head(TIP, "tip", True) + field_bytes(9, tip),
         )
         self._static_pieces: dict[tuple[int, float], list[bytes]] = {}
@@ -166,7 +172,7 @@ class SceneEncoder:
         self._arrow_color = field_bytes(6, message_doubles(FORCE_RGBA))
 
     def _pieces(self, n_ts: int, wall_offset: float) -> list[bytes]:
-        """[p0, b0 + p1, ..., b3]: the fixed entities (links, tip, the wall moved by
+        """[p0, b0 + p1, ..., b_last]: the fixed entities (links, tip, the wall moved by
         wall_offset [m]) joined by a timestamp of n_ts bytes."""
         pose = _pose((self._wall_x + wall_offset, 0.0, self._wall_z), IDENTITY)
         wall = field_bytes(1, pose) + self._wall_rest
