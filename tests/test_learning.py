@@ -44,7 +44,7 @@ def rows_of(s: Scenario, n: int, controller_arm: TwoLinkArm | None = None) -> np
         plant = build_plant(s)
         blob = Blob({**controller_blocks(s, controller_arm), **work_blocks(),
                      **plant_blocks(s, plant, initial_q(s, plant))})  # fmt: skip
-        sim = IdealSim(blob, SensorErrors(s).draw, plant.xml)
+        sim = IdealSim(blob, SensorErrors(s).draw, plant)
     buf, flags = record.empty(n), np.zeros(n)
     with sim.running():
         assert sim.steps(buf, flags, n) == n

@@ -1,4 +1,5 @@
-"""Open the EpisodeLog of a scenario: its metadata records and the MJCF attachment."""
+"""Open the EpisodeLog of a scenario: its metadata records, the MJCF attachment and the arm the
+3-D scene draws (the plant's links)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from hfpc.log.writer import EpisodeLog
 if TYPE_CHECKING:
     import foxglove
 
+    from hfpc.model.plant import Plant
     from hfpc.scenario import Scenario
 
 PACKAGES = ("mujoco", "pin", "numpy", "foxglove-sdk", "mcap", "mcap-protobuf-support", "protobuf")
@@ -53,26 +55,30 @@ def scenario_metadata(scenario: Scenario) -> dict[str, dict[str, str]]:
     return {"scenario": params, "versions": versions(), "run": run}
 
 
+def arm_geometry(scenario: Scenario, plant: Plant) -> ArmGeometry:
+    """What the 3-D scene draws of an episode: the plant's links (their number is the log's
+    joints) and the scenario's wall face wall_x [m]."""
+    return ArmGeometry(lengths=plant.lengths, wall_x=scenario.wall_x)
+
+
 def open_episode_log(
     scenario: Scenario,
-    model_xml: str,
+    plant: Plant,
     path: Path,
     overwrite: bool = False,
     *,
-    geometry: ArmGeometry | None = None,
     context: foxglove.Context | None = None,
 ) -> EpisodeLog:
-    """An EpisodeLog at ``path`` for ``scenario``, with the MJCF text attached as "model.xml".
+    """An EpisodeLog at ``path`` for ``scenario`` on ``plant`` (the episode's compiled scene),
+    with its MJCF text attached as "model.xml" and its links drawn (:func:`arm_geometry`).
 
-    geometry: what the 3-D scene draws; default the paper's links with the scenario's wall_x.
     context: the foxglove Context to log into (see :class:`EpisodeLog`).
     """
-    geom = geometry if geometry is not None else ArmGeometry(wall_x=scenario.wall_x)
     return EpisodeLog(
         Path(path),
-        geom,
+        arm_geometry(scenario, plant),
         metadata=scenario_metadata(scenario),
-        attachments={"model.xml": model_xml.encode("utf-8")},
+        attachments={"model.xml": plant.xml.encode("utf-8")},
         overwrite=overwrite,
         context=context,
     )

@@ -89,4 +89,4 @@ def make_sim(s: Scenario) -> Sim:
     errors = SensorErrors(s).draw
     if s.plant == "mujoco":
         return MujocoSim(plant, blob, q0, errors)
-    return IdealSim(blob, errors, plant.xml)
+    return IdealSim(blob, errors, plant)

@@ -171,7 +171,7 @@ def run_episode(
         if log_path is not None:
             from hfpc.log.metadata import open_episode_log
 
-            log = open_episode_log(scenario, sim.model_xml, log_path, overwrite, context=context)
+            log = open_episode_log(scenario, sim.plant, log_path, overwrite, context=context)
         try:
             with sim.running():
                 why = _loop(sim, scenario, acc, kept, log, on_batch, stop, raised)

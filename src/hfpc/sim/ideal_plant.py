@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from contextlib import AbstractContextManager, nullcontext
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,15 +24,20 @@ from hfpc.control.command import Array
 from hfpc.sim.blob import Blob
 from hfpc.sim.stepper import PS_K, ideal_steps, work_size
 
+if TYPE_CHECKING:
+    from hfpc.model.plant import Plant
+
 
 class IdealSim:
     """Analytic plant + compiled controller: the blocks of ``blob`` (the wall, friction and
-    faults in its P block, the state in PS); errors: the sensor's error stream."""
+    faults in its P block, the state in PS); errors: the sensor's error stream; plant: the
+    compiled scene whose arm the blocks hold (its MJCF, its link lengths)."""
 
-    def __init__(self, blob: Blob, errors: Callable[[int], Array], model_xml: str = "") -> None:
+    def __init__(self, blob: Blob, errors: Callable[[int], Array], plant: Plant) -> None:
         self.blob = blob
         self.errors = errors
-        self.model_xml = model_xml
+        self.plant = plant
+        self.model_xml = plant.xml
         self.n = int(blob["q"].size)
         self._work = np.zeros(work_size(self.n))
 

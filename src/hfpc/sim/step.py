@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from contextlib import AbstractContextManager
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -13,6 +13,9 @@ from hfpc.scenario import Scenario
 from hfpc.sim.blob import Blob
 from hfpc.sim.stepper import MUJOCO_WARNING, NON_FINITE, PS_STATUS, PS_T, SINGULAR_H
 
+if TYPE_CHECKING:
+    from hfpc.model.plant import Plant
+
 
 class Sim(Protocol):
     """A plant with a controller attached, stepped in batches by the episode loop."""
@@ -21,6 +24,9 @@ class Sim(Protocol):
     blob: Blob
     n: int
     """The arm's joints."""
+    plant: Plant
+    """The compiled scene it simulates (the ideal plant: whose arm it integrates); its link
+    lengths draw the episode's log."""
 
     def running(self) -> AbstractContextManager[object]:
         """The block inside which :meth:`steps` may be called (MuJoCo's callback installed)."""
