@@ -75,10 +75,15 @@ def fk(q: np.ndarray) -> np.ndarray:
 
 def make_rows(k: int, **fields: Any) -> np.ndarray:
     """k rows of :data:`hfpc.sim.record.ROW`, every field 0 but the given ones (a value or a
-    pair for every row, or an array of k of them)."""
+    pair for every row, or an array of k of them); a joint field given fewer values than the
+    row holds (a two-link arm's pair) fills its first ones, 0.0 in the rest."""
     out = rows(np.zeros((k, WIDTH)))
     for name, value in fields.items():
-        out[name] = value
+        v = np.asarray(value)
+        if out[name].ndim == 2 and v.ndim >= 1 and v.shape[-1] < out[name].shape[1]:
+            out[name][:, : v.shape[-1]] = v
+        else:
+            out[name] = value
     return out
 
 
@@ -93,19 +98,23 @@ def message_class(schema: Any) -> Any:
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
 
 
-def synthetic_rows(n: int, seed: int = 0) -> np.ndarray:
-    """n ROW rows of a made-up episode: t = k ms, smooth q, tip x from q, contact but for
-    rows 100-149 and 300-319 (force 0 there), force_error = force - force_des, random
-    other fields (singular 0 or 1)."""
-    from hfpc.sim.record import FIELDS, empty, rows
+def synthetic_rows(n: int, seed: int = 0, joints: int = 2) -> np.ndarray:
+    """n ROW rows of a made-up episode of an arm of ``joints`` joints: t = k ms, smooth q,
+    tip x from the first two joints' q (the paper's arm), contact but for rows 100-149 and
+    300-319 (force 0 there), force_error = force - force_des, random other fields (singular
+    0 or 1), 0.0 in the joint values the arm does not have (as a plant writes them)."""
+    from hfpc.sim.record import FIELDS, JOINTS, empty, rows
 
     rng = np.random.default_rng(seed)
     out = rows(empty(n))
     for f in FIELDS:
         out[f.name] = rng.standard_normal(out[f.name].shape)
+        if f.per_joint:
+            out[f.name][:, joints:] = 0.0
     k = np.arange(n)
     out["t"] = t = k * 1e-3
-    out["q"] = q = np.stack([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t)], axis=1)
+    q = np.stack([0.3 + 0.5 * np.sin(3.0 * t), -1.2 + 0.4 * np.cos(2.0 * t), 0.9 - 0.2 * np.sin(t)], axis=1)
+    out["q"] = np.pad(q[:, :joints], ((0, 0), (0, JOINTS - joints)))
     out["x"] = fk(q.T).T
     out["contact"] = contact = ~((100 <= k) & (k < 150) | (300 <= k) & (k < 320))
     out["force"] = np.where(contact, 20.0 + out["force"], 0.0)
@@ -129,14 +138,19 @@ def closed_form_terms(arm: TwoLinkArm, q: np.ndarray, dq: np.ndarray) -> Any:
 
 def record_series(states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The series an episode keeps (:func:`hfpc.sim.record.series` of its rows) holding the
-    values of ``states`` (a log read back; NaN where it has no such field)."""
+    values of ``states`` (a log read back, its joint fields of its n joints; NaN where it has
+    no such field)."""
     from hfpc.sim import record
 
-    rows = record.rows(record.empty(len(states["t"])))
-    for name in record.NAMES:
-        if name in states:
-            rows[name] = states[name]
-    return record.series(rows)
+    n = states["q"].shape[1]
+    rows = record.rows(record.empty(len(states["t"]), n))
+    for f in record.FIELDS:
+        if f.name in states:
+            if f.per_joint:
+                rows[f.name][:, :n] = states[f.name]
+            else:
+                rows[f.name] = states[f.name]
+    return record.series(rows, n)
 
 
 def enospc() -> OSError:

@@ -92,12 +92,18 @@ def unusual_rows(n: int, seed: int = 0) -> np.ndarray:
     return rows
 
 
+def logged(rows: np.ndarray, name: str) -> np.ndarray:
+    """What a log of the two-link arm (GEOM) holds of field ``name`` of ``rows``: a joint
+    field's first two values."""
+    return rows[name][:, :2] if FIELDS[record.NAMES.index(name)].per_joint else rows[name]
+
+
 def test_round_trip_is_exact(episode: Path, samples: np.ndarray) -> None:
     st = read_states(episode)
     for f in FIELDS:
-        want = samples[f.name] != 0 if f.wire == "?" else samples[f.name]
+        want = samples[f.name] != 0 if f.wire == "?" else logged(samples, f.name)
         assert np.array_equal(st[f.name], want), f.name  # float64 exact
-        assert st[f.name].shape == ((N_STEPS, 2) if f.size == 2 else (N_STEPS,))
+        assert st[f.name].shape == ((N_STEPS, 2) if f.repeated else (N_STEPS,))
     assert np.array_equal(st["log_time"], np.rint(samples["t"] * 1e9))
 
 
@@ -108,7 +114,7 @@ def test_unusual_values_round_trip_bit_for_bit(tmp_path: Path) -> None:
         if f.wire == "?":
             assert np.array_equal(st[f.name], rows[f.name] == 1.0), f.name
         else:
-            assert np.array_equal(_bits(st[f.name]), _bits(rows[f.name])), f.name
+            assert np.array_equal(_bits(st[f.name]), _bits(logged(rows, f.name))), f.name
 
 
 def test_messages_are_what_the_20_field_encoder_made_then_fields_21_on() -> None:
@@ -128,11 +134,11 @@ def test_a_generic_protobuf_decoder_reads_every_field(tmp_path: Path) -> None:
     decoded = [m for _ch, _msg, m in iter_decoded(write_episode(tmp_path / "g.mcap", rows), ["/hfpc/state"])]
     assert len(decoded) == len(rows)
     for f in FIELDS:
-        values = np.array([list(getattr(m, f.name)) if f.size == 2 else getattr(m, f.name) for m in decoded])
+        values = np.array([list(getattr(m, f.name)) if f.repeated else getattr(m, f.name) for m in decoded])
         if f.wire == "?":
             assert np.array_equal(values, rows[f.name] == 1.0), f.name
         else:
-            assert np.array_equal(_bits(values), _bits(rows[f.name])), f.name
+            assert np.array_equal(_bits(values), _bits(logged(rows, f.name))), f.name
 
 
 def test_file_validates_with_crcs(episode: Path) -> None:
@@ -400,8 +406,8 @@ def test_parallel_episodes_do_not_mix(tmp_path: Path) -> None:
         th.start()
     for th in threads:
         th.join()
-    assert np.array_equal(read_states(tmp_path / "a.mcap")["qd"], a["qd"])
-    assert np.array_equal(read_states(tmp_path / "b.mcap")["qd"], b["qd"])
+    assert np.array_equal(read_states(tmp_path / "a.mcap")["qd"], logged(a, "qd"))
+    assert np.array_equal(read_states(tmp_path / "b.mcap")["qd"], logged(b, "qd"))
 
 
 _FOREVER = """
@@ -418,7 +424,8 @@ k = 0
 print("ready", flush=True)
 while True:
     t = k * 1e-3
-    row["t"], row["q"] = t, (t, -t)
+    row["t"] = t
+    row["q"][0, :2] = t, -t
     log.write(row)
     k += 1
     if k % 500 == 0:

@@ -68,7 +68,7 @@ def test_columns_have_their_types_and_shapes(full: Path) -> None:
     assert n == 5000
     assert states["log_time"].dtype == np.int64 and states["log_time"].shape == (n,)
     for f in FIELDS:
-        want = (bool, (n,)) if f.wire == "?" else (np.float64, (n, f.size) if f.size == 2 else (n,))
+        want = (bool, (n,)) if f.wire == "?" else (np.float64, (n, f.width(2)) if f.repeated else (n,))
         assert (states[f.name].dtype, states[f.name].shape) == want, f.name
     rows = synthetic_rows(5000)
     assert states["contact"].tolist() == (rows["contact"] != 0).tolist()
@@ -77,11 +77,12 @@ def test_columns_have_their_types_and_shapes(full: Path) -> None:
 
 def test_an_empty_log_gives_typed_empty_columns(tmp_path: Path) -> None:
     """A log with no state message still gives every column with its dtype and width, so
-    code that indexes ``states["q"][:, 0]`` works on it."""
+    code that indexes ``states["q"][:, 0]`` works on it (a joint field of two joints: with no
+    message the log's joints are not known, and the paper's arm has two)."""
     states = read_states(_log(tmp_path / "empty.mcap"))
     assert states["log_time"].dtype == np.int64 and states["log_time"].shape == (0,)
     for f in FIELDS:
-        want = (bool, (0,)) if f.wire == "?" else (np.float64, (0, f.size) if f.size == 2 else (0,))
+        want = (bool, (0,)) if f.wire == "?" else (np.float64, (0, f.width(2)) if f.repeated else (0,))
         assert (states[f.name].dtype, states[f.name].shape) == want, f.name
 
 
@@ -173,7 +174,7 @@ def test_a_closed_log_reads_in_log_time_order(tmp_path: Path) -> None:
     log.write(rows[:500])
     states = read_states(log.close("completed", "test"))
     assert states["t"].tolist() == sorted(rows["t"])
-    assert np.array_equal(states["q"], rows["q"])
+    assert np.array_equal(states["q"], rows["q"][:, :2])
     assert states["log_time"].tolist() == sorted(states["log_time"])
 
 
@@ -225,10 +226,11 @@ def _state_log(path: Path, messages: list[bytes], encoding: str = "protobuf") ->
 
 
 def _field_message(f: Field, value: np.ndarray) -> bytes:
-    """The one-field hfpc.State of field ``f`` by the generic encoder (a zero is left out)."""
+    """The one-field hfpc.State of field ``f`` of the two-link arm by the generic encoder (a
+    zero is left out)."""
     m = STATE()
-    if f.size == 2:
-        getattr(m, f.name).extend(value.tolist())
+    if f.repeated:
+        getattr(m, f.name).extend(value[: f.width(2)].tolist())
     else:
         setattr(m, f.name, bool(value) if f.wire == "?" else float(value))
     return bytes(m.SerializeToString())
@@ -236,12 +238,14 @@ def _field_message(f: Field, value: np.ndarray) -> bytes:
 
 def _assert_states(states: dict[str, np.ndarray], rows: np.ndarray,
                    missing: frozenset[str] = frozenset()) -> None:
-    """states are the rows exactly; a field in ``missing`` is NaN (a bool false)."""
+    """states are the rows of the two-link arm exactly; a field in ``missing`` is NaN (a bool
+    false)."""
     for f in FIELDS:
         if f.name in missing:
             assert not states[f.name].any() if f.wire == "?" else np.isnan(states[f.name]).all(), f.name
         else:
-            want = rows[f.name] != 0 if f.wire == "?" else rows[f.name]
+            values = rows[f.name][:, :2] if f.per_joint else rows[f.name]
+            want = values != 0 if f.wire == "?" else values
             assert np.array_equal(states[f.name], want), f.name
 
 
@@ -274,8 +278,13 @@ def test_messages_of_another_layout_are_decoded_by_protobuf(tmp_path: Path) -> N
 def test_what_is_not_an_hfpc_state_is_refused(tmp_path: Path) -> None:
     with pytest.raises(HfpcError, match=r"^a /hfpc/state message is not an hfpc.State \("):
         decode_rows([b"\xff\xff\xff"])
-    with pytest.raises(HfpcError, match="^hfpc.State field q must hold 2 values in every message$"):
-        decode_rows([bytes(STATE(q=[1.0, 2.0, 3.0]).SerializeToString())])
+    with pytest.raises(HfpcError, match="^hfpc.State field x must hold 2 values in every message$"):
+        decode_rows([bytes(STATE(x=[1.0, 2.0, 3.0]).SerializeToString())])
+    with pytest.raises(HfpcError, match=r"^hfpc.State field tau must hold one value per joint \(2 to 3, as "
+                                        r"many as q\), got 2 and 3$"):
+        decode_rows([bytes(STATE(q=[1.0, 2.0, 3.0], tau=[1.0, 2.0]).SerializeToString())])
+    with pytest.raises(HfpcError, match=r"^hfpc.State field q must hold one value per joint"):
+        decode_rows([bytes(STATE(q=[1.0, 2.0, 3.0, 4.0]).SerializeToString())])
     json_log = _state_log(tmp_path / "json.mcap", [b"{}"], encoding="json")
     with pytest.raises(HfpcError, match=r"/hfpc/state in '.*json.mcap' is not hfpc.State protobuf \(encoding "
                                         r"'json', schema None\)"):

@@ -1,7 +1,8 @@
 """The /hfpc/state encoder of the 20-field logs (one ``struct.pack`` a message), kept as the
 reference for :func:`hfpc.log.schema.encode_rows` and as the writer of messages in the old
 layout. The struct and its tags are that encoder's; its values come from a ROW row instead
-of a Step and its command (force_error is the row's, where that encoder computed it)."""
+of a Step and its command (force_error is the row's, where that encoder computed it), the
+two-link arm's: a joint field's first two values (a row holds :data:`hfpc.sim.record.JOINTS`)."""
 
 from __future__ import annotations
 
@@ -35,11 +36,11 @@ def encode_state_v1(row: np.void) -> bytes:
     num = {name: n for n, name in enumerate(V1_NAMES, start=1)}
     values: list[object] = []
     for name in _PAIRS:
-        values += [num[name] << 3 | 2, 16, *row[name].tolist()]
+        values += [num[name] << 3 | 2, 16, *row[name][:2].tolist()]
     for name in _SCALARS:
         values += [num[name] << 3 | 1, float(row[name])]
     values += [num["contact"] << 3 | 0, bool(row["contact"])]
     for name, size in _LATER:
         values += _tag_bytes(num[name], 2 if size == 2 else 1)
-        values += [16, *row[name].tolist()] if size == 2 else [float(row[name])]
+        values += [16, *row[name][:2].tolist()] if size == 2 else [float(row[name])]
     return _V1.pack(*values)

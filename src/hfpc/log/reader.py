@@ -26,7 +26,7 @@ from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from hfpc.errors import HfpcError
-from hfpc.log.schema import SCHEMA_NAME, decode_rows
+from hfpc.log.schema import SCHEMA_NAME, decode_rows, message_joints
 from hfpc.sim.record import FIELDS
 
 _LEVEL_NAMES = {0: "unknown", 1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
@@ -130,9 +130,12 @@ def iter_decoded(
 
 
 def read_states(path: Path, *, recover: bool = False) -> dict[str, np.ndarray]:
-    """The /hfpc/state series, one entry per field of :data:`hfpc.sim.record.FIELDS`: t (N,)
-    [s], q, qd, x, x_des, tau, r... (N, 2), force... (N,), contact and singular (N,) bool
-    (false where a message lacks the field); a float field a message lacks is NaN.
+    """The /hfpc/state series, one entry per field of :data:`hfpc.sim.record.FIELDS`, as
+    :func:`hfpc.sim.record.series` names and shapes them: t (N,) [s], x, x_des (N, 2) [m], a
+    joint field (q, qd, tau, r, null_error, dq_s...) (N, n) for the log's n joints (those of
+    its first message, :func:`hfpc.log.schema.message_joints`; 2 for a log without states),
+    force... (N,), contact and singular (N,) bool (false where a message lacks the field); a
+    float field a message lacks is NaN (a log older than the field).
 
     Also ``log_time`` (N,) [ns], the messages' MCAP log times. Raises HfpcError if the
     topic's channel is not hfpc.State protobuf.
@@ -151,7 +154,9 @@ def read_states(path: Path, *, recover: bool = False) -> dict[str, np.ndarray]:
     if not recover:  # log-time order, ties in file order (as mcap's merge orders them)
         order = np.argsort(times, kind="stable")
         times, rows = times[order], rows[order]
-    out = {f.name: rows[f.name] == 1.0 if f.wire == "?" else np.array(rows[f.name]) for f in FIELDS}
+    n = message_joints(data[0]) if data else 2
+    out = {f.name: rows[f.name] == 1.0 if f.wire == "?" else np.array(rows[f.name][:, :n] if f.per_joint
+           else rows[f.name]) for f in FIELDS}  # fmt: skip
     return {**out, "log_time": times}
 
 
