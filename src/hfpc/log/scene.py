@@ -3,7 +3,8 @@
 Links are cylinders in their own frames, link1 ... link_n of :mod:`hfpc.log.tf` (a
 CylinderPrimitive's axis is +z, so each is turned +90 deg about y onto the link's +x); the
 tip sphere is in frame ``tip``; the wall (a cube whose -x face is at x = wall_x) and the
-reference point x_des are in ``world``. The force arrow shows the wall's force on the arm: tail at the tip point, pointing -x, FORCE_ARROW_SCALE long per newton.
+reference point x_des are in ``world``. The force arrow shows the wall's force on the arm:
+tail at the tip point, pointing -x, FORCE_ARROW_SCALE long per newton.
 """
 
 from __future__ import annotations
