@@ -1,6 +1,8 @@
 """The paper's Figures 1-5 and Fig. 6 (the network's output against the unknown torque it
 must cancel, and |W^|; not in the paper), from an episode's series: its log read back, or
-the rows the episode kept (the same names, :mod:`hfpc.sim.record`; the same figures).
+the rows the episode kept (the same names, :mod:`hfpc.sim.record`; the same figures). The
+joint figures draw every joint of the series (n = its q's columns); a redundant arm (n > 2)
+also gets :data:`REDUNDANCY_FIGURES` (:func:`figures`).
 
 Uses matplotlib's object API with the Agg canvas (no pyplot, no display, no
 global figure registry: each figure is freed once saved).
@@ -21,7 +23,10 @@ from hfpc.errors import HfpcError
 from hfpc.safe_files import Folder
 
 States = dict[str, np.ndarray]
-"""Series by name (:mod:`hfpc.sim.record`): t (N,) [s], x (N, 2) [m], force (N,) [N]..."""
+"""Series by name (:mod:`hfpc.sim.record`): t (N,) [s], x (N, 2) [m], q (N, n) [rad], force
+(N,) [N]..."""
+Draw = Callable[[Figure, States], None]
+"""Draws one figure of a series into an empty Figure."""
 DPI = 120
 """Resolution of the saved PNGs [dots per inch]."""
 SIZE = (7.0, 4.5)
@@ -66,13 +71,19 @@ def _fig3(fig: Figure, s: States) -> None:
     ax.legend(loc="best")
 
 
-def _pair(name: str, unit: str) -> Callable[[Figure, States], None]:
+def joints(s: States) -> int:
+    """The arm's joints in the series ``s``: the columns of its q."""
+    return int(s["q"].shape[1])
+
+
+def _joint_series(name: str, unit: str) -> Draw:
+    """Joint field ``name`` [unit] over time, one line per joint."""
     sym = {"q": "q", "qd": r"\dot q"}[name]
 
     def draw(fig: Figure, s: States) -> None:
         ax: Axes = fig.subplots()
-        ax.plot(s["t"], s[name][:, 0], label=f"${sym}_1$")
-        ax.plot(s["t"], s[name][:, 1], label=f"${sym}_2$")
+        for j in range(joints(s)):
+            ax.plot(s["t"], s[name][:, j], label=f"${sym}_{j + 1}$")
         ax.set_xlabel("time [s]")
         ax.set_ylabel(f"${sym}$ [{unit}]")
         ax.legend(loc="best")
@@ -81,32 +92,66 @@ def _pair(name: str, unit: str) -> Callable[[Figure, States], None]:
 
 
 def _fig6(fig: Figure, s: States) -> None:
-    """nn_out against the unknown torque u, per joint, and |W^| over time."""
-    ax1, ax2, axw = fig.subplots(3, 1, sharex=True)
-    for ax, j in ((ax1, 0), (ax2, 1)):
+    """nn_out against the unknown torque u, per joint (one axes each), and |W^| over time."""
+    n = joints(s)
+    *per_joint, axw = fig.subplots(n + 1, 1, sharex=True)
+    small = {"fontsize": 8} if n > 2 else {}  # the labels of more stacked axes would overlap
+    for j, ax in enumerate(per_joint):
         ax.plot(s["t"], s["unknown_torque"][:, j], label=f"$u_{j + 1}$ (unknown torque)")
         ax.plot(s["t"], s["nn_out"][:, j], "--", label=f"$(\\hat W^T \\zeta)_{j + 1}$ (network)")
-        ax.set_ylabel(f"joint {j + 1} [N m]")
+        ax.set_ylabel(f"joint {j + 1} [N m]", **small)
         ax.legend(loc="upper right", fontsize=7)
     axw.plot(s["t"], s["w_norm"], color="C2")
     axw.set_ylabel(r"$|\hat W|$")
     axw.set_xlabel("time [s]")
 
 
-FIGURES: tuple[tuple[str, str, Callable[[Figure, States], None]], ...] = (
+def _null_norm(s: States) -> np.ndarray:
+    """|H- (dq - dq_s)| per step [rad/s]: the Euclidean norm of the null_error row."""
+    return np.asarray(np.linalg.norm(s["null_error"], axis=1))
+
+
+def _fig_redundancy(fig: Figure, s: States) -> None:
+    """|H- (dq - dq_s)| over time (log y: it should fall by orders), and the self-motion:
+    the centring measure and the tool angle over time."""
+    axe, axc, axa = fig.subplots(3, 1, sharex=True)
+    norm = _null_norm(s)
+    axe.plot(s["t"], norm, color="C3")
+    if (norm[np.isfinite(norm)] > 0.0).any():  # a log axis of no positive value warns
+        axe.set_yscale("log")
+    axe.set_ylabel(r"$|H^-(\dot q - \dot q_s)|$" + "\n[rad/s]", fontsize=8)
+    axc.plot(s["t"], s["centring"], color="C0")
+    axc.set_ylabel("$|q - q_c|^2/2$\n[rad$^2$]", fontsize=8)
+    axa.plot(s["t"], s["tool_angle"], color="C2")
+    axa.set_ylabel("$1^T(q - q_c)$\n[rad]", fontsize=8)
+    axa.set_xlabel("time [s]")
+
+
+FIGURES: tuple[tuple[str, str, Draw], ...] = (
     ("fig1_trajectory.png", "Fig. 1. End-effector trajectory tracking", _fig1),
     ("fig2_force_error.png", "Fig. 2. Force tracking error", _fig2),
     ("fig3_force.png", "Fig. 3. Desired and actual force tracking", _fig3),
     ("fig4_joint_trajectory.png", "Fig. 4. Joint trajectory with proposed controller",
-     _pair("q", "rad")),
-    ("fig5_joint_velocity.png", "Fig. 5. Joint velocity", _pair("qd", "rad/s")),
+     _joint_series("q", "rad")),
+    ("fig5_joint_velocity.png", "Fig. 5. Joint velocity", _joint_series("qd", "rad/s")),
     ("fig6_network.png", "Fig. 6. Network output against the unknown torque u, and |W^|", _fig6),
 )  # fmt: skip
-"""(file name, title after the paper's caption, drawing function) per figure."""
+"""(file name, title after the paper's caption, drawing function) per figure of every episode."""
+
+REDUNDANCY_FIGURES: tuple[tuple[str, str, Draw], ...] = (
+    ("fig_redundancy.png", "Redundancy: null-space velocity error and self-motion", _fig_redundancy),
+)
+"""The figures of a redundant arm's episode (more than two joints) after FIGURES."""
 
 
-def draw_figure(states: States, title: str, draw: Callable[[Figure, States], None]) -> Figure:
-    """One figure of FIGURES drawn from ``states`` (as :func:`hfpc.log.reader.read_states`
+def figures(states: States) -> tuple[tuple[str, str, Draw], ...]:
+    """The figures of the series ``states``: FIGURES, and REDUNDANCY_FIGURES for more than two
+    joints."""
+    return FIGURES + REDUNDANCY_FIGURES if joints(states) > 2 else FIGURES
+
+
+def draw_figure(states: States, title: str, draw: Draw) -> Figure:
+    """One figure of :func:`figures` drawn from ``states`` (as :func:`hfpc.log.reader.read_states`
     or :func:`hfpc.sim.record.series` returns them), titled ``title``."""
     fig = Figure(figsize=SIZE)
     FigureCanvasAgg(fig)
@@ -119,14 +164,15 @@ def draw_figure(states: States, title: str, draw: Callable[[Figure, States], Non
 
 
 def draw_figures(states: States) -> Iterator[tuple[str, Figure]]:
-    """Each figure of FIGURES drawn from ``states``: (file name, Figure), one at a time."""
-    for name, title, draw in FIGURES:
+    """Each figure of :func:`figures` drawn from ``states``: (file name, Figure), one at a time."""
+    for name, title, draw in figures(states):
         yield name, draw_figure(states, title, draw)
 
 
 def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False,
                        follow_link: bool = False) -> list[Path]:
-    """Write Figures 1-6 as PNG into ``out_dir`` (created if missing); return their paths.
+    """Write Figures 1-6 (and a redundant arm's, :func:`figures`) as PNG into ``out_dir``
+    (created if missing); return their paths.
 
     recover=True reads an unclosed ``.part`` log up to its last complete chunk.
     follow_link: see :func:`plot_states`.
@@ -140,15 +186,16 @@ def plot_paper_figures(log_path: Path, out_dir: Path, *, recover: bool = False,
 
 
 def plot_states(states: States, out_dir: Path, *, follow_link: bool = False) -> list[Path]:
-    """Figures 1-6 of the series ``states`` (:data:`States`) into ``out_dir``.
+    """Figures 1-6 of the series ``states`` (:data:`States`) into ``out_dir``, and a redundant
+    arm's (:func:`figures`).
 
-    All or nothing: each PNG is written under a temporary name and the six are renamed into
+    All or nothing: each PNG is written under a temporary name and all are renamed into
     place once all are written (:class:`hfpc.safe_files.Folder`), so a full disk leaves the
     folder as it was. ``out_dir`` may be a link only with follow_link (a folder the user
     named); an existing PNG, or a link in its place, is replaced, never written through.
     """
 
-    def save(title: str, draw: Callable[[Figure, States], None]) -> Callable[[BinaryIO], None]:
+    def save(title: str, draw: Draw) -> Callable[[BinaryIO], None]:
         def write(f: BinaryIO) -> None:
             fig = draw_figure(states, title, draw)
             fig.savefig(f, format="png", dpi=DPI, pil_kwargs=PNG)
@@ -156,4 +203,4 @@ def plot_states(states: States, out_dir: Path, *, follow_link: bool = False) -> 
         return write
 
     with Folder(Path(out_dir), what="the figures folder", follow_link=follow_link, create=True) as folder:
-        return folder.replace_all([(name, save(title, draw)) for name, title, draw in FIGURES])
+        return folder.replace_all([(name, save(title, draw)) for name, title, draw in figures(states)])

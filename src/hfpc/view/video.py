@@ -36,7 +36,7 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Generator
+from collections.abc import Generator, Sequence
 from pathlib import Path
 from typing import Any, Final
 
@@ -158,9 +158,9 @@ class CameraRenderer:
         self._closed = False
 
     def render(
-        self, q: tuple[float, float] | np.ndarray, force: float = 0.0, overlay: tuple[str, str] | None = None
+        self, q: Sequence[float] | np.ndarray, force: float = 0.0, overlay: tuple[str, str] | None = None
     ) -> np.ndarray:
-        """The frame at joint angles q [rad] with the wall's force [N] as an arrow at the tip.
+        """The frame at the model's n joint angles q [rad] with the wall's force [N] as an arrow at the tip.
 
         overlay: (labels, values), newline-separated rows, printed in the top-left corner.
         The returned array is reused by the next call: copy it to keep it.
@@ -324,6 +324,8 @@ class VideoRecorder:
         fps = check_positive("--video-fps", fps, "1/s")
         self.fps = fps
         self.renderer = CameraRenderer(model)
+        self.n = int(model.nq)
+        """The arm's joints: the values of a row's q the frames are drawn from."""
         self._period_ns = max(1, round(1e9 / fps))
         self._next_ns = 0
         self.frames = 0
@@ -344,12 +346,12 @@ class VideoRecorder:
         while k < len(rows):
             at = int(t_ns[k])
             self._next_ns = (at // self._period_ns + 1) * self._period_ns
-            q = rows["q"][k]
-            self.log_frame(at, (float(q[0]), float(q[1])), float(rows["force"][k]))
+            self.log_frame(at, rows["q"][k, : self.n].tolist(), float(rows["force"][k]))
             k = int(np.searchsorted(t_ns, self._next_ns))
 
-    def log_frame(self, t_ns: int, q: tuple[float, float], force: float) -> None:
-        """Render, encode and log one frame at simulation time t_ns [ns] (and append it to the MP4)."""
+    def log_frame(self, t_ns: int, q: Sequence[float], force: float) -> None:
+        """Render, encode and log one frame at simulation time t_ns [ns] of the n joint angles q
+        [rad] (and append it to the MP4)."""
         from foxglove.messages import CompressedImage, Timestamp
 
         start = time.perf_counter()

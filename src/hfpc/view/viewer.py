@@ -74,8 +74,9 @@ class PassiveViewer:
         self._last = now
         self.syncs += 1
         with h.lock():
-            self.data.qpos[:] = rows["q"][-1]
-            self.data.qvel[:] = rows["qd"][-1]
+            n = self.model.nq  # the row's joint fields hold the record's width, the arm's first
+            self.data.qpos[:] = rows["q"][-1, :n]
+            self.data.qvel[:] = rows["qd"][-1, :n]
             self.data.time = float(rows["t"][-1])
             mujoco.mj_fwdPosition(self.model, self.data)
         h.sync()
