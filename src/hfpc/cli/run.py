@@ -21,7 +21,7 @@ from hfpc.cli.common import (
 from hfpc.errors import ConfigError, HfpcError, StorageError, check_positive
 from hfpc.presets import PRESETS
 from hfpc.scenario import Scenario
-from hfpc.view import LAYOUT
+from hfpc.view.layout import layout_path
 from hfpc.view.live import DEFAULT_PORT, HOST, EpisodeOutputs, OutputOptions, check_port
 
 if TYPE_CHECKING:
@@ -137,14 +137,15 @@ def check_rate(text: object) -> float:
 
 
 
-def open_outputs(options: OutputOptions, scenario: Any, overwrite: bool) -> EpisodeOutputs:
-    """EpisodeOutputs of ``hfpc run``'s flags, with a one-line note of each on stdout."""
+def open_outputs(options: OutputOptions, scenario: Any, overwrite: bool, joints: int = 2) -> EpisodeOutputs:
+    """EpisodeOutputs of ``hfpc run``'s flags, with a one-line note of each on stdout (with
+    --live, the Foxglove layout of the arm's ``joints``)."""
     out = EpisodeOutputs.open(options, scenario, overwrite=overwrite)
     if out.server is not None:
         url = f"ws://{HOST}:{out.port}"
         print(f"live: {url} at {options.pace:g}x real time\n"
               f"  Foxglove or Lichtblick: Open connection -> Foxglove WebSocket -> {url}\n"
-              f"  layout: {LAYOUT} (Layouts -> Import from file...)", flush=True)
+              f"  layout: {layout_path(joints)} (Layouts -> Import from file...)", flush=True)
     if out.video is not None:
         backend = out.video.renderer.backend
         mp4 = f", MP4 {options.mp4}" if options.mp4 is not None else ""
@@ -179,13 +180,13 @@ def check_outputs(log_path: Path, figures: Path | None, force: bool) -> None:
                           "pass --force to overwrite it")
 
 
-def check_buildable(scenario: Scenario) -> None:
+def check_buildable(scenario: Scenario) -> int:
     """Build the scenario's simulation once, before any output: the model compiles and the
-    controller builds, or a one-line ConfigError says why not."""
+    controller builds, or a one-line ConfigError says why not. Returns the arm's joints."""
     from hfpc.sim.build import make_sim
 
     try:
-        make_sim(scenario)
+        return make_sim(scenario).n
     except HfpcError:
         raise
     except Exception as exc:  # numbers the bounds let through but the controller cannot use
@@ -209,9 +210,10 @@ def keeps_rows(scenario: Scenario) -> bool:
 
 
 def write_figures(result: EpisodeResult, log: Path, folder: Path) -> None:
-    """Figures 1-6 into ``folder``, then a line on stdout naming it: from the rows the episode
-    kept when it kept them (its series has the step record's names, the log's), else from
-    its log ``log``; either way the same figures."""
+    """Figures 1-6 (and a redundant arm's, :func:`hfpc.view.plots.figures`) into ``folder``,
+    then a line on stdout naming it: from the rows the episode kept when it kept them (its
+    series has the step record's names, the log's), else from its log ``log``; either way the
+    same figures."""
     from hfpc.sim import record
     from hfpc.view.plots import plot_paper_figures, plot_states
 
@@ -245,9 +247,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     log_path = out / f"{name}.mcap"
     check_out_dir(out)
     check_outputs(log_path, None if args.no_plot else out / name, args.force)
-    check_buildable(scenario)
+    joints = check_buildable(scenario)
     options = options_from_args(args)
-    outputs = open_outputs(options, scenario, args.force)  # --live / --viewer / --video: refused here
+    outputs = open_outputs(options, scenario, args.force, joints)  # --live / --viewer / --video: refused here
     try:
         say(f"hfpc: {scenario.name} on {scenario.plant}, controller {scenario.controller}, "
             f"{scenario.duration:g} s at dt = {scenario.dt:g} s -> {log_path}")
