@@ -129,10 +129,11 @@ def test_adaptation_advances_once_per_step_with_rk4(nominal: TwoLinkArm) -> None
     law = [f for f in record.NAMES if f not in PLANT_FIELDS + ("tau",)]
     later_stages = 0
     for row in rows:
-        first = ctrl.command(float(row["t"]), row["q"], row["qd"], float(row["measured"]))
+        first = ctrl.command(float(row["t"]), row["q"][:2], row["qd"][:2], float(row["measured"]))
+        mine = record.trim(np.frombuffer(row.tobytes()), 2)  # the row as the two-link command has it
         for name in law:  # the row is the first call's command
-            np.testing.assert_array_equal(row[name], first[name], err_msg=name)
-        later_stages += not np.array_equal(row["tau"], first["tau"])
+            np.testing.assert_array_equal(mine[name], first[name], err_msg=name)
+        later_stages += not np.array_equal(mine["tau"], first["tau"])
         ctrl.advance(row, sim.dt)
     assert later_stages > n // 2  # the later stages did recompute the torque
     assert np.any(ctrl.state[:4] != 0.0)
@@ -183,9 +184,10 @@ def test_step_refuses_outside_running_and_identical_sims_step_alike() -> None:
     a, b = make_sim(s), make_sim(s)
     assert isinstance(a, MujocoSim) and isinstance(b, MujocoSim)
     bufs, flags = [record.empty(30), record.empty(30)], [np.zeros(30), np.zeros(30)]
+    fresh = bufs[0].copy()
     with pytest.raises(RuntimeError, match="inside `with sim.running"):
         a.steps(bufs[0], flags[0], 30)
-    assert np.isnan(bufs[0]).all()  # nothing written
+    assert bufs[0].tobytes() == fresh.tobytes()  # nothing written
     for sim, buf, fl in zip((a, b), bufs, flags, strict=True):
         with sim.running():
             assert sim.steps(buf, fl, 30) == 30

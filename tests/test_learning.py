@@ -58,9 +58,10 @@ def replay(s: Scenario, arm: TwoLinkArm, rows: np.ndarray) -> list[dict[str, Any
     c = Controller(s, arm)
     out = []
     for row in rows:
-        b = c.command(float(row["t"]), row["q"], row["qd"], float(row["measured"]))
-        for name in ("h_hat", "r", "force_used"):
-            np.testing.assert_array_equal(b[name], row[name], err_msg=f"{name} at t = {row['t']}")
+        b = c.command(float(row["t"]), row["q"][:2], row["qd"][:2], float(row["measured"]))
+        for name in ("h_hat", "r", "force_used"):  # the row's joint fields: the arm's 2, then 0.0
+            want = row[name][:2] if name != "force_used" else row[name]
+            np.testing.assert_array_equal(b[name], want, err_msg=f"{name} at t = {row['t']}")
         out.append(c.internals())
         c.advance(b, s.dt)
     return out
@@ -69,7 +70,7 @@ def replay(s: Scenario, arm: TwoLinkArm, rows: np.ndarray) -> list[dict[str, Any
 def h_terms(arm: TwoLinkArm, row: np.void, d: dict[str, Any]) -> np.ndarray:
     """M ddq_r + C dq_r + G of ``arm`` at the row's state, as matrices, with the command's
     dq_r and ddq_r (``d``, its internals)."""
-    (q1, q2), (dq1, dq2) = row["q"], row["qd"]
+    (q1, q2), (dq1, dq2) = row["q"][:2], row["qd"][:2]
     e = arm.terms(float(q1), float(q2), float(dq1), float(dq2))
     M = np.array([[e.m11, e.m12], [e.m12, e.m22]])
     C = e.h * np.array([[dq2, dq1 + dq2], [-dq1, 0.0]])
@@ -104,10 +105,10 @@ def test_u_on_the_ideal_plant_is_true_minus_nominal(mass_scale: float) -> None:
         row, d = rows[k], internals[k]
         t = float(row["t"])
         td = s.disturbance * np.array([np.cos(s.disturbance_freq * t), np.sin(s.disturbance_freq * t)])
-        expected = h_terms(true, row, d) - h_terms(nom, row, d) + fr * row["qd"] + td
+        expected = h_terms(true, row, d) - h_terms(nom, row, d) + fr * row["qd"][:2] + td
         # the command's h^ is the nominal arm's terms
-        np.testing.assert_allclose(row["h_hat"], h_terms(nom, row, d), rtol=0, atol=1e-9)
-        np.testing.assert_allclose(row["unknown_torque"], expected, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(row["h_hat"][:2], h_terms(nom, row, d), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(row["unknown_torque"][:2], expected, rtol=0, atol=1e-9)
     assert float(np.abs(rows["unknown_torque"]).max()) > 50.0
 
 
@@ -125,9 +126,9 @@ def test_payload_adds_its_own_terms(plant_name: str) -> None:
     internals = replay(s, nominal(s, build_plant(s)), rows)
     for k in range(0, len(rows), 89):
         row, d = rows[k], internals[k]
-        without = h_terms(bare_arm, row, d) - row["h_hat"]
+        without = h_terms(bare_arm, row, d) - row["h_hat"][:2]
         own_terms = h_terms(tip_mass, row, d)
-        np.testing.assert_allclose(row["unknown_torque"] - without, own_terms, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(row["unknown_torque"][:2] - without, own_terms, rtol=0, atol=1e-9)
     # the payload's gravity alone is payload g l2 at the least: u is not zero any more
     assert float(np.abs(rows["unknown_torque"]).max(axis=1).min()) > 0.5 * payload * 9.8 * l2 * 0.1
 

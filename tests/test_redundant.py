@@ -28,6 +28,7 @@ from hfpc.model.nominal import load_pinocchio, nominal_arm
 from hfpc.model.plant import build_plant, compiled_arm, no_control_callback
 from hfpc.presets import preset
 from hfpc.scenario import Scenario
+from hfpc.sim import record
 from hfpc.sim.episode import run_episode
 from oracle import GradientReference, Observation, PinocchioArm, jacobian_projections, singular_damping
 from oracle import sigma_min as oracle_sigma_min
@@ -391,7 +392,8 @@ def test_centre_reduces_the_centring_measure(episodes: Episodes) -> None:
 
 def test_the_two_link_arms_null_space_is_zero() -> None:
     """On the square arm H- = 0: null_error is exactly 0 at every step of the learning preset
-    (ideal plant, 0.5 s), whatever the redundancy setting, and the unused third joint slot is 0."""
+    (ideal plant, 0.5 s), whatever the redundancy setting; a two-link command has two values a
+    joint field, and its row for the step the unused third slot 0."""
     for kind in ("hold", "orient"):
         s = preset("learning").with_overrides({"plant": "ideal", "duration": 0.5, "redundancy": kind})
         res = run_episode(s, record=True)
@@ -400,4 +402,6 @@ def test_the_two_link_arms_null_space_is_zero() -> None:
     ctrl = Controller(preset("learning"), nominal_arm(ARM, 1.0, GRAVITY))
     row = ctrl.command(0.3, np.array([0.2, 1.1]), np.array([0.5, -0.4]), 15.0)
     np.testing.assert_array_equal(row["null_error"], 0.0)
-    assert row["q"][2] == 0.0 and row["tau"][2] == 0.0
+    assert row["q"].shape == row["tau"].shape == (2,)
+    full = record.pad(row, 2).view(record.ROW)[0]
+    assert full["q"][2] == 0.0 and full["tau"][2] == 0.0 and list(full["tau"][:2]) == list(row["tau"])

@@ -15,7 +15,7 @@ from hfpc.control.command import Array
 from hfpc.control.table import CONTROLLERS, ControllerSpec
 from hfpc.model.arm import Arm
 from hfpc.scenario import Scenario
-from hfpc.sim.record import ROW, WIDTH, empty
+from hfpc.sim.record import WIDTH, empty, pad, trim
 
 
 def controller_blocks(s: Scenario, arm: Arm) -> dict[str, Array]:
@@ -48,23 +48,27 @@ class Controller:
 
     def command(self, t: float, q: Array, dq: Array, force: float) -> np.void:
         """The command at t [s], joint angles q [rad], rates dq [rad/s] and the measured force
-        [N]: one ROW record (tau and the law's diagnostics; the plant's fields NaN, the joint
-        values an arm of fewer than JOINTS joints lacks 0). Pure:
-        the adaptive state does not change. ValueError if H is exactly singular."""
+        [N]: one record of :func:`hfpc.sim.record.row_dtype` (n) (tau and the law's diagnostics,
+        a joint field's n values; the plant's fields NaN). Pure:
+        the adaptive state does not change. ValueError if H is exactly singular, or q, dq are not
+        one value per joint."""
         from hfpc.sim.stepper import py_command
 
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        if q.shape != (self.n,) or dq.shape != (self.n,):
+            raise ValueError(f"q and dq must have shape ({self.n},) for this {self.n}-joint arm, got "
+                             f"{q.shape} and {dq.shape}")
         row = empty(1, self.n)[0]
-        if not py_command(self.blob.data, self.blob.layout, self.spec.kind, t, np.asarray(q, float),
-                          np.asarray(dq, float), force, row):
+        if not py_command(self.blob.data, self.blob.layout, self.spec.kind, t, q, dq, force, row):
             raise ValueError(f"H is singular at q = {tuple(float(v) for v in q)}")
-        return row.view(ROW)[0]
+        return trim(row, self.n)
 
     def advance(self, row: np.void, dt: float) -> None:
         """Integrate the adaptive state over one physics step of dt [s] with the rates of the
         last :meth:`command` (whose record is ``row``)."""
         from hfpc.sim.stepper import py_adapt
 
-        py_adapt(self.blob.data, self.blob.layout, self.spec.kind, np.frombuffer(row.tobytes()).copy(), dt)
+        py_adapt(self.blob.data, self.blob.layout, self.spec.kind, pad(row, self.n), dt)
 
     def internals(self) -> dict[str, Array | float | None]:
         """What the last :meth:`command` computed beyond its row: dq_r [rad/s], ddq_r [rad/s^2],

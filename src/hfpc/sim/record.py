@@ -136,3 +136,34 @@ def series(kept: np.ndarray, n: int = 2) -> dict[str, np.ndarray]:
     arm, each a copy (contact and singular as 0/1)."""
     return {f.name: np.array(kept[f.name][:, :n] if f.per_joint else kept[f.name]) for f in FIELDS}
 
+
+
+def row_dtype(n: int) -> np.dtype:
+    """The dtype of one step's record of an n-joint arm as a Python caller sees it: ROW's fields,
+    a joint field with n values (:func:`trim`)."""
+    return np.dtype([(f.name, "<f8") if f.size == 1 else (f.name, "<f8", (f.width(n),)) for f in FIELDS])
+
+
+def trim(row: np.ndarray, n: int) -> np.void:
+    """A ROW row (WIDTH,) float64 of an n-joint arm as one record of :func:`row_dtype` (n)."""
+    full = np.ascontiguousarray(row).view(ROW)[0]
+    out = np.zeros(1, row_dtype(n))
+    for f in FIELDS:
+        out[f.name] = full[f.name][:n] if f.per_joint else full[f.name]
+    first: np.void = out[0]
+    return first
+
+
+def pad(record: np.void, n: int) -> np.ndarray:
+    """The ROW row (WIDTH,) float64 of a record of :func:`row_dtype` (n), 0.0 in the joint values
+    the arm lacks (:func:`trim`'s inverse); a ROW record as it is."""
+    if record.dtype == ROW:
+        return np.frombuffer(record.tobytes()).copy()
+    out = empty(1, n)[0]
+    full = out.view(ROW)[0]
+    for f in FIELDS:
+        if f.per_joint:
+            full[f.name][:n] = record[f.name]
+        else:
+            full[f.name] = record[f.name]
+    return out
