@@ -420,23 +420,32 @@ def test_product_equals_oracle_on_random_states(config: str) -> None:
     rng = np.random.default_rng(sum(map(ord, config)))
     singular = 0
     for _ in range(200):
-        W = rng.normal(0.0, 1.0, product.W.shape)
-        phi = rng.uniform(0.0, 5.0, 4)
-        oracle.load_state({"W": W, "phi": phi})
-        product.load(W, phi)
-        t = float(rng.uniform(0.0, 15.0))
-        q = rng.uniform(-np.pi, np.pi, 2)
-        dq = rng.normal(0.0, 2.0, 2)
-        f = float(rng.uniform(-5.0, 40.0))
-        obs = Observation(t=t, q=q, dq=dq, force=np.array([f]))
-        a = oracle.command(obs)
-        b = product.command(t, q, dq, f)
-        compare(b, a, oracle, obs)
+        b = random_step(rng, oracle, product)
         singular += bool(b["singular"])
-        product.advance(b, DT)
-        oracle.advance(a, DT)
-        compare_state(product, oracle, t)
     assert singular < 50
+
+
+def random_step(rng: np.random.Generator, oracle: Any, product: Any) -> dict[str, Any]:
+    """One random case on both: W^, phi^, t, q, dq and F drawn from ``rng`` and set into both,
+    one command compared and one adapt each, the states compared; returns the product's
+    command."""
+    n = product.ctrl.n
+    W = rng.normal(0.0, 1.0, product.W.shape)
+    phi = rng.uniform(0.0, 5.0, 4)
+    oracle.load_state({"W": W, "phi": phi})
+    product.load(W, phi)
+    t = float(rng.uniform(0.0, 15.0))
+    q = rng.uniform(-np.pi, np.pi, n)
+    dq = rng.normal(0.0, 2.0, n)
+    f = float(rng.uniform(-5.0, 40.0))
+    obs = Observation(t=t, q=q, dq=dq, force=np.array([f]))
+    a = oracle.command(obs)
+    b = product.command(t, q, dq, f)
+    compare(b, a, oracle, obs)
+    product.advance(b, DT)
+    oracle.advance(a, DT)
+    compare_state(product, oracle, t)
+    return b
 
 
 @pytest.mark.parametrize("config", ["paper", "improved", "input-norm"])

@@ -32,7 +32,7 @@ from hfpc.sim import record
 from hfpc.sim.episode import run_episode
 from oracle import GradientReference, Observation, PinocchioArm, jacobian_projections, singular_damping
 from oracle import sigma_min as oracle_sigma_min
-from test_law import DT, GRAVITY, _close, compare, compare_state, pair
+from test_law import DT, GRAVITY, _close, pair, random_step
 
 KINDS = ("hold", "centre", "orient")
 Episodes = dict[str, dict[str, np.ndarray]]
@@ -205,22 +205,9 @@ def test_law_equals_the_oracle_on_random_states(gains: str, kind: str) -> None:
     rng = np.random.default_rng(sum(map(ord, gains + kind)))
     singular = moved = 0
     for _ in range(100):
-        W = rng.normal(0.0, 1.0, product.W.shape)
-        phi = rng.uniform(0.0, 5.0, 4)
-        oracle.load_state({"W": W, "phi": phi})
-        product.load(W, phi)
-        t = float(rng.uniform(0.0, 15.0))
-        q, dq = rng.uniform(-np.pi, np.pi, 3), rng.normal(0.0, 2.0, 3)
-        f = float(rng.uniform(-5.0, 40.0))
-        obs = Observation(t=t, q=q, dq=dq, force=np.array([f]))
-        a = oracle.command(obs)
-        b = product.command(t, q, dq, f)
-        compare(b, a, oracle, obs)
+        b = random_step(rng, oracle, product)
         singular += bool(b["singular"])
         moved += bool(np.abs(b["dq_s"]).max() > 1e-3)
-        product.advance(b, DT)
-        oracle.advance(a, DT)
-        compare_state(product, oracle, t)
     assert singular < 25
     assert moved == (0 if kind == "hold" else 100)
 
