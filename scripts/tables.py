@@ -195,7 +195,8 @@ def verdict_thresholds_table() -> str:
 
     default = Scenario()
     rows = [[f"`{k}`", num(getattr(default, k)), f"[{num(p.lo)}, {num(p.hi)}]",
-             p.help.removeprefix("verdict: ")] for k, p in PARAMS.items() if k.startswith("verdict_")]
+             p.help.removeprefix("verdict: ").replace("|", "\\|")] for k, p in PARAMS.items()
+            if k.startswith("verdict_")]
     return md(["parameter", "default", "allowed", "meaning"], rows)
 
 
