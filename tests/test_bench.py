@@ -28,9 +28,9 @@ def test_bench_quick_reports_every_case(
     assert bench.main(argv) == 0
     res = json.loads(out.read_text())
     cases = [r["case"][:4] for r in res["rows"]]
-    assert cases == ["(a) ", "(a')", "(b) ", "(c) ", "(d) ", "(f) ", "(g) "]
+    assert cases == ["(a) ", "(a')", "(b) ", "(c) ", "(d) ", "(f) ", "(g) ", "(h) "]
     steps = [r["steps"] for r in res["rows"]]
-    assert steps == [bench.BLOCKS_FLOOR * 3000, bench.BLOCKS_REPLAY * 3000, 3000, 3000, 3000, 3000, 3000]
+    assert steps == [bench.BLOCKS_FLOOR * 3000, bench.BLOCKS_REPLAY * 3000, *[3000] * 6]
     for r in res["rows"]:
         assert math.isfinite(r["us_per_step"]) and r["us_per_step"] > 0
         assert "status" not in r["note"]  # every episode completed

@@ -480,7 +480,7 @@ def test_divergence_names_the_quantity_beyond_its_limit() -> None:
         """A fine row at t = 1.499 s, then one at t = 1.5 s with these values (x2s = 0.1 m)."""
         out = make_rows(2, t=(1.499, 1.5), x=(0.61, 0.1), x_des=(0.61, 0.1), force=10.0, force_des=10.0,
                         measured=10.0, contact=1.0)
-        out[1]["tau"], out[1]["force"], out[1]["x"] = (tau, -tau), force, (0.61, 0.1 + x_err)
+        out[1]["tau"][:2], out[1]["force"], out[1]["x"] = (tau, -tau), force, (0.61, 0.1 + x_err)
         return out
 
     assert divergence(rows(DIVERGED_TORQUE, DIVERGED_FORCE, -DIVERGED_POSITION)) is None  # at the limits
@@ -569,10 +569,10 @@ def test_the_log_writes_into_the_given_context(tmp_path: Path) -> None:
 
 
 def test_record_memory_guard() -> None:
-    """record=True keeps one ROW (BYTES_PER_STEP, about 300 B) a step: one step more than
+    """record=True keeps one ROW (BYTES_PER_STEP, about 430 B) a step: one step more than
     fits in 2 GiB is refused before anything is built; the most that fit are accepted."""
     fit = MAX_RECORD_BYTES // BYTES_PER_STEP
-    assert 5_000_000 < fit < 10_000_000  # about 7 M steps: 2 h at the paper's dt
+    assert 4_000_000 < fit < 10_000_000  # about 5 M steps: 80 min at the paper's dt
     dt = 1e-4
     check_record_memory(Scenario(duration=fit * dt, dt=dt))
     over = Scenario(duration=(fit + 1) * dt, dt=dt)
@@ -583,7 +583,7 @@ def test_record_memory_guard() -> None:
         f"record=True would keep about 2.15 GB of series for {fit + 1} steps (limit 2.15 GB); pass "
         "record=False (the log keeps them) or a shorter duration / larger dt"
     )
-    with pytest.raises(ConfigError, match=r"about 10\.\d GB of series for 36000000 steps"):
+    with pytest.raises(ConfigError, match=r"about 15\.\d GB of series for 36000000 steps"):
         run_episode(Scenario(duration=3600.0, dt=dt))
 
 
@@ -628,14 +628,14 @@ def test_series_columns_from_hand_made_rows() -> None:
     """Each column reads its own field (every field a different number), one entry per row;
     pairs are (n, 2) float64 arrays, scalars (n,), each a copy of the rows."""
     k = np.arange(3.0)
-    values = {f.name: (np.c_[100 * i + k, 100 * i + 10 + k] if f.size == 2 else 100 * i + k)
+    values = {f.name: (np.c_[100 * i + k, 100 * i + 10 + k] if f.repeated else 100 * i + k)
               for i, f in enumerate(FIELDS)}
     rows = make_rows(3, **values)
     s = series(rows)
     assert list(s) == list(NAMES)
     for f in FIELDS:
         np.testing.assert_array_equal(s[f.name], values[f.name], err_msg=f.name)
-        assert s[f.name].shape == ((3, 2) if f.size == 2 else (3,)) and s[f.name].dtype == np.float64, f.name
+        assert s[f.name].shape == ((3, 2) if f.repeated else (3,)) and s[f.name].dtype == np.float64, f.name
     s["q"][0, 0] = -1.0
     assert rows["q"][0, 0] == values["q"][0, 0]  # a copy, not a view of the rows
     empty = series(make_rows(0))

@@ -159,7 +159,7 @@ def test_parse_controllers_and_presets() -> None:
         with pytest.raises(ConfigError, match=msg):
             parse_controllers(bad)
     assert parse_presets("paper,learning") == ("paper", "learning")
-    for bad, msg in (("nope", "--preset must list names from learning, paper, got 'nope'"),
+    for bad, msg in (("nope", "--preset must list names from learning, paper, redundant, got 'nope'"),
                      ("", "must list one or more"), ("paper,paper", "twice"), ("model", "got 'model'")):
         with pytest.raises(ConfigError, match=msg) as info:
             parse_presets(bad)
@@ -176,8 +176,8 @@ def test_parse_controllers_and_presets() -> None:
         (["--controllers", "learning"], "--controllers must list names from paper, model"),
         (["--set", "wall_stiffness=-1"], "wall_stiffness must be a finite number > 0"),
         (["--workers", "0"], "--workers must be an integer >= 1"),
-        (["--preset", "nope"], "--preset must list names from learning, paper, got 'nope'"),
-        (["--preset", "paper,model"], "--preset must list names from learning, paper, got 'model'"),
+        (["--preset", "nope"], "--preset must list names from learning, paper, redundant, got 'nope'"),
+        (["--preset", "paper,model"], "--preset must list names from learning, paper, redundant, got 'model'"),
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line(

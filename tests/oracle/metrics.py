@@ -19,7 +19,7 @@ from hfpc.sim.metrics import (
 )
 
 COLUMNS = ("t", "x", "force", "force_des", "x_des", "contact", "tau", "w_norm", "beta_hat", "zeta_max",
-           "nn_out", "unknown_torque")
+           "nn_out", "unknown_torque", "null_error", "tool_angle", "centring")
 """The row fields the metrics read, in the order :meth:`MetricsOracle.add` unpacks them."""
 
 
@@ -28,28 +28,32 @@ class MetricsOracle(MetricsAccumulator):
 
     def __init__(self, late_start: float = LATE_START) -> None:
         super().__init__(late_start)
-        self.prev: tuple[bool, float, float] | None = None
-        """(contact, tau1, tau2) of the last row added."""
+        self.prev: tuple[bool, list[float]] | None = None
+        """(contact, tau) of the last row added."""
 
     def add(self, rows: np.ndarray) -> None:
-        for t, (_x1, x2), force, F_s, (_xs1, x_s2), contact, tau, w_norm, beta_hat, z, nn, u in zip(
-                *(rows[name].tolist() for name in COLUMNS), strict=True):
-            self.add_row(t, x2 - x_s2, force, F_s, bool(contact), tau, w_norm, z, nn, u)
+        for (t, (_x1, x2), force, F_s, (_xs1, x_s2), contact, tau, w_norm, beta_hat, z, nn, u, null, tool,
+             centring) in zip(*(rows[name].tolist() for name in COLUMNS), strict=True):
+            self.add_row(t, x2 - x_s2, force, F_s, bool(contact), tau, w_norm, z, nn, u, null, tool, centring)
             self.final = (beta_hat, w_norm, z)
 
     def add_row(self, t: float, x2_err: float, force: float, F_s: float, contact: bool,
-                tau: list[float], w_norm: float, z: float, nn: list[float], u: list[float]) -> None:
-        """One row: x2 - x2s [m], F, F_s [N], tau, nn_out, u [N m]."""
-        tau1, tau2 = tau
-        was_contact, p1, p2 = self.prev if self.prev is not None else (contact, tau1, tau2)
+                tau: list[float], w_norm: float, z: float, nn: list[float], u: list[float],
+                null: list[float], tool: float, centring: float) -> None:
+        """One row: x2 - x2s [m], F, F_s [N], tau, nn_out, u [N m] (one value per joint, the
+        row's padding 0.0 included), H- (dq - dq_s) [rad/s], the tool angle [rad], the
+        centring measure [rad^2]."""
+        was_contact, before = self.prev if self.prev is not None else (contact, tau)
         f_err = force - F_s
         af, ax = abs(f_err), abs(x2_err)
         self.sf += f_err * f_err
         self.sx += x2_err * x2_err
         self.mf = af if af > self.mf else self.mf
         self.mx = ax if ax > self.mx else self.mx
-        d1, d2 = tau1 - p1, tau2 - p2
-        dsq, tsq = d1 * d1 + d2 * d2, tau1 * tau1 + tau2 * tau2
+        dsq = tsq = 0.0
+        for a, b in zip(tau, before, strict=True):
+            dsq += (a - b) * (a - b)
+            tsq += a * a
         if t >= self.late_start - 1e-12:
             if not self.n_late:
                 self.w_late0 = w_norm
@@ -62,19 +66,25 @@ class MetricsOracle(MetricsAccumulator):
             self.losses_late += was_contact and not contact
             self.sdtau_late += dsq
             self.stau_late += tsq
+            self.snull_late += sum(v * v for v in null)
+            self.stool_late += tool * tool
+            self.scentring_late += centring
         self.chatter_row(t, dsq, tsq)
-        self.prev = (contact, tau1, tau2)
+        self.prev = (contact, tau)
         self.n += 1
         self.n_contact += contact
-        for a in (abs(tau1), abs(tau2)):
+        for a in map(abs, tau):
             self.tau_peak = a if a > self.tau_peak else self.tau_peak
         self.n_covered += z > ACTIVE_ZETA
         self.zeta_peak = z if z > self.zeta_peak else self.zeta_peak
         if t >= LEARNED_START - 1e-12:
             self.n_learned += 1
-            d1, d2 = nn[0] - u[0], nn[1] - u[1]
-            self.su += u[0] * u[0] + u[1] * u[1]
-            self.sdu += d1 * d1 + d2 * d2
+            su = sdu = 0.0
+            for a, b in zip(nn, u, strict=True):
+                su += b * b
+                sdu += (a - b) * (a - b)
+            self.su += su
+            self.sdu += sdu
         self.t_end = t
 
     def chatter_row(self, t: float, dsq: float, tsq: float) -> None:
