@@ -177,7 +177,8 @@ def test_parse_controllers_and_presets() -> None:
         (["--set", "wall_stiffness=-1"], "wall_stiffness must be a finite number > 0"),
         (["--workers", "0"], "--workers must be an integer >= 1"),
         (["--preset", "nope"], "--preset must list names from learning, paper, redundant, got 'nope'"),
-        (["--preset", "paper,model"], "--preset must list names from learning, paper, redundant, got 'model'"),
+        (["--preset", "paper,model"],
+         "--preset must list names from learning, paper, redundant, got 'model'"),
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line(
