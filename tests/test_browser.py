@@ -1,13 +1,15 @@
 """The log and the shipped layout in a real Foxglove-compatible app (Lichtblick), in headless Chromium.
 
-File: a 6 s paper episode with --video is served (Range + CORS) with the app
-and opened through the app's remote-file data source with the project's
-layout, seeked to t = 5 s. The page is loaded once per module; each test
-reads it: every panel and its title, the plot legends against the log's
-values at the seek time, the 3D panel's pixels, the Image panel's pixels,
-no page errors. Live: ``hfpc run learning --live --port 0 --rate 1`` with the
-app on its WebSocket: the legends change and the 3D panel moves while the
-episode runs.
+File: a 6 s episode with --video is served (Range + CORS) with the app and
+opened through the app's remote-file data source with the episode's layout,
+seeked to t = 5 s (in contact): the two-link ``paper`` episode with
+layouts/hfpc.json and the three-link ``redundant`` one with layouts/hfpc3.json
+(the file tests are parametrized over the two). Each page is loaded once; each
+test reads it: every panel and its title, the plot legends against the log's
+values at the seek time and inside their panels, the 3D panel's pixels (each
+link where /tf puts it), the Image panel's pixels, no page errors. Live:
+``hfpc run learning --live --port 0 --rate 1`` with the app on its WebSocket:
+the legends change and the 3D panel moves while the episode runs.
 
 Every wait polls a condition until a deadline and then asserts the last
 reading; nothing sleeps and then expects. Screenshots go to
@@ -40,7 +42,6 @@ import pytest
 
 from browser import (
     CHROMIUM_ARGS,
-    LAYOUT,
     SCREENSHOTS,
     VIEWPORT,
     app_dir,
@@ -52,6 +53,12 @@ from browser import (
 )
 from helpers import require
 from hfpc.log.reader import read_states
+from hfpc.log.scene import ARROW_SHAFT_DIAMETER, FORCE_ARROW_SCALE, LINK_DIAMETER, ArmGeometry
+from hfpc.model.plant import build_plant
+from hfpc.presets import preset
+from hfpc.view.layout import layout_path
+
+LAYOUT = layout_path(2)
 
 pytestmark = pytest.mark.browser
 
@@ -59,7 +66,9 @@ SRC = str(Path(__file__).resolve().parents[1] / "src")
 SEEK_S = 5.0
 """Where the file test seeks [s]: in contact, force and tip moving."""
 DURATION_S = "6"
-"""The file test's episode [s]: 6 s with 30 fps video is ~2 s to run and ~3 MB."""
+"""The file tests' episodes [s]: 6 s with 30 fps video is 2-6 s to run and 3-5 MB."""
+ARM_PANEL = "3D!hfpcarm"
+"""The layouts' 3D panel."""
 LOAD_TIMEOUT_S = 90.0
 """Deadline for the app to show the data (5-15 s here on 2 cores)."""
 
@@ -92,16 +101,19 @@ _PANEL_JS = """(ids) => {
     const root = document.querySelector(`[data-testid="panel-mouseenter-container ${id}"]`);
     if (!root) continue;
     const header = root.querySelector('header[data-testid="mosaic-drag-handle"]');
-    const legend = [];
+    const legend = [], rows = [];
     for (const el of root.querySelectorAll('[data-testid="plot-legend-row-path-label"]')) {
       const value = el.parentElement && el.parentElement.nextElementSibling;
       legend.push([el.textContent, value ? value.textContent : null]);
+      const q = el.getBoundingClientRect();
+      rows.push([el.textContent, q.top, q.bottom]);
     }
     const r = root.getBoundingClientRect();
     const h = header ? header.getBoundingClientRect().height : 0;
     out[id] = {
       title: header && header.firstElementChild ? header.firstElementChild.textContent : null,
       legend: legend,
+      rows: rows,
       body: [r.x, r.y + h, r.width, r.height - h],
     };
   }
@@ -163,6 +175,12 @@ def png_array(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int16)
 
 
+def link_pixels(img: np.ndarray) -> np.ndarray:
+    """Where an RGB screenshot has the links' colour (see :func:`colour_counts`)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return (b > 110) & (r < 90) & (b - g > 50)
+
+
 def colour_counts(img: np.ndarray) -> dict[str, int]:
     """Pixels of the scene's colours (src/hfpc/log/scene.py), shaded, in an RGB screenshot.
 
@@ -172,7 +190,7 @@ def colour_counts(img: np.ndarray) -> dict[str, int]:
     grey) fall in none of them."""
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     return {
-        "link": int(np.count_nonzero((b > 110) & (r < 90) & (b - g > 50))),
+        "link": int(np.count_nonzero(link_pixels(img))),
         "tip": int(np.count_nonzero((r > 170) & (g > 90) & (g < 200) & (b < 90) & (r - g > 40))),
         "ref": int(np.count_nonzero((g > 120) & (g - r > 50) & (g - b > 50))),
         "force": int(np.count_nonzero((r > 130) & (g < 70) & (b < 70))),
@@ -256,33 +274,59 @@ def run_cli(args: list[str], stderr: Any = subprocess.PIPE) -> subprocess.Popen[
 # --- the log file ------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class FileCase:
+    """An episode the file tests open: its preset, its joints, the plot paths its layout must
+    have (each checked against the log with the rest)."""
+
+    preset: str
+    joints: int
+    plotted: tuple[str, ...]
+
+
+FILE_CASES = (
+    FileCase("paper", 2, ("q[1]", "tau[1]", "unknown_torque[1]")),
+    FileCase("redundant", 3, ("q[2]", "tau[2]", "unknown_torque[2]", "nn_out[2]", "null_error[0]",
+                              "null_error[1]", "null_error[2]", "tool_angle")),
+)  # fmt: skip
+
+
 @dataclass
 class FileView:
+    case: FileCase
     view: Page
     states: dict[str, np.ndarray]
     index: int
     """The sample shown at the seek time: the last at or before it."""
+    lengths: tuple[float, ...]
+    """The arm's link lengths [m] (the plant's, as /tf and /scene draw them)."""
 
 
-@pytest.fixture(scope="module")
-def file_view(chromium: Any, tmp_path_factory: pytest.TempPathFactory) -> Iterator[FileView]:
-    data = tmp_path_factory.mktemp("browser-file")
-    proc = run_cli(["run", "paper", "--duration", DURATION_S, "--video", "--no-plot",
-                    "--out", str(data), "--name", "paper"])  # fmt: skip
+@pytest.fixture(scope="module", params=FILE_CASES, ids=[c.preset for c in FILE_CASES])
+def file_view(request: pytest.FixtureRequest, chromium: Any,
+              tmp_path_factory: pytest.TempPathFactory) -> Iterator[FileView]:  # fmt: skip
+    case: FileCase = request.param
+    name = case.preset
+    data = tmp_path_factory.mktemp(f"browser-file-{name}")
+    proc = run_cli(["run", name, "--duration", DURATION_S, "--video", "--no-plot",
+                    "--out", str(data), "--name", name])  # fmt: skip
     out, err = proc.communicate(timeout=120)
     if proc.returncode != 0 and "offscreen rendering unavailable" in err:
         require(f"--video needs headless GL (EGL or OSMesa): {err.strip().splitlines()[-1]}")
     assert proc.returncode == 0, err
-    shutil.copy(LAYOUT, data / "hfpc.json")
-    layout = json.loads(LAYOUT.read_text())
-    states = read_states(data / "paper.mcap")
+    source = layout_path(case.joints)
+    shutil.copy(source, data / source.name)
+    layout = json.loads(source.read_text())
+    states = read_states(data / f"{name}.mcap")
+    assert states["q"].shape[1] == case.joints
     index = int(np.searchsorted(states["log_time"], round(SEEK_S * 1e9), side="right")) - 1
+    lengths = build_plant(preset(name)).lengths
     with static_server(app_dir(), data) as server:
-        view = open_page(chromium, file_url(server, "paper.mcap", "hfpc.json", SEEK_S), layout)
+        view = open_page(chromium, file_url(server, f"{name}.mcap", source.name, SEEK_S), layout)
         try:
-            yield FileView(view, states, index)
+            yield FileView(case, view, states, index, lengths)
         finally:
-            view.save("file_page")
+            view.save(f"file_{name}_page")
             view.page.close()
 
 
@@ -324,26 +368,115 @@ def test_every_panel_of_the_layout_has_its_title(file_view: FileView) -> None:
     assert {k: v["title"] for k, v in panels.items()} == want
 
 
+def _rows_outside(panels: dict[str, Any]) -> list[str]:
+    """The legend rows drawn (partly) outside their panel's body: a panel too short for its
+    legend (the app keeps the rows in the page but they cannot be seen)."""
+    out = []
+    for pid, p in panels.items():
+        _, y, _, h = p["body"]
+        out += [f"{pid} {label}: rows {top:.0f}-{bottom:.0f}, body {y:.0f}-{y + h:.0f}"
+                for label, top, bottom in p["rows"] if top < y or bottom > y + h]  # fmt: skip
+    return out
+
+
 def test_plot_legends_show_the_logs_values_at_the_seek_time(file_view: FileView) -> None:
     expected = _legend_expected(file_view)
     assert file_view.states["log_time"][file_view.index] == round(SEEK_S * 1e9)
+    checked = {p["value"] for pid in expected for p in file_view.view.layout["configById"][pid]["paths"]}
+    assert {f"/hfpc/state.{f}" for f in file_view.case.plotted} <= checked
     panels = wait_for(file_view.view.panels, lambda p: not _legend_errors(p, expected), LOAD_TIMEOUT_S)
     assert _legend_errors(panels, expected) == []
-    # every legend row is one of the layout's paths, and all of them are shown
+    # every legend row is one of the layout's paths, and all of them are shown inside the panel
     for pid, rows in expected.items():
         assert [label for label, _ in panels[pid]["legend"]] == list(rows)
+    assert _rows_outside(panels) == []
 
 
-def _scene_drawn(c: dict[str, int]) -> bool:
-    # at t = 5 s: the two links (~0.86 m x 3 cm), the tip and reference spheres (the tip
-    # tracks the reference to ~2 mm, so they overlap: count them together), a 12 N arrow
-    return c["link"] > 2000 and c["tip"] + c["ref"] > 150 and c["force"] > 100
+@dataclass(frozen=True)
+class Camera:
+    """The 3D panel's camera as the layout sets it: looking along +y (phi 90 deg, theta 0)
+    at a target in the x-z plane, so the arm's plane maps to the panel by a scale and a shift:
+    world x to the right, world z up, the target at the centre, ``scale`` [px/m] the panel's
+    height over the height the vertical field of view spans at the target's distance."""
+
+    target: tuple[float, float]
+    """(x, z) [m] of the world point at the panel's centre."""
+    distance: float
+    fovy: float
+    """[deg]"""
+
+    @classmethod
+    def of(cls, layout: dict[str, Any]) -> Camera:
+        cfg = layout["configById"][ARM_PANEL]
+        cam = cfg["cameraState"]
+        assert (cfg["followTf"], cam["phi"], cam["thetaOffset"], cam["target"]) == ("world", 90, 0, [0, 0, 0])
+        assert cam["perspective"] and cam["targetOffset"][1] == 0, cam
+        return cls((cam["targetOffset"][0], cam["targetOffset"][2]), cam["distance"], cam["fovy"])
+
+    def scale(self, height: int) -> float:
+        return height / (2.0 * self.distance * math.tan(math.radians(0.5 * self.fovy)))
+
+    def pixel(self, shape: tuple[int, ...], x: float, z: float) -> tuple[int, int]:
+        """(row, column) of the world point (x, 0, z) in a panel image of ``shape``."""
+        h, w = shape[:2]
+        s = self.scale(h)
+        return round(0.5 * h - (z - self.target[1]) * s), round(0.5 * w + (x - self.target[0]) * s)
 
 
-def test_3d_panel_draws_the_arm_the_tip_and_the_force_arrow(file_view: FileView) -> None:
-    counts = wait_for(lambda: colour_counts(file_view.view.shot("3D!hfpcarm", "file_3d")),
-                      _scene_drawn, LOAD_TIMEOUT_S, poll=0.5)  # fmt: skip
-    assert _scene_drawn(counts), counts
+def joint_points(q: np.ndarray, lengths: tuple[float, ...]) -> np.ndarray:
+    """(x, z) [m] of each joint and of the tip (hfpc.log.tf: angles add along the chain)."""
+    angles = np.cumsum(q)
+    steps = np.array(lengths)[:, None] * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+@dataclass
+class Scene:
+    """What the 3D panel is expected to show at the seek time, from the log and the geometry."""
+
+    camera: Camera
+    points: np.ndarray
+    """(x, z) [m] of the joints and the tip."""
+    force: float
+    """[N]"""
+
+    @classmethod
+    def of(cls, fv: FileView) -> Scene:
+        return cls(Camera.of(fv.view.layout), joint_points(fv.states["q"][fv.index], fv.lengths),
+                   float(fv.states["force"][fv.index]))  # fmt: skip
+
+    def missing(self, img: np.ndarray) -> list[str]:
+        """What of the arm, its tip and the force arrow the panel image does not show; [] if all.
+
+        Areas: each colour at least a part of its drawn area at the panel's scale (shading
+        and overlaps take some: the tip tracks the reference to ~2 mm, so their spheres are
+        counted together). Places: each link's colour around the points 1/4, 1/2 and 3/4
+        along it, where /tf puts them (the links' ends are left out: joints, frame axes and
+        the arrow are drawn there)."""
+        s2 = self.camera.scale(img.shape[0]) ** 2
+        c = colour_counts(img)
+        lengths = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        sphere = math.pi * ArmGeometry.tip_radius**2  # the tip's and the reference's (the default)
+        want = {"link": 0.5 * lengths.sum() * LINK_DIAMETER * s2, "tip+ref": 0.25 * sphere * s2,
+                "force": 0.3 * self.force * FORCE_ARROW_SCALE * ARROW_SHAFT_DIAMETER * s2}  # fmt: skip
+        got = {"link": c["link"], "tip+ref": c["tip"] + c["ref"], "force": c["force"]}
+        out = [f"{k}: {got[k]} px, want > {v:.0f}" for k, v in want.items() if not got[k] > v]
+        link = link_pixels(img)
+        k = max(2, round(0.25 * LINK_DIAMETER * math.sqrt(s2)))  # the window: half the link's width
+        for i, (a, b) in enumerate(zip(self.points[:-1], self.points[1:], strict=True)):
+            for f in (0.25, 0.5, 0.75):
+                row, col = self.camera.pixel(img.shape, *(a + f * (b - a)))
+                if not link[max(0, row - k) : row + k + 1, max(0, col - k) : col + k + 1].any():
+                    out.append(f"link {i + 1} at {f} of its length: none at pixel ({row}, {col})")
+        return out
+
+
+def test_3d_panel_draws_each_link_the_tip_and_the_force_arrow(file_view: FileView) -> None:
+    scene = Scene.of(file_view)
+    name = f"file_{file_view.case.preset}_3d"
+    img = wait_for(lambda: file_view.view.shot(ARM_PANEL, name), lambda i: not scene.missing(i),
+                   LOAD_TIMEOUT_S, poll=0.5)  # fmt: skip
+    assert scene.missing(img) == [], colour_counts(img)
 
 
 def _frame_shown(img: np.ndarray) -> bool:
@@ -354,7 +487,8 @@ def _frame_shown(img: np.ndarray) -> bool:
 
 
 def test_image_panel_shows_a_camera_frame(file_view: FileView) -> None:
-    img = wait_for(lambda: file_view.view.shot("Image!hfpccamera", "file_image"), _frame_shown,
+    name = f"file_{file_view.case.preset}_image"
+    img = wait_for(lambda: file_view.view.shot("Image!hfpccamera", name), _frame_shown,
                    LOAD_TIMEOUT_S, poll=0.5)  # fmt: skip
     dark = np.count_nonzero(img.max(axis=2) < 60) / (img.shape[0] * img.shape[1])
     assert _frame_shown(img), f"dark fraction {dark:.2f}, std {img.std():.1f}"
@@ -367,8 +501,9 @@ def test_no_page_errors(file_view: FileView) -> None:
     # this one waits for the legends and the 3D panel itself)
     expected = _legend_expected(file_view)
     wait_for(file_view.view.panels, lambda p: not _legend_errors(p, expected), LOAD_TIMEOUT_S)
-    view = file_view.view
-    wait_for(lambda: colour_counts(view.shot("3D!hfpcarm", "errors_3d")), _scene_drawn, LOAD_TIMEOUT_S)
+    view, scene = file_view.view, Scene.of(file_view)
+    wait_for(lambda: view.shot(ARM_PANEL, f"errors_{file_view.case.preset}_3d"),
+             lambda i: not scene.missing(i), LOAD_TIMEOUT_S, poll=0.5)  # fmt: skip
     assert view.errors == []
     assert view.console_errors == []
 
@@ -452,9 +587,9 @@ def test_live_plots_fill_and_the_arm_moves(chromium: Any, tmp_path: Path) -> Non
                 assert len(changed(then)) == n_rows, f"changed: {changed(then)} of {sorted(first)}"
 
                 # the 3D panel moves: a later screenshot of it differs
-                a = view.shot("3D!hfpcarm", "live_3d_a")
+                a = view.shot(ARM_PANEL, "live_3d_a")
                 assert colour_counts(a)["link"] > 2000, colour_counts(a)
-                b = wait_for(lambda: view.shot("3D!hfpcarm", "live_3d_b"),
+                b = wait_for(lambda: view.shot(ARM_PANEL, "live_3d_b"),
                              lambda img: _pixels_changed(a, img) > 200, 30.0, poll=0.5)  # fmt: skip
                 assert _pixels_changed(a, b) > 200, f"{_pixels_changed(a, b)} pixels changed in the 3D panel"
                 assert colour_counts(b)["link"] > 2000, colour_counts(b)

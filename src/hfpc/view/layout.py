@@ -4,9 +4,9 @@ derived from it (:func:`joint_layout`), shipped beside it as ``layouts/hfpc3.jso
 
 The derived layout is the source with every joint's panels: the joint-angle and torque
 plots get q[2], tau[2]; joint 3 gets its own "unknown torque u, network and bound" plot as
-joints 1 and 2 have; and one more plot shows the redundant arm's H-(dq - dq_s) per joint
-[rad/s] with the tool angle [rad]. Regenerate the shipped file after editing the source:
-``python -m hfpc.view.layout`` (a test checks that it is in step).
+joints 1 and 2 have; and one more plot, below the 3D panel, shows the redundant arm's
+H-(dq - dq_s) per joint [rad/s] with the tool angle [rad]. Regenerate the shipped file after
+editing the source: ``python -m hfpc.view.layout`` (a test checks that it is in step).
 """
 
 from __future__ import annotations
@@ -29,6 +29,12 @@ PER_JOINT_PANEL: Final = "Plot!hfpcnn{}"
 """The id of the source's plot of one joint (1-based): hfpcnn1, hfpcnn2."""
 REDUNDANCY_PANEL: Final = "Plot!hfpcnull"
 """The id of the redundant arm's plot: H-(dq - dq_s) per joint and the tool angle."""
+ARM_PANEL: Final = "3D!hfpcarm"
+"""The source's 3D panel; the redundancy plot goes below it (the plot columns are full: at
+1000 px a sixth plot in the middle column leaves it and the torque plot under 50 px, their
+legends folded away, as the browser test saw)."""
+REDUNDANCY_SPLIT: Final = 65.0
+"""The 3D panel's share [%] of its place in the source, the redundancy plot's the rest."""
 _INDEX = re.compile(r"\[(\d+)\]$")
 
 
@@ -64,7 +70,7 @@ def joint_layout(n: int) -> dict[str, Any]:
         panels[pid] = _joint_panel(panels[last], j)
         layout["layout"] = _split_after(layout["layout"], PER_JOINT_PANEL.format(j), pid)
     panels[REDUNDANCY_PANEL] = _redundancy_panel(panels[ALL_JOINT_PANELS[0]], n)
-    layout["layout"] = _split_after(layout["layout"], ALL_JOINT_PANELS[-1], REDUNDANCY_PANEL)
+    layout["layout"] = _split_after(layout["layout"], ARM_PANEL, REDUNDANCY_PANEL, REDUNDANCY_SPLIT)
     return layout
 
 
@@ -107,14 +113,14 @@ def _redundancy_panel(style: dict[str, Any], n: int) -> dict[str, Any]:
     return out
 
 
-def _split_after(node: Any, leaf: str, new: str) -> Any:
+def _split_after(node: Any, leaf: str, new: str, percent: float = 50.0) -> Any:
     """The layout tree ``node`` with the panel ``leaf`` split in two along a column, ``new``
-    below it (half each)."""
+    below it; ``leaf`` keeps ``percent`` [%] of the place (half by default)."""
     if node == leaf:
-        return {"first": leaf, "second": new, "direction": "column", "splitPercentage": 50.0}
+        return {"first": leaf, "second": new, "direction": "column", "splitPercentage": percent}
     if isinstance(node, dict):
-        return {**node, "first": _split_after(node["first"], leaf, new),
-                "second": _split_after(node["second"], leaf, new)}
+        return {**node, "first": _split_after(node["first"], leaf, new, percent),
+                "second": _split_after(node["second"], leaf, new, percent)}
     return node
 
 
