@@ -31,7 +31,7 @@ from hfpc.presets import SIZED, preset
 from hfpc.scenario import Scenario
 from hfpc.sim.build import make_sim, nominal, true_arm
 from hfpc.sim.episode import run_episode
-from hfpc.sim.stepper import WORK_SIZE, py_rk4
+from hfpc.sim.stepper import py_rk4, work_size
 
 T_FIXED = 60.0
 """The references' time [s]: x2s = 0.5 (1 - e^-60) m is constant to double precision."""
@@ -43,7 +43,7 @@ def step_map(s: Scenario, g: float, delay: bool) -> tuple[Callable[[np.ndarray],
     plant = build_plant(s)
     law = Controller(s, nominal(s, plant))
     blob = make_sim(s).blob  # the ideal plant's arrays: its arm, wall and friction
-    work = np.zeros(WORK_SIZE)
+    work = np.zeros(work_size(2))
     dt = s.dt
 
     def f(x: np.ndarray) -> np.ndarray:
