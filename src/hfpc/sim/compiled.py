@@ -21,13 +21,15 @@ _CHECKED: list[bool] = []
 
 def _entry_points() -> list[Any]:
     """The caches of what an episode runs: the ideal plant's step, MuJoCo's callback (the
-    cached C function and the functions Python calls around it), the arm's terms."""
+    cached C function and the functions Python calls around it), the arm's terms (the
+    two-link closed form the setup evaluates, and the dispatch of every arm)."""
     from numba.core.caching import FunctionCache
 
-    from hfpc.model.arm_kernel import two_link_terms
+    from hfpc.model.arm_kernel import arm_terms, two_link_terms
     from hfpc.sim import mujoco_plant, stepper
 
-    dispatchers: list[Any] = [stepper.ideal_steps, mujoco_plant.finish, mujoco_plant.wall_now, two_link_terms]
+    dispatchers: list[Any] = [stepper.ideal_steps, mujoco_plant.finish, mujoco_plant.wall_now, two_link_terms,
+                              arm_terms]
     return [d._cache for d in dispatchers] + [FunctionCache(mujoco_plant._control_c)]
 
 
