@@ -178,7 +178,9 @@ def test_a_finished_sweeps_results_are_replaced_only_with_force(tmp_path: Path) 
 
 def test_two_mcap_sweeps_started_together_one_runs(tmp_path: Path) -> None:
     """Whichever takes the folder first runs; the other is refused in one line, naming the
-    first's pid if it still runs, its finished results if not; never both running."""
+    first's pid if it still runs (or without it when it came between the first's lock and
+    the first's writing its pid into the lock file: the race two processes started at once
+    can have), its finished results if not; never both running."""
     args = ("sweep", "--grid", "kd=150,250", "--serial", "--quiet", "--mcap", "--duration", "0.05",
             "--out", str(tmp_path / "sw"))
     procs = [start(*args, cwd=tmp_path) for _ in range(2)]
@@ -188,7 +190,7 @@ def test_two_mcap_sweeps_started_together_one_runs(tmp_path: Path) -> None:
     (winner, _, _), = [r for r in ran if r[1] == 0]
     (_, _, err), = [r for r in ran if r[1] == 2]
     assert len(err.strip().splitlines()) == 1, err
-    assert f"in use by a running sweep (pid {winner})" in err or "holds a finished sweep's results" in err, \
-        err
+    running = (f"in use by a running sweep (pid {winner});", "in use by a running sweep;")
+    assert any(m in err for m in running) or "holds a finished sweep's results" in err, err
     logs = sorted((tmp_path / "sw" / "mcap").iterdir())
     assert len(logs) == 2 and all(read_metadata(p)["result"]["status"] == "completed" for p in logs)
