@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from hfpc.control import kernel
+from hfpc.control.redundancy import HOLD
 from hfpc.errors import ConfigError
 from hfpc.sim.record import COLUMN, WIDTH
 from oracle import (
@@ -309,7 +310,7 @@ def test_product_joint_errors_equal_the_projections(arm: PlanarArm) -> None:
         wk = np.full((4, n), np.nan)
         mats = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, n))
         row = np.zeros(WIDTH)
-        got_mu = kernel.joint_errors(T.H, T.dH, q, dq, task, np.zeros(n), kernel.HOLD, 1.0, smin, big, 0.02,
+        got_mu = kernel.joint_errors(T.H, T.dH, q, dq, task, np.zeros(n), HOLD, 1.0, smin, big, 0.02,
                                      wk, *mats, row)
         want = np.array([*(Hp @ u), *(Hp @ e + Hm @ dq), *(dHp @ u + Hp @ du)])
         np.testing.assert_allclose(wk[:3].ravel(), want, rtol=1e-9, atol=1e-9 * np.abs(want).max())

@@ -27,8 +27,8 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 PACKAGE: Final = Path(__file__).resolve().parent
 SOURCES: Final = (
-    "jit.py", "control/kernel.py", "control/gains.py", "control/table.py", "model/arm_kernel.py",
-    "sim/blob.py", "sim/record.py", "sim/stepper.py", "sim/mujoco_plant.py",
+    "jit.py", "control/kernel.py", "control/redundancy.py", "control/gains.py", "control/table.py",
+    "model/arm_kernel.py", "sim/blob.py", "sim/record.py", "sim/stepper.py", "sim/mujoco_plant.py",
 )
 """The files of the compiled step, relative to the package."""
 DIGEST: Final = hashlib.sha256(b"".join((PACKAGE / f).read_bytes() for f in SOURCES)).hexdigest()

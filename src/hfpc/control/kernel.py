@@ -42,6 +42,7 @@ import numpy as np
 
 from hfpc.control.command import Array
 from hfpc.control.gains import Gains
+from hfpc.control.redundancy import HOLD, redundancy_reference
 from hfpc.control.table import RAIBERT_CRAIG
 from hfpc.jit import jit
 from hfpc.model.arm_kernel import arm_terms
@@ -59,8 +60,6 @@ _G = {name: i for i, name in enumerate(Gains._fields)}
     "nominal_stiffness", "pp", "singular_sigma", "kd", "force_damping", "lam_force_cap", "w_leakage",
     "force_filter_share", "stiffness_estimate_share", "wall_x", "robust_gain", "redundancy",
     "centring_gain"))  # fmt: skip
-HOLD, CENTRE, ORIENT = 0, 1, 2
-"""The redundancy references (g[G_RED])."""
 REF_QC: Final = 6
 """The centring posture q_c's first entry in the reference block (after the references' 6)."""
 
@@ -241,29 +240,6 @@ def observed_force(g: Array, S: Array, x1: float, F: float) -> float:
     x1e = g[G_X1E]
     pred = prev + kappa * (max(0.0, x1 - x1e) - max(0.0, S[S_X1PREV] - x1e))
     return pred + g[G_FALPHA] * (F - pred)
-
-
-@jit
-def redundancy_reference(kind: float, kc: float, q: Array, dq: Array, qc: Array, dqs: Array,
-                         ddqs: Array) -> tuple[float, float]:
-    """dq_s [rad/s] and ddq_s [rad/s^2] of the redundancy reference ``kind`` (HOLD, CENTRE,
-    ORIENT; gain kc [1/s], starting posture qc [rad]; the module docstring) into dqs, ddqs at
-    q [rad], dq [rad/s]; returns (|q - qc|^2 / 2 [rad^2], 1^T (q - qc) [rad])."""
-    n = q.shape[0]
-    post = tilt = dtilt = 0.0
-    for j in range(n):
-        e = q[j] - qc[j]
-        post += e * e
-        tilt += e
-        dtilt += dq[j]
-    for j in range(n):
-        if kind == CENTRE:
-            dqs[j], ddqs[j] = -kc * (q[j] - qc[j]), -kc * dq[j]
-        elif kind == ORIENT:
-            dqs[j], ddqs[j] = -kc * tilt, -kc * dtilt
-        else:
-            dqs[j], ddqs[j] = 0.0, 0.0
-    return 0.5 * post, tilt
 
 
 @jit

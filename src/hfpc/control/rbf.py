@@ -15,6 +15,7 @@ from typing import Final, NamedTuple
 import numpy as np
 
 from hfpc.control.command import Array
+from hfpc.control.redundancy import HOLD, redundancy_reference
 from hfpc.control.reference import PaperReference
 from hfpc.model.arm import Arm, TwoLinkArm
 
@@ -101,8 +102,6 @@ def _resolved_rate(arm: Arm, reference: PaperReference, kappa: float,
                    redundancy: tuple[int, Array, float] | None) -> Callable[[float, Array], Array]:
     """dq(t, q) = H+ (v + 100 (x_ref - x)) + H- dq_s(q) [rad/s] of the nominal arm tracking the
     reference (see :func:`reference_inputs`)."""
-    from hfpc.control.kernel import HOLD, redundancy_reference
-
     n = arm.n
     kind, qc, kc = redundancy if redundancy is not None else (HOLD, np.zeros(n), 0.0)
     zero, dqs, ddqs = np.zeros(n), np.zeros(n), np.zeros(n)
